@@ -1,0 +1,143 @@
+// mmism — indoor scene understanding from one ARKit frame (RGB + sparse LiDAR + K + pose):
+// dense depth, ADE20K-150 labels, COCO-17 human poses and 3D object boxes from shared backbones.
+//
+//   auto model = mmism::Model::load("mmism.safetensors", {});     // immutable, share freely
+//   auto state = model->new_state();                               // one per thread / stream
+//   mmism::Frame f;  f.rgb = rgb; f.depth = lidar; f.fx = ...; f.has_pose = true; ...
+//   mmism::Result r = model->run(f, mmism::Tasks::parse("depth,seg,pose,det"), *state);
+//   // r.depth (metres, 192x256), r.labels, r.people, r.boxes (world frame), r.timings
+//
+// Only standard headers here: no Eigen, OpenCV or PCL leaks into an app that includes this.
+#pragma once
+#include <array>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace mmism {
+
+// Thrown for bad input to the API (wrong sizes, tasks missing from the weights file, ...).
+class Error : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+struct Tasks {
+  bool depth = false, seg = false, pose = false, det = false, ego = false;
+  // "depth,seg,pose,det,ego" (any subset, any order; "all" = every task). Throws Error.
+  static Tasks parse(const std::string& list);
+  static Tasks all() { return {true, true, true, true, true}; }
+  std::string str() const;
+  bool any() const { return depth || seg || pose || det || ego; }
+};
+
+enum class LogLevel { Debug, Info, Warn, Error };
+using LogCallback = std::function<void(LogLevel, const std::string&)>;
+
+struct Options {
+  int threads = 0;      // 0 = std::thread::hardware_concurrency(); honoured by every kernel
+  LogCallback log;      // optional; nothing is printed without it
+};
+
+// One input frame. Images are row-major; rgb is interleaved 8-bit RGB of width x height, which
+// must equal the model input (256x192; the CLI resizes other sizes and scales K).
+struct Frame {
+  const uint8_t* rgb = nullptr;
+  int width = 256, height = 192;
+  // Sparse LiDAR: either a full-resolution depth map in metres (width x height; 0, NaN,
+  // negative or > max_depth = missing), sub-sampled to the 64x48 grid as ARCHITECTURE.md §0 ...
+  const float* depth = nullptr;
+  // ... or the 48x64 grid directly (metres). Exactly one of depth / sparse_grid.
+  const float* sparse_grid = nullptr;
+  float fx = 0, fy = 0, cx = 0, cy = 0;  // intrinsics of the width x height image
+  bool has_pose = false;
+  std::array<double, 16> pose{};  // camera->world, row-major 4x4
+  double timestamp = 0;
+  // Optional: an (N, 3+d) point array fed straight to the 3D branch (parity checks).
+  const float* points = nullptr;
+  int num_points = 0;
+};
+
+struct Keypoint { float x = 0, y = 0, score = 0; };
+struct Person {
+  float x1 = 0, y1 = 0, x2 = 0, y2 = 0;  // box in input pixels
+  float score = 0;
+  std::array<Keypoint, 17> keypoints{};
+};
+
+struct Box3D {
+  int label = 0;             // index into Model::det_class_names()
+  float score = 0;           // objectness
+  // Upright frame (ARCHITECTURE.md §8.2): centre, size (dx, dy, dz), CCW heading about +z.
+  std::array<float, 3> center{}, size{};
+  float heading = 0;
+  // World frame, ARKitScenes annotation form: centroid, axes as rows of R, full lengths.
+  std::array<double, 3> centroid{};
+  std::array<double, 9> axes{};
+  std::array<double, 3> lengths{};
+};
+
+struct StageTime { std::string name; double ms = 0; double gflop = 0; };
+
+struct Result {
+  int width = 0, height = 0;
+  std::vector<float> depth;       // metres, height x width (task depth or det)
+  std::vector<uint8_t> labels;    // class index, height x width (task seg)
+  std::vector<Person> people;     // task pose, score-sorted, above the config threshold
+  std::vector<Box3D> boxes;       // task det
+  bool has_ego = false;           // task ego: motion from the previous frame of this State
+  std::array<double, 6> ego{};    // axis-angle (3), translation (3) of T_{t-1 -> t}
+  std::vector<StageTime> timings;
+};
+
+class State;  // per-run buffers and the previous frame's ego-motion features
+
+class Model {
+ public:
+  static std::shared_ptr<const Model> load(const std::string& path, const Options& opts = {});
+  static std::shared_ptr<const Model> load_from_memory(const void* data, size_t size,
+                                                       const Options& opts = {},
+                                                       const std::string& name = "<memory>");
+  ~Model();
+
+  Tasks available_tasks() const;
+  const std::vector<std::string>& seg_class_names() const;
+  const std::vector<std::string>& det_class_names() const;
+  int input_width() const;
+  int input_height() const;
+  float max_depth() const;
+  std::string config_json() const;
+  std::string checksum() const;
+
+  std::unique_ptr<State> new_state() const;
+  // Throws Error for tasks the file lacks or malformed frames. Thread-safe for distinct States.
+  Result run(const Frame& frame, const Tasks& tasks, State& state) const;
+
+  struct Impl;
+  const Impl& impl() const { return *impl_; }
+
+ private:
+  explicit Model(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+class State {
+ public:
+  ~State();
+  void reset();  // forget the previous frame (ego-motion restarts)
+  // Any stage tensor of the last run by its `mmism dump` name; false if not computed.
+  bool tensor(const std::string& name, std::vector<float>& data, std::vector<int64_t>& shape) const;
+
+  struct Impl;
+  Impl& impl() { return *impl_; }
+  const Impl& impl() const { return *impl_; }
+  explicit State(std::unique_ptr<Impl> impl);
+
+ private:
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace mmism

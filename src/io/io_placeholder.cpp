@@ -1,0 +1,1 @@
+// keeps the mmism_io target non-empty until the readers land

@@ -1,0 +1,56 @@
+// 2D convolution layer (groups, stride, dilation, zero or reflection padding, bias, fused
+// activation). Weights are taken in PyTorch layout [out_c][in_c/groups][kh][kw] and packed at
+// construction; an optional BatchNorm is folded in. run() is const and allocates nothing: the
+// caller passes scratch of scratch_floats() floats, planned once.
+// A 1x1 conv on a C x 1 x N tensor is the shared MLP / Conv1d of the point branch.
+#pragma once
+#include <cstddef>
+#include <vector>
+
+#include "kernels/activation.h"
+#include "runtime/tensor.h"
+
+namespace mmism {
+
+enum class PadMode { Zero, Reflect };
+
+// Inference BatchNorm: y = (x - mean) / sqrt(var + eps) * gamma + beta.
+struct BatchNormParams {
+  std::vector<float> gamma, beta, mean, var;
+  float eps = 1e-5f;
+};
+
+class Conv2d {
+ public:
+  struct Spec {
+    int in_c = 0, out_c = 0;
+    int kh = 1, kw = 1;
+    int stride = 1, pad = 0, dilation = 1, groups = 1;
+    PadMode pad_mode = PadMode::Zero;
+    Act act = Act::None;
+  };
+  Conv2d() = default;
+  // weight: out_c*(in_c/groups)*kh*kw floats; bias: out_c floats or empty; bn: optional,
+  // folded as conv -> bn -> act. Throws std::invalid_argument on inconsistent sizes.
+  Conv2d(const Spec& spec, const std::vector<float>& weight, const std::vector<float>& bias,
+         const BatchNormParams* bn = nullptr);
+
+  const Spec& spec() const { return spec_; }
+  int out_h(int in_h) const;
+  int out_w(int in_w) const;
+  size_t scratch_floats(int in_h, int in_w) const;
+  double flops(int in_h, int in_w) const;  // 2 * MACs
+  // in: in_c x in_h x in_w; out: out_c x out_h x out_w (must not alias in).
+  void run(ConstCHW in, CHW out, float* scratch, int threads) const;
+
+ private:
+  Spec spec_;
+  std::vector<float> weight_;  // packed; layout private to the implementation
+  std::vector<float> bias_;    // out_c (zeros when absent), BN folded
+};
+
+// Fold BN into a conv's weight [out_c][...] and bias (bias may be empty on input).
+void fold_batchnorm(const BatchNormParams& bn, std::vector<float>& weight, std::vector<float>& bias,
+                    int out_c);
+
+}  // namespace mmism

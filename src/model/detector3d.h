@@ -1,0 +1,54 @@
+// The 3D branch (ARCHITECTURE.md §8): back-projection, upright frame, sampling and features,
+// PointNet++, semantic fusion, VoteNet voting and proposals, decoding and NMS. Immutable after
+// construction; per-run buffers live in Detector3DState, planned once and reused.
+#pragma once
+#include <array>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "mmism/mmism.h"
+#include "runtime/tensor.h"
+#include "weights/config.h"
+#include "weights/weights_file.h"
+
+namespace mmism {
+
+struct Det3DInput {
+  // Dense predicted depth, 1 x H x W metres (H, W = model input size).
+  ConstCHW depth;
+  const uint8_t* rgb = nullptr;  // H x W x 3 interleaved, for colour features
+  float fx = 0, fy = 0, cx = 0, cy = 0;
+  bool has_pose = false;
+  std::array<double, 16> pose{};  // camera->world, row-major
+  // Softmax of the seg head, 150 x 48 x 64; required when cfg.semantic_fusion.
+  ConstCHW seg_prob;
+  // Optional override: an (N, 3+d) array in the upright frame (as `det.points`), replacing
+  // steps 1-4; depth and rgb are then unused.
+  const float* points = nullptr;
+  int num_points = 0;
+};
+
+class Detector3DState;  // defined in detector3d.cpp
+
+class Detector3D {
+ public:
+  Detector3D(const WeightsFile& weights, const Config& cfg);  // throws WeightsError
+  ~Detector3D();
+
+  std::unique_ptr<Detector3DState> make_state() const;
+  void run(const Det3DInput& in, Detector3DState& state, int threads,
+           std::vector<StageTime>* timings) const;
+
+  // Kept boxes of the last run, upright and world fields filled, highest score first.
+  static const std::vector<Box3D>& boxes(const Detector3DState& s);
+  // Stage tensor by its `mmism dump` name (det.points, backbone_pc.sa1_xyz, ..., det.boxes);
+  // index tensors are stored as floats. nullptr if not computed.
+  static const Tensor* stage(const Detector3DState& s, const std::string& name);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace mmism

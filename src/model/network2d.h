@@ -1,0 +1,61 @@
+// The 2D network (ARCHITECTURE.md §1-7): RegNetX-400MF and sparse-depth backbones, BiFPN neck,
+// depth / segmentation / pose / ego-motion heads. Immutable after construction; all per-run
+// buffers live in Network2DState, planned once by make_state() and reused by every run.
+#pragma once
+#include <array>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "mmism/mmism.h"
+#include "runtime/tensor.h"
+#include "weights/config.h"
+#include "weights/weights_file.h"
+
+namespace mmism {
+
+struct Net2DRequest {
+  bool depth = false, seg = false, pose = false, ego = false;
+};
+
+// One CenterNet multi_pose detection in input pixels (output-stride coordinates x 4):
+// the 40 values of CenterNet's decode (bbox 4, score 1, keypoints 17x2, class 1) plus a score
+// per joint: the hm_hp peak score where the joint was snapped to a peak, else 0.
+struct PoseDetection {
+  float x1 = 0, y1 = 0, x2 = 0, y2 = 0, score = 0;
+  std::array<float, 34> kps{};
+  std::array<float, 17> kp_scores{};
+};
+
+class Network2DState;  // defined in network2d.cpp
+
+class Network2D {
+ public:
+  // Loads the parts of every task in cfg.tasks; throws WeightsError (file, tensor, problem).
+  Network2D(const WeightsFile& weights, const Config& cfg);
+  ~Network2D();
+  bool supports(const Net2DRequest& req, std::string* missing) const;
+
+  std::unique_ptr<Network2DState> make_state() const;
+  // rgb: 3 x 192 x 256, normalised; sparse: 2 x 48 x 64 (depth, validity). Computes only what
+  // `req` needs (depth alone skips the neck; pose alone skips the spd backbone and the decoder).
+  void run(ConstCHW rgb, ConstCHW sparse, const Net2DRequest& req, Network2DState& state,
+           int threads, std::vector<StageTime>* timings) const;
+
+  // Outputs of the last run (nullptr / empty when not computed).
+  static const Tensor* depth(const Network2DState& s);     // [1,1,192,256] metres
+  static const Tensor* seg_prob(const Network2DState& s);  // [1,150,48,64] softmax of logits
+  static const std::vector<uint8_t>* labels(const Network2DState& s);  // 192*256
+  static const std::vector<PoseDetection>* poses(const Network2DState& s);  // top-K, decode order
+  // Ego-motion T_{t-1 -> t} (axis-angle 3, translation 3); false on the first frame.
+  static bool ego(const Network2DState& s, std::array<double, 6>& out);
+  static void reset_sequence(Network2DState& s);  // forget the previous frame's features
+  // Stage tensor by its `mmism dump` name (INTERFACES.md), nullptr if not computed.
+  static const Tensor* stage(const Network2DState& s, const std::string& name);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace mmism

@@ -1,0 +1,37 @@
+# Each area of the suite has its own folder with its own CMakeLists.txt.
+find_package(GTest REQUIRED)
+include(GoogleTest)
+set(MMISM_PYTHON /usr/bin/python3 CACHE FILEPATH "Python with Debian's torch, torchvision and numpy")
+set(MMISM_GOLDEN_DIR ${CMAKE_BINARY_DIR}/golden)
+
+# mmism_add_gtest(NAME name SOURCES a.cpp ... [LIBS ...] [FIXTURES fixture...])
+function(mmism_add_gtest)
+  cmake_parse_arguments(T "" "NAME" "SOURCES;LIBS;FIXTURES" ${ARGN})
+  add_executable(${T_NAME} ${T_SOURCES})
+  # LIBS: the part libraries the test needs (mmism_runtime, mmism_weights, mmism_net2d, mmism_net3d,
+  # mmism, mmism_io), so an area builds and tests without the others.
+  target_link_libraries(${T_NAME} PRIVATE ${T_LIBS} mmism_internal GTest::gtest GTest::gtest_main)
+  target_compile_definitions(${T_NAME} PRIVATE MMISM_GOLDEN_DIR="${MMISM_GOLDEN_DIR}"
+    MMISM_SOURCE_DIR="${CMAKE_SOURCE_DIR}" MMISM_BINARY_DIR="${CMAKE_BINARY_DIR}")
+  add_test(NAME ${T_NAME} COMMAND ${T_NAME})
+  if(T_FIXTURES)
+    set_tests_properties(${T_NAME} PROPERTIES FIXTURES_REQUIRED "${T_FIXTURES}")
+  endif()
+endfunction()
+
+# mmism_add_golden(NAME fixture SCRIPT tools/.. ARGS ...): a Python step that writes goldens
+# into ${MMISM_GOLDEN_DIR}/<fixture> before the tests that need them.
+function(mmism_add_golden)
+  cmake_parse_arguments(G "" "NAME;SCRIPT" "ARGS" ${ARGN})
+  add_test(NAME golden_${G_NAME}
+    COMMAND ${MMISM_PYTHON} ${CMAKE_SOURCE_DIR}/${G_SCRIPT} --out ${MMISM_GOLDEN_DIR}/${G_NAME} ${G_ARGS})
+  set_tests_properties(golden_${G_NAME} PROPERTIES FIXTURES_SETUP ${G_NAME}
+    ENVIRONMENT "PYTHONPATH=${CMAKE_SOURCE_DIR}/tools:${CMAKE_SOURCE_DIR}/weights_format")
+endfunction()
+
+file(GLOB MMISM_TEST_AREAS LIST_DIRECTORIES true CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*)
+foreach(area ${MMISM_TEST_AREAS})
+  if(IS_DIRECTORY ${area} AND EXISTS ${area}/CMakeLists.txt)
+    add_subdirectory(${area})
+  endif()
+endforeach()
