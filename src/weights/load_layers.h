@@ -1,0 +1,21 @@
+// Builds kernel layers from weights-file tensors by their state_dict names, checking shapes.
+#pragma once
+#include <string>
+
+#include "kernels/conv2d.h"
+#include "weights/weights_file.h"
+
+namespace mmism {
+
+// Conv2d (weight [out, in/groups, kh, kw]) or Conv1d (weight [out, in, 1], treated as 1x1) at
+// `conv_prefix` (".weight", optional ".bias"), optionally followed by the BatchNorm at
+// `bn_prefix` (".weight", ".bias", ".running_mean", ".running_var"; "" = no BN), folded in.
+// spec.in_c / out_c / kh / kw must agree with the stored shape; throws WeightsError otherwise.
+Conv2d load_conv(const WeightsFile& w, const std::string& conv_prefix, const std::string& bn_prefix,
+                 const Conv2d::Spec& spec, float bn_eps = 1e-5f);
+
+// A BatchNorm's parameters at `prefix` (num_features channels).
+BatchNormParams load_batchnorm(const WeightsFile& w, const std::string& prefix, int num_features,
+                               float eps);
+
+}  // namespace mmism
