@@ -31,6 +31,17 @@ endif()
 # Eigen's GEMM uses explicit FMA intrinsics, so this costs the conv kernels nothing.
 add_compile_options(-ffp-contract=off -Wall -Wextra -Wno-unused-parameter)
 
+# Fuzzing build (tools/fuzz, build dir build-fuzz): every target gets ASan + UBSan (UB aborts) and
+# libFuzzer's coverage instrumentation; tests/fuzz links the libFuzzer driver.
+if(MMISM_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "MMISM_FUZZ needs clang (configure with -DCMAKE_CXX_COMPILER=clang++)")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined
+                      -fno-omit-frame-pointer -g)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(OpenMP REQUIRED COMPONENTS CXX)
@@ -124,6 +135,9 @@ if(MMISM_BUILD_TESTS)
 endif()
 if(MMISM_BUILD_BENCH)
   add_subdirectory(tools/bench)
+endif()
+if(MMISM_FUZZ AND NOT MMISM_BUILD_TESTS)  # with the tests on, tests/ picks tests/fuzz up itself
+  add_subdirectory(tests/fuzz)
 endif()
 
 # Install + CMake package config so other projects can find_package(mmism) -------

@@ -109,8 +109,11 @@ class Model {
   int input_width() const;
   int input_height() const;
   float max_depth() const;
+  int point_feature_dim() const;  // d of Frame::points' (N, 3+d) rows
   std::string config_json() const;
-  std::string checksum() const;
+  std::string checksum() const;  // FNV-1a 64 of the weights file, 16 hex digits
+  const std::string& source() const;  // the path (or name) the model was loaded from
+  int threads() const;                // resolved Options.threads
 
   std::unique_ptr<State> new_state() const;
   // Throws Error for tasks the file lacks or malformed frames. Thread-safe for distinct States.
@@ -128,7 +131,13 @@ class State {
  public:
   ~State();
   void reset();  // forget the previous frame (ego-motion restarts)
+  // Threads for runs with this State (0 = the Model's Options.threads). Lets one Model serve
+  // streams with different thread budgets (and `mmism bench` compare 1 and N threads).
+  void set_threads(int threads);
   // Any stage tensor of the last run by its `mmism dump` name; false if not computed.
+  // Besides the stage names of INTERFACES.md: input.rgb (H x W x 3, the uint8 values),
+  // input.sparse (1 x 2 x 48 x 64), input.K (fx, fy, cx, cy), input.pose (4 x 4, camera->world;
+  // only when the frame had one).
   bool tensor(const std::string& name, std::vector<float>& data, std::vector<int64_t>& shape) const;
 
   struct Impl;

@@ -4,6 +4,7 @@
 // confidence, the 3DOD annotation JSON. No OpenCV types in this header.
 #pragma once
 #include <array>
+#include <cstdint>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -42,15 +43,39 @@ std::vector<Scene> find_scenes(const std::string& scene_or_root);
 struct Pose { bool valid = false; std::array<double, 16> cam_to_world{}; };
 // Parses a .traj (ts rx ry rz tx ty tz, world->camera angle-axis) into camera->world poses.
 // Bad lines (wrong count, NaN) throw FrameError naming file and line.
+//
+// Bad lines do not spoil the whole trajectory: load() keeps every good line and remembers the
+// bad ones; lookup() throws FrameError ("<file>:<line>: ...") only for a frame whose pose could
+// have come from a bad line (its ts matches the bad line's ts within 0.005 s, or the bad line's
+// ts is unreadable and no good line matches). Every other frame of the scene still gets its pose.
+// load() itself throws FrameError only when the file cannot be read at all.
+//
+// Matching (ARKITSCENES.md, tenFpsDataLoader.py): the line whose ts rounds to the frame's ts in
+// milliseconds wins; else, if good lines lie on both sides within 0.005 s, the pose is
+// interpolated between those two neighbours (rotation slerp, camera-centre lerp, in
+// camera->world form); else the single neighbour within 0.005 s; else no pose (valid = false).
 class Trajectory {
  public:
   static Trajectory load(const std::string& path);
   // Line whose ts rounds (3 decimals) to `time`, else nearest within 0.005 s (interpolated).
   Pose lookup(double time) const;
   bool empty() const { return times_.empty(); }
+
+  struct BadLine {
+    int line = 0;           // 1-based
+    bool has_time = false;  // ts itself readable
+    double time = 0;
+    std::string reason;
+  };
+  const std::vector<BadLine>& bad_lines() const { return bad_; }
+  const std::string& path() const { return path_; }
+  size_t size() const { return times_.size(); }
+
  private:
-  std::vector<double> times_;
-  std::vector<std::array<double, 16>> poses_;
+  std::vector<double> times_;                    // sorted ascending
+  std::vector<std::array<double, 16>> poses_;    // camera->world, row-major
+  std::vector<BadLine> bad_;
+  std::string path_;
 };
 
 struct LoadedFrame {
@@ -74,6 +99,43 @@ struct GtBox {
   std::array<double, 9> axes{};  // rows = box axes in world
 };
 // Empty or missing "data" = no boxes. Throws SceneError on malformed JSON.
+// An empty path (Scene::annotation_path of a scene without the file) also gives no boxes.
+// Labels are kept even when outside the 17 classes (evaluation ignores those).
 std::vector<GtBox> read_annotation(const std::string& path);
+
+// ---- additions (helper G1) ------------------------------------------------------------------
+
+// A prediction box file (`boxes/<id>_<ts>.json` of `mmism run`): the annotation schema plus
+// "score" per box, which is required here. Throws FrameError naming the file (and box index).
+std::vector<GtBox> read_boxes_json(const std::string& path, std::vector<float>* scores);
+
+// "<label>" normalised: " ", "-", "/" -> "_".
+std::string normalize_label(const std::string& label);
+
+// Frame timestamps as integer milliseconds: "305.244" -> 305244 (rounded to 3 decimals, no
+// float parsing trouble), and back: 305244 -> "305.244". parse returns false on non-numbers.
+bool parse_timestamp_ms(const std::string& ts, long long* ms);
+std::string format_timestamp_ms(long long ms);
+
+// <frames_dir>/<subdir>/<video_id>_<ts><ext>, e.g. frame_path(s, f, "lowres_depth", ".png").
+std::string frame_path(const Scene& scene, const FrameRef& f, const std::string& subdir,
+                       const std::string& ext);
+
+struct Intrinsics {
+  int width = 0, height = 0;  // the image size K refers to (first two numbers of the .pincam)
+  double fx = 0, fy = 0, cx = 0, cy = 0;
+  std::string path;           // the .pincam actually used
+};
+// lowres_wide_intrinsics/<id>_<ts>.pincam, else ts-0.001, else ts+0.001. Throws FrameError.
+Intrinsics read_pincam(const Scene& scene, const FrameRef& f);
+Intrinsics parse_pincam_file(const std::string& path);  // throws FrameError naming the file
+
+// A 16-bit single-channel PNG (depth in mm, the lowres_depth encoding) at its own size.
+// Throws FrameError naming the file ("missing", "cannot decode", "wrong bit depth").
+struct DepthMM { int width = 0, height = 0; std::vector<uint16_t> mm; };
+DepthMM read_depth_png_mm(const std::string& path);
+// An 8-bit single-channel PNG (labels, confidence). Throws FrameError naming the file.
+struct Gray8 { int width = 0, height = 0; std::vector<uint8_t> data; };
+Gray8 read_gray8_png(const std::string& path);
 
 }  // namespace mmism::io

@@ -31,6 +31,18 @@ struct Det3DInput {
 
 class Detector3DState;  // defined in detector3d.cpp
 
+}  // namespace mmism
+// Added by G2 (model.cpp): Model's State owns a unique_ptr<Detector3DState> and destroys it where the
+// type is incomplete, so the deleter is declared here and defined out of line in detector3d.cpp:
+//   void std::default_delete<mmism::Detector3DState>::operator()(mmism::Detector3DState* p) const { delete p; }
+namespace std {
+template <>
+struct default_delete<mmism::Detector3DState> {
+  void operator()(mmism::Detector3DState* p) const;
+};
+}  // namespace std
+namespace mmism {
+
 class Detector3D {
  public:
   Detector3D(const WeightsFile& weights, const Config& cfg);  // throws WeightsError

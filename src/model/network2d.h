@@ -29,6 +29,18 @@ struct PoseDetection {
 
 class Network2DState;  // defined in network2d.cpp
 
+}  // namespace mmism
+// Added by G2 (model.cpp): Model's State owns a unique_ptr<Network2DState> and destroys it where the
+// type is incomplete, so the deleter is declared here and defined out of line in network2d.cpp:
+//   void std::default_delete<mmism::Network2DState>::operator()(mmism::Network2DState* p) const { delete p; }
+namespace std {
+template <>
+struct default_delete<mmism::Network2DState> {
+  void operator()(mmism::Network2DState* p) const;
+};
+}  // namespace std
+namespace mmism {
+
 class Network2D {
  public:
   // Loads the parts of every task in cfg.tasks; throws WeightsError (file, tensor, problem).

@@ -8,6 +8,12 @@
 
 namespace mmism {
 
+// Defaults of the class-name and mean-size keys (ADE20K-150 order; ARKitScenes 3DOD order and the
+// mean sizes of ARCHITECTURE.md §8).
+const std::vector<std::string>& ade20k_class_names();
+const std::vector<std::string>& arkitscenes_class_names();
+const std::vector<std::array<float, 3>>& arkitscenes_mean_sizes();
+
 struct Config {
   int format_version = 1;
   int input_height = 192, input_width = 256;
@@ -17,7 +23,7 @@ struct Config {
   std::vector<std::string> tasks;  // subset of depth, seg, pose, det, ego present in the file
 
   // Segmentation
-  std::vector<std::string> seg_class_names;  // 150 ADE20K names
+  std::vector<std::string> seg_class_names = ade20k_class_names();  // 150
 
   // Pose (CenterNet multi_pose)
   int pose_num_joints = 17;
@@ -30,8 +36,8 @@ struct Config {
   // 3D detection
   int num_points = 20000;
   bool use_color = true, use_height = true, semantic_fusion = true;
-  std::vector<std::string> det_class_names;               // 17
-  std::vector<std::array<float, 3>> det_mean_sizes;       // 17 x (dx, dy, dz)
+  std::vector<std::string> det_class_names = arkitscenes_class_names();          // 17
+  std::vector<std::array<float, 3>> det_mean_sizes = arkitscenes_mean_sizes();  // 17 x (dx, dy, dz)
   int num_heading_bin = 12;
   int num_proposal = 256;
   float det_objectness_threshold = 0.05f;
@@ -42,7 +48,8 @@ struct Config {
   int point_feature_dim() const { return (use_color ? 3 : 0) + (use_height ? 1 : 0); }
 };
 
-// `source` names the file in error messages.
+// `source` names the file in error messages. Missing keys take the defaults above, except
+// `tasks`, which is required; unknown keys are ignored (see weights_format/SPEC.md).
 Config parse_config(const std::string& json_text, const std::string& source);
 std::string config_to_json(const Config& c);  // pretty JSON, for `mmism info`
 

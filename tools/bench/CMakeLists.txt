@@ -3,5 +3,9 @@ file(GLOB MMISM_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/benc
 foreach(src ${MMISM_BENCH_SOURCES})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
-  target_link_libraries(${name} PRIVATE mmism mmism_internal benchmark::benchmark)
+  if(name STREQUAL "bench_kernels")  # kernels only: builds without the other parts
+    target_link_libraries(${name} PRIVATE mmism_runtime mmism_internal benchmark::benchmark)
+  else()
+    target_link_libraries(${name} PRIVATE mmism mmism_internal benchmark::benchmark)
+  endif()
 endforeach()

@@ -21,3 +21,37 @@ int cmd_eval(const std::string& pred, const std::string& gt, const std::string& 
 int cmd_synth(const std::string& out_dir, int scenes, int frames, unsigned seed, std::ostream& out,
               std::ostream& err);
 }  // namespace mmism::cli
+
+#include <vector>
+
+namespace mmism::cli {
+// `mmism run` (cmd_run.cpp). Options as INTERFACES.md; shard_index in [0, shard_count).
+struct RunOptions {
+  std::string weights, out, tasks;  // tasks "" = every task the weights file holds
+  std::vector<std::string> inputs;  // scene folders or roots
+  int threads = 0, every = 1, shard_index = 0, shard_count = 1;
+  bool resume = false, no_vis = false, save_points = false;
+  bool progress = true;  // the progress line on stderr
+};
+int cmd_run(const RunOptions& opts, std::ostream& out, std::ostream& err);
+
+// `mmism dump` (cmd_dump.cpp): one frame from a scene (scene + ts) or from files (rgb, depth,
+// pincam), optional points .npy, the named tensors written as <out>/<name>.npy.
+struct DumpOptions {
+  std::string weights, scene, ts, rgb, depth, pincam, points, out, tasks;
+  std::vector<std::string> tensors;
+  int threads = 0;
+};
+int cmd_dump(const DumpOptions& opts, std::ostream& out, std::ostream& err);
+
+// `mmism bench` (cmd_bench.cpp): latency of whole frames and stages at 1 and N threads.
+struct BenchOptions {
+  std::string weights, json, tasks;
+  bool random = false;
+  int threads = 0, iters = 20, warmup = 2;
+};
+int cmd_bench(const BenchOptions& opts, std::ostream& out, std::ostream& err);
+
+// `mmism verify FILE` (cmd_verify.cpp): 0 pass, 1 fail, 2 no self-test / unusable file.
+int cmd_verify(const std::string& path, int threads, std::ostream& out, std::ostream& err);
+}  // namespace mmism::cli

@@ -1,0 +1,178 @@
+#include "backbones/bifpn.h"
+
+#include <algorithm>
+#include <stdexcept>
+
+#include "kernels/activation.h"
+#include "weights/load_layers.h"
+
+namespace mmism {
+namespace {
+
+constexpr int C = BiFPN::kChannels;
+// Node names in evaluation order and their number of fused inputs (ARCHITECTURE.md §3).
+constexpr const char* kNodeNames[6] = {"up4", "up3", "up2", "down3", "down4", "down5"};
+constexpr int kNodeInputs[6] = {2, 2, 2, 3, 3, 2};
+constexpr float kFuseEps = 1e-4f;
+constexpr float kBnEps = 1e-3f;
+
+Conv2d::Spec conv_spec(int in_c, int out_c, int k, int groups) {
+  Conv2d::Spec s;
+  s.in_c = in_c;
+  s.out_c = out_c;
+  s.kh = s.kw = k;
+  s.pad = k / 2;
+  s.groups = groups;
+  return s;
+}
+
+}  // namespace
+
+BiFPN::BiFPN(const WeightsFile& w, const std::string& prefix, const std::array<int, kLevels>& in_c,
+             int h2, int w2)
+    : in_c_(in_c) {
+  if (h2 % 8 != 0 || w2 % 8 != 0 || h2 <= 0 || w2 <= 0)
+    throw std::invalid_argument("BiFPN: P2 size must be positive multiples of 8");
+  for (int l = 0; l < kLevels; ++l) {
+    h_[l] = h2 >> l;
+    w_[l] = w2 >> l;
+    lateral_[l] = load_conv(w, prefix + "lateral." + std::to_string(l) + ".0",
+                            prefix + "lateral." + std::to_string(l) + ".1",
+                            conv_spec(in_c[l], C, 1, 1), kBnEps);
+    flops_ += lateral_[l].flops(h_[l], w_[l]);
+    scratch_ = std::max(scratch_, lateral_[l].scratch_floats(h_[l], w_[l]));
+  }
+  // Node output level: up4 -> P4, up3 -> P3, up2 -> P2, down3 -> P3, down4 -> P4, down5 -> P5.
+  constexpr int kNodeLevel[6] = {2, 1, 0, 1, 2, 3};
+  cells_.resize(kCells);
+  for (int r = 0; r < kCells; ++r) {
+    const std::string cp = prefix + "cells." + std::to_string(r) + ".";
+    for (int n = 0; n < 6; ++n) {
+      Node& node = cells_[r].nodes[n];
+      const std::string np = cp + kNodeNames[n];
+      std::vector<float> raw = w.floats(cp + "w_" + kNodeNames[n], {kNodeInputs[n]});
+      float sum = 0.f;
+      for (float& v : raw) {
+        v = v > 0.f ? v : 0.f;
+        sum += v;
+      }
+      for (float& v : raw) v /= (sum + kFuseEps);
+      node.weights = raw;
+      node.dw = load_conv(w, np + ".dw", "", conv_spec(C, C, 3, C));
+      node.pw = load_conv(w, np + ".pw", np + ".bn", conv_spec(C, C, 1, 1), kBnEps);
+      const int l = kNodeLevel[n];
+      flops_ += node.dw.flops(h_[l], w_[l]) + node.pw.flops(h_[l], w_[l]);
+      scratch_ = std::max({scratch_, node.dw.scratch_floats(h_[l], w_[l]),
+                           node.pw.scratch_floats(h_[l], w_[l])});
+    }
+  }
+}
+
+void BiFPN::plan(Work& work) const {
+  for (int l = 0; l < kLevels; ++l) {
+    work.pa[l].resize({1, C, h_[l], w_[l]});
+    work.pb[l].resize({1, C, h_[l], w_[l]});
+  }
+  work.t4.resize({1, C, h_[2], w_[2]});
+  work.t3.resize({1, C, h_[1], w_[1]});
+  work.fused.resize({1, C, h_[0], w_[0]});
+  work.dw.resize({1, C, h_[0], w_[0]});
+}
+
+void BiFPN::run_node(const Node& n, std::initializer_list<Source> srcs, CHW out, Work& work,
+                     float* scratch, int threads) const {
+  const int H = out.h, W = out.w;
+  CHW fused{work.fused.data(), C, H, W};
+  for (const Source& s : srcs) {
+    const bool ok = s.how == Sample::Same ? (s.x.h == H && s.x.w == W)
+                                          : s.how == Sample::Up ? (2 * s.x.h == H && 2 * s.x.w == W)
+                                                                : (s.x.h == 2 * H && s.x.w == 2 * W);
+    if (!ok || s.x.c != C) throw std::logic_error("BiFPN: fusion input of the wrong size");
+  }
+  const int ns = int(srcs.size());
+  const Source* sv = srcs.begin();
+#pragma omp parallel for num_threads(threads) schedule(static) if (threads > 1)
+  for (int c = 0; c < C; ++c) {
+    float* dst = fused.channel(c);
+    for (int y = 0; y < H; ++y) {
+      float* drow = dst + int64_t(y) * W;
+      for (int i = 0; i < ns; ++i) {
+        const Source& s = sv[i];
+        const float wi = n.weights[i];
+        const float* sp = s.x.channel(c);
+        if (s.how == Sample::Same) {
+          const float* row = sp + int64_t(y) * W;
+          if (i == 0)
+            for (int x = 0; x < W; ++x) drow[x] = wi * row[x];
+          else
+            for (int x = 0; x < W; ++x) drow[x] += wi * row[x];
+        } else if (s.how == Sample::Up) {  // nearest, exact factor 2: src = dst / 2
+          const float* row = sp + int64_t(y / 2) * s.x.w;
+          if (i == 0)
+            for (int x = 0; x < W; ++x) drow[x] = wi * row[x >> 1];
+          else
+            for (int x = 0; x < W; ++x) drow[x] += wi * row[x >> 1];
+        } else {  // max_pool2d(3, stride 2, padding 1): out-of-range cells are skipped
+          const int sw = s.x.w, sh = s.x.h;
+          const int y0 = std::max(2 * y - 1, 0), y1 = std::min(2 * y + 1, sh - 1);
+          for (int x = 0; x < W; ++x) {
+            const int x0 = std::max(2 * x - 1, 0), x1 = std::min(2 * x + 1, sw - 1);
+            float m = sp[int64_t(y0) * sw + x0];
+            for (int yy = y0; yy <= y1; ++yy)
+              for (int xx = x0; xx <= x1; ++xx) m = std::max(m, sp[int64_t(yy) * sw + xx]);
+            if (i == 0)
+              drow[x] = wi * m;
+            else
+              drow[x] += wi * m;
+          }
+        }
+      }
+    }
+  }
+  apply_act(Act::SiLU, fused.data, fused.numel(), threads);
+  CHW dwv{work.dw.data(), C, H, W};
+  n.dw.run(fused, dwv, scratch, threads);
+  n.pw.run(dwv, out, scratch, threads);
+}
+
+void BiFPN::run_cell(const Cell& cell, const std::array<ConstCHW, kLevels>& p,
+                     const std::array<CHW, kLevels>& o, Work& work, float* scratch,
+                     int threads) const {
+  CHW t4{work.t4.data(), C, h_[2], w_[2]};
+  CHW t3{work.t3.data(), C, h_[1], w_[1]};
+  run_node(cell.nodes[0], {{p[2], Sample::Same}, {p[3], Sample::Up}}, t4, work, scratch, threads);
+  run_node(cell.nodes[1], {{p[1], Sample::Same}, {t4, Sample::Up}}, t3, work, scratch, threads);
+  run_node(cell.nodes[2], {{p[0], Sample::Same}, {t3, Sample::Up}}, o[0], work, scratch, threads);
+  run_node(cell.nodes[3], {{p[1], Sample::Same}, {t3, Sample::Same}, {o[0], Sample::Down}}, o[1],
+           work, scratch, threads);
+  run_node(cell.nodes[4], {{p[2], Sample::Same}, {t4, Sample::Same}, {o[1], Sample::Down}}, o[2],
+           work, scratch, threads);
+  run_node(cell.nodes[5], {{p[3], Sample::Same}, {o[2], Sample::Down}}, o[3], work, scratch, threads);
+}
+
+void BiFPN::run(const std::array<ConstCHW, kLevels>& in, const std::array<CHW, kLevels>& out,
+                Work& work, float* scratch, int threads) const {
+  for (int l = 0; l < kLevels; ++l) {
+    if (in[l].c != in_c_[l] || in[l].h != h_[l] || in[l].w != w_[l] || out[l].c != C ||
+        out[l].h != h_[l] || out[l].w != w_[l])
+      throw std::invalid_argument("BiFPN::run: level " + std::to_string(l + 2) + " has the wrong size");
+  }
+  if (work.fused.numel() < int64_t(C) * h_[0] * w_[0]) throw std::logic_error("BiFPN: work not planned");
+  auto set = [&](std::array<Tensor, kLevels>& t) {
+    std::array<CHW, kLevels> v;
+    for (int l = 0; l < kLevels; ++l) v[l] = CHW{t[l].data(), C, h_[l], w_[l]};
+    return v;
+  };
+  std::array<CHW, kLevels> a = set(work.pa), b = set(work.pb);
+  std::array<CHW, kLevels> cur = kCells == 0 ? out : a;
+  for (int l = 0; l < kLevels; ++l) lateral_[l].run(in[l], cur[l], scratch, threads);
+  for (int r = 0; r < kCells; ++r) {
+    std::array<CHW, kLevels> dst = r == kCells - 1 ? out : (cur[0].data == a[0].data ? b : a);
+    std::array<ConstCHW, kLevels> src;
+    for (int l = 0; l < kLevels; ++l) src[l] = cur[l];
+    run_cell(cells_[r], src, dst, work, scratch, threads);
+    cur = dst;
+  }
+}
+
+}  // namespace mmism

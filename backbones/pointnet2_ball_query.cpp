@@ -1,0 +1,255 @@
+#include "backbones/pointnet2_ball_query.h"
+
+#include <algorithm>
+#include <climits>
+#include <cmath>
+
+#ifdef __AVX512F__
+#include <immintrin.h>
+#endif
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
+namespace mmism {
+namespace {
+
+// Cells are a little larger than r so float rounding of d2 < r2 near the boundary can never
+// reach a point two cells away.
+constexpr double kCellMargin = 1.001;
+// Cap on the grid size; a larger scene gets larger cells (still exact, just more candidates).
+constexpr int64_t kMaxCells = 1 << 17;
+
+inline float sq_dist(float ax, float ay, float az, float bx, float by, float bz) {
+  const float dx = ax - bx, dy = ay - by, dz = az - bz;
+  float s = dx * dx;
+  s = s + dy * dy;
+  s = s + dz * dz;
+  return s;
+}
+
+inline void fill_row(const int32_t* hits, int cnt, int nsample, int32_t* row) {
+  if (cnt == 0) {
+    std::fill(row, row + nsample, 0);
+    return;
+  }
+  std::copy(hits, hits + cnt, row);
+  std::fill(row + cnt, row + nsample, hits[0]);
+}
+
+}  // namespace
+
+void BallQueryGrid::reserve(int max_points, int max_nsample, int max_threads) {
+  max_nsample_ = max_nsample;
+  start_.assign(kMaxCells + 1, 0);
+  cell_of_.assign(max_points, 0);
+  order_.assign(max_points + 16, 0);
+  sx_.assign(max_points + 16, 0.f);
+  sy_.assign(max_points + 16, 0.f);
+  sz_.assign(max_points + 16, 0.f);
+  thread_scratch_.assign(size_t(std::max(1, max_threads)) * (4 * max_nsample + 64), 0);
+}
+
+void BallQueryGrid::build(const float* xyz, int stride, int n, float radius) {
+  if (n > int(cell_of_.size())) {  // unplanned size: grow (only outside the planned path)
+    reserve(n, max_nsample_, int(thread_scratch_.size() / (4 * max_nsample_ + 64)));
+  }
+  n_ = n;
+  radius_ = radius;
+  r2_ = radius * radius;
+  double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
+  int finite = 0;
+  for (int i = 0; i < n; ++i) {
+    const float* p = xyz + int64_t(i) * stride;
+    if (!(std::isfinite(p[0]) && std::isfinite(p[1]) && std::isfinite(p[2]))) continue;
+    ++finite;
+    for (int k = 0; k < 3; ++k) {
+      lo[k] = std::min(lo[k], double(p[k]));
+      hi[k] = std::max(hi[k], double(p[k]));
+    }
+  }
+  if (finite == 0) {
+    nx_ = ny_ = nz_ = 1;
+    ncell_ = 1;
+    lo_[0] = lo_[1] = lo_[2] = 0;
+    inv_h_ = 0;
+    start_[0] = start_[1] = 0;
+    for (int i = 0; i < n; ++i) cell_of_[i] = -1;
+    return;
+  }
+  double h = std::max(double(radius), 1e-6) * kCellMargin;
+  const double extent = std::max({hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]});
+  if (extent / h > 1e6) h = extent / 1e6;  // keeps the cell counts below int overflow
+  int64_t dims[3];
+  for (;;) {
+    int64_t total = 1;
+    for (int k = 0; k < 3; ++k) {
+      dims[k] = int64_t(std::floor((hi[k] - lo[k]) / h)) + 1;
+      total *= dims[k];
+      if (total > kMaxCells) break;
+    }
+    if (total <= kMaxCells) break;
+    h *= 1.25;
+  }
+  nx_ = int(dims[0]);
+  ny_ = int(dims[1]);
+  nz_ = int(dims[2]);
+  ncell_ = nx_ * ny_ * nz_;
+  inv_h_ = 1.0 / h;
+  for (int k = 0; k < 3; ++k) lo_[k] = lo[k];
+  std::fill(start_.begin(), start_.begin() + ncell_ + 1, 0);
+  for (int i = 0; i < n; ++i) {
+    const float* p = xyz + int64_t(i) * stride;
+    if (!(std::isfinite(p[0]) && std::isfinite(p[1]) && std::isfinite(p[2]))) {
+      cell_of_[i] = -1;
+      continue;
+    }
+    int c[3];
+    for (int k = 0; k < 3; ++k) {
+      c[k] = int(std::floor((double(p[k]) - lo_[k]) * inv_h_));
+      c[k] = std::min(std::max(c[k], 0), int(dims[k]) - 1);
+    }
+    const int cell = (c[2] * ny_ + c[1]) * nx_ + c[0];
+    cell_of_[i] = cell;
+    ++start_[cell + 1];
+  }
+  for (int c = 0; c < ncell_; ++c) start_[c + 1] += start_[c];
+  // Stable placement (index order inside each cell), using start_ as a moving cursor.
+  for (int i = 0; i < n; ++i) {
+    const int cell = cell_of_[i];
+    if (cell < 0) continue;
+    const int pos = start_[cell]++;
+    const float* p = xyz + int64_t(i) * stride;
+    order_[pos] = i;
+    sx_[pos] = p[0];
+    sy_[pos] = p[1];
+    sz_[pos] = p[2];
+  }
+  // Cursors now sit at the ends: shift back.
+  for (int c = ncell_; c > 0; --c) start_[c] = start_[c - 1];
+  start_[0] = 0;
+}
+
+void BallQueryGrid::query_one(float cx, float cy, float cz, int nsample, int32_t* row,
+                              int32_t* scratch) const {
+  int32_t* best = scratch;                  // nsample, sorted hit indices so far
+  int32_t* merged = best + nsample;         // nsample
+  int32_t* hits = merged + nsample;         // nsample + 16, hits of one cell
+  int nbest = 0;
+  if (!(std::isfinite(cx) && std::isfinite(cy) && std::isfinite(cz)) || ncell_ == 0 || inv_h_ == 0) {
+    fill_row(best, 0, nsample, row);
+    return;
+  }
+  const double cc[3] = {double(cx), double(cy), double(cz)};
+  const int dims[3] = {nx_, ny_, nz_};
+  int lo[3], hi[3];
+  for (int k = 0; k < 3; ++k) {
+    double f = std::floor((cc[k] - lo_[k]) * inv_h_);
+    f = std::min(std::max(f, -2.0), double(dims[k]) + 1.0);
+    const int c = int(f);
+    lo[k] = std::max(c - 1, 0);
+    hi[k] = std::min(c + 1, dims[k] - 1);
+  }
+  int32_t T = INT_MAX;  // hits at or above the current nsample-th hit cannot matter
+  const float r2 = r2_;
+#ifdef __AVX512F__
+  const __m512 vcx = _mm512_set1_ps(cx), vcy = _mm512_set1_ps(cy), vcz = _mm512_set1_ps(cz);
+  const __m512 vr2 = _mm512_set1_ps(r2);
+#endif
+  for (int iz = lo[2]; iz <= hi[2]; ++iz)
+    for (int iy = lo[1]; iy <= hi[1]; ++iy) {
+      const int rowcell = (iz * ny_ + iy) * nx_;
+      for (int ix = lo[0]; ix <= hi[0]; ++ix) {
+        const int cell = rowcell + ix;
+        const int s = start_[cell], e = start_[cell + 1];
+        if (s == e || order_[s] >= T) continue;
+        int nh = 0;
+#ifdef __AVX512F__
+        const __m512i vT = _mm512_set1_epi32(T);
+        for (int k = s; k < e; k += 16) {
+          const int cnt = std::min(16, e - k);
+          const __mmask16 live = __mmask16((1u << cnt) - 1u);
+          const __m512i ids = _mm512_maskz_loadu_epi32(live, order_.data() + k);
+          const __m512 dx = _mm512_sub_ps(vcx, _mm512_maskz_loadu_ps(live, sx_.data() + k));
+          const __m512 dy = _mm512_sub_ps(vcy, _mm512_maskz_loadu_ps(live, sy_.data() + k));
+          const __m512 dz = _mm512_sub_ps(vcz, _mm512_maskz_loadu_ps(live, sz_.data() + k));
+          __m512 d = _mm512_mul_ps(dx, dx);
+          d = _mm512_add_ps(d, _mm512_mul_ps(dy, dy));
+          d = _mm512_add_ps(d, _mm512_mul_ps(dz, dz));
+          __mmask16 m = _mm512_mask_cmp_ps_mask(live, d, vr2, _CMP_LT_OQ);
+          m = _mm512_mask_cmplt_epi32_mask(m, ids, vT);
+          _mm512_mask_compressstoreu_epi32(hits + nh, m, ids);
+          nh += __builtin_popcount(unsigned(m));
+          if (nh >= nsample) {
+            nh = nsample;
+            break;
+          }
+          if (k + 16 < e && order_[k + 16] >= T) break;
+        }
+#else
+        for (int k = s; k < e; ++k) {
+          const int id = order_[k];
+          if (id >= T) break;
+          if (sq_dist(cx, cy, cz, sx_[k], sy_[k], sz_[k]) < r2) {
+            hits[nh++] = id;
+            if (nh >= nsample) break;
+          }
+        }
+#endif
+        if (nh == 0) continue;
+        // Merge two sorted lists, keep the nsample lowest.
+        int a = 0, b = 0, o = 0;
+        while (o < nsample && (a < nbest || b < nh)) {
+          if (b >= nh || (a < nbest && best[a] < hits[b]))
+            merged[o++] = best[a++];
+          else
+            merged[o++] = hits[b++];
+        }
+        std::copy(merged, merged + o, best);
+        nbest = o;
+        if (nbest == nsample) T = best[nsample - 1];
+      }
+    }
+  fill_row(best, nbest, nsample, row);
+}
+
+void BallQueryGrid::query(const float* centres, int cstride, int m, int nsample, int32_t* idx,
+                          int threads) {
+  if (nsample > max_nsample_)
+    reserve(int(cell_of_.size()), nsample, int(thread_scratch_.size() / (4 * max_nsample_ + 64)));
+  const int per = 4 * max_nsample_ + 64;
+  const int nt = std::max(1, std::min(threads, int(thread_scratch_.size() / per)));
+#pragma omp parallel num_threads(nt) if (nt > 1 && m >= 64)
+  {
+#ifdef _OPENMP
+    int32_t* scratch = thread_scratch_.data() + size_t(omp_get_thread_num()) * per;
+#else
+    int32_t* scratch = thread_scratch_.data();
+#endif
+#pragma omp for schedule(dynamic, 32)
+    for (int j = 0; j < m; ++j) {
+      const float* c = centres + int64_t(j) * cstride;
+      query_one(c[0], c[1], c[2], nsample, idx + int64_t(j) * nsample, scratch);
+    }
+  }
+}
+
+void ball_query_naive(const float* xyz, int stride, int n, const float* centres, int cstride, int m,
+                      float radius, int nsample, int32_t* idx) {
+  const float r2 = radius * radius;
+  for (int j = 0; j < m; ++j) {
+    const float* c = centres + int64_t(j) * cstride;
+    int32_t* row = idx + int64_t(j) * nsample;
+    int cnt = 0;
+    for (int k = 0; k < n && cnt < nsample; ++k) {
+      const float* p = xyz + int64_t(k) * stride;
+      if (sq_dist(c[0], c[1], c[2], p[0], p[1], p[2]) < r2) {
+        if (cnt == 0) std::fill(row, row + nsample, k);
+        row[cnt++] = k;
+      }
+    }
+    if (cnt == 0) std::fill(row, row + nsample, 0);
+  }
+}
+
+}  // namespace mmism

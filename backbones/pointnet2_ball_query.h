@@ -1,0 +1,44 @@
+// Ball query with the exact semantics of ARCHITECTURE.md §8.5 / point_ops.py: for each centre,
+// scan the points in index order, accept d2 < r2 (d2 = ((dx*dx + dy*dy) + dz*dz) in float32,
+// r2 = float(r)*float(r)), stop after nsample hits; the first hit fills every slot, later hits
+// overwrite slots 1, 2, ...; no hit -> all slots 0.
+//
+// The fast version bins the points into a uniform grid of cells no smaller than r (points of a
+// cell kept in index order) and visits only the 27 cells around a centre. Hits of one cell come
+// out sorted; merging them keeps the nsample lowest indices, and a cell is scanned only below
+// the current nsample-th hit index, so the result equals the full scan exactly.
+#pragma once
+#include <cstdint>
+#include <vector>
+
+namespace mmism {
+
+class BallQueryGrid {
+ public:
+  // Plans buffers for up to max_points points, nsample <= max_nsample, `max_threads` threads.
+  void reserve(int max_points, int max_nsample, int max_threads);
+  // Bins n points (xyz + i*stride) for queries of radius r. Non-finite points never match and
+  // are left out.
+  void build(const float* xyz, int stride, int n, float radius);
+  // idx: m x nsample. Centres at centres + j*cstride.
+  void query(const float* centres, int cstride, int m, int nsample, int32_t* idx, int threads);
+
+  int num_cells() const { return ncell_; }
+
+ private:
+  float radius_ = 0, r2_ = 0;
+  int n_ = 0, nx_ = 0, ny_ = 0, nz_ = 0, ncell_ = 0, max_nsample_ = 0;
+  double lo_[3] = {0, 0, 0}, inv_h_ = 0;
+  std::vector<int32_t> start_;          // ncell + 1
+  std::vector<int32_t> cell_of_;        // per point, -1 if left out
+  std::vector<int32_t> order_;          // point indices in cell order
+  std::vector<float> sx_, sy_, sz_;     // coordinates in cell order (+16 padding)
+  std::vector<int32_t> thread_scratch_; // per thread: hits, best, merged
+  void query_one(float cx, float cy, float cz, int nsample, int32_t* row, int32_t* scratch) const;
+};
+
+// Plain full scan: the test oracle.
+void ball_query_naive(const float* xyz, int stride, int n, const float* centres, int cstride, int m,
+                      float radius, int nsample, int32_t* idx);
+
+}  // namespace mmism

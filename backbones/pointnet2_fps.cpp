@@ -1,0 +1,172 @@
+#include "backbones/pointnet2_fps.h"
+
+#include <algorithm>
+#include <limits>
+#include <vector>
+
+#ifdef __AVX512F__
+#include <immintrin.h>
+#endif
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
+namespace mmism {
+namespace {
+
+constexpr int kLanes = 16;
+inline int round_up(int n, int m) { return (n + m - 1) / m * m; }
+
+inline float sq_dist(float ax, float ay, float az, float bx, float by, float bz) {
+  const float dx = ax - bx, dy = ay - by, dz = az - bz;
+  float s = dx * dx;
+  s = s + dy * dy;
+  s = s + dz * dz;
+  return s;
+}
+
+inline bool skipped(float x, float y, float z) {
+  float m = x * x;
+  m = m + y * y;
+  m = m + z * z;
+  return double(m) <= 1e-3;
+}
+
+struct Best {
+  float v;
+  int i;
+};
+
+// Updates temp[b..e) with the distance to (px,py,pz) and returns the first maximum.
+// b and e are multiples of 16; padding points have temp -1 and never win over real points
+// (they come last in every lane and carry larger indices).
+inline Best update_range(const float* X, const float* Y, const float* Z, float* T, int b, int e,
+                         float px, float py, float pz) {
+#ifdef __AVX512F__
+  const __m512 vx = _mm512_set1_ps(px), vy = _mm512_set1_ps(py), vz = _mm512_set1_ps(pz);
+  __m512 best = _mm512_set1_ps(-std::numeric_limits<float>::infinity());
+  __m512i bidx = _mm512_setzero_si512();
+  __m512i idx = _mm512_add_epi32(_mm512_set1_epi32(b),
+                                 _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15));
+  const __m512i step = _mm512_set1_epi32(kLanes);
+  for (int i = b; i < e; i += kLanes) {
+    const __m512 dx = _mm512_sub_ps(_mm512_load_ps(X + i), vx);
+    const __m512 dy = _mm512_sub_ps(_mm512_load_ps(Y + i), vy);
+    const __m512 dz = _mm512_sub_ps(_mm512_load_ps(Z + i), vz);
+    // Separate multiply and add instructions: the exact float32 rounding of the spec.
+    __m512 d = _mm512_mul_ps(dx, dx);
+    d = _mm512_add_ps(d, _mm512_mul_ps(dy, dy));
+    d = _mm512_add_ps(d, _mm512_mul_ps(dz, dz));
+    const __m512 t = _mm512_min_ps(d, _mm512_load_ps(T + i));  // skipped points stay -1
+    _mm512_store_ps(T + i, t);
+    const __mmask16 gt = _mm512_cmp_ps_mask(t, best, _CMP_GT_OQ);
+    best = _mm512_mask_mov_ps(best, gt, t);
+    bidx = _mm512_mask_mov_epi32(bidx, gt, idx);
+    idx = _mm512_add_epi32(idx, step);
+  }
+  const float m = _mm512_reduce_max_ps(best);
+  const __mmask16 eq = _mm512_cmp_ps_mask(best, _mm512_set1_ps(m), _CMP_EQ_OQ);
+  const int i = _mm512_mask_reduce_min_epi32(eq, bidx);
+  return {m, i};
+#else
+  Best r{-std::numeric_limits<float>::infinity(), 0};
+  for (int i = b; i < e; ++i) {
+    const float d = sq_dist(X[i], Y[i], Z[i], px, py, pz);
+    const float t = std::min(d, T[i]);
+    T[i] = t;
+    if (t > r.v) r = {t, i};
+  }
+  return r;
+#endif
+}
+
+}  // namespace
+
+size_t fps_scratch_floats(int n) { return size_t(4) * round_up(std::max(n, 1), kLanes) + kLanes; }
+
+void furthest_point_sample(const float* xyz, int stride, int n, int npoint, int32_t* out,
+                           float* scratch, int threads) {
+  if (npoint <= 0) return;
+  const int np = round_up(n, kLanes);
+  // 64-byte align the four planes inside the scratch.
+  float* base = reinterpret_cast<float*>((reinterpret_cast<uintptr_t>(scratch) + 63) & ~uintptr_t(63));
+  float *X = base, *Y = X + np, *Z = Y + np, *T = Z + np;
+  for (int i = 0; i < n; ++i) {
+    const float* p = xyz + int64_t(i) * stride;
+    X[i] = p[0];
+    Y[i] = p[1];
+    Z[i] = p[2];
+    T[i] = skipped(p[0], p[1], p[2]) ? -1.f : 1e10f;
+  }
+  for (int i = n; i < np; ++i) X[i] = Y[i] = Z[i] = 0.f, T[i] = -1.f;
+  out[0] = 0;
+  if (npoint == 1) return;
+
+  // A barrier per selected point costs ~1 us: only worth it for large sets.
+  int nt = std::max(1, threads);
+  if (np < 8192) nt = 1;
+  if (nt == 1) {
+    int old = 0;
+    for (int j = 1; j < npoint; ++j) {
+      old = update_range(X, Y, Z, T, 0, np, X[old], Y[old], Z[old]).i;
+      out[j] = old;
+    }
+    return;
+  }
+  Best slots[2][64];
+#pragma omp parallel num_threads(nt)
+  {
+#ifdef _OPENMP
+    const int t = omp_get_thread_num(), team = omp_get_num_threads();
+#else
+    const int t = 0, team = 1;
+#endif
+    const int chunk = round_up((np + team - 1) / team, kLanes);
+    const int b = std::min(np, t * chunk), e = std::min(np, b + chunk);
+    int old = 0;
+    for (int j = 1; j < npoint; ++j) {
+      Best r = b < e ? update_range(X, Y, Z, T, b, e, X[old], Y[old], Z[old])
+                     : Best{-std::numeric_limits<float>::infinity(), 0};
+      slots[j & 1][t] = r;
+#pragma omp barrier
+      // Every thread reduces the same slots in the same order: ranges are in index order,
+      // so a later range wins only with a strictly larger value.
+      Best w = slots[j & 1][0];
+      for (int k = 1; k < team; ++k)
+        if (slots[j & 1][k].v > w.v) w = slots[j & 1][k];
+      old = w.i;
+      if (t == 0) out[j] = old;
+    }
+  }
+}
+
+void furthest_point_sample_naive(const float* xyz, int stride, int n, int npoint, int32_t* out) {
+  if (npoint <= 0) return;
+  std::vector<float> temp(n);
+  std::vector<char> active(n);
+  for (int i = 0; i < n; ++i) {
+    const float* p = xyz + int64_t(i) * stride;
+    active[i] = !skipped(p[0], p[1], p[2]);
+    temp[i] = 1e10f;
+  }
+  out[0] = 0;
+  int old = 0;
+  for (int j = 1; j < npoint; ++j) {
+    const float* q = xyz + int64_t(old) * stride;
+    float best = -std::numeric_limits<float>::infinity();
+    int besti = 0;
+    for (int i = 0; i < n; ++i) {
+      const float* p = xyz + int64_t(i) * stride;
+      float c = -1.f;
+      if (active[i]) {
+        temp[i] = std::min(sq_dist(q[0], q[1], q[2], p[0], p[1], p[2]), temp[i]);
+        c = temp[i];
+      }
+      if (c > best) best = c, besti = i;
+    }
+    old = besti;
+    out[j] = old;
+  }
+}
+
+}  // namespace mmism

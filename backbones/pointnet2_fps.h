@@ -1,0 +1,22 @@
+// Furthest point sampling with the exact semantics of ARCHITECTURE.md §8.5 / point_ops.py:
+// first index 0; running minimum of d2 = ((dx*dx + dy*dy) + dz*dz) in float32 (no FMA),
+// initialised to 1e10; points whose float32 (x*x + y*y) + z*z <= 0.001 (compared in double)
+// are never updated or selected (value -1 in the argmax); next = argmax, ties -> lowest index.
+#pragma once
+#include <cstddef>
+#include <cstdint>
+
+namespace mmism {
+
+// Floats of scratch fps() needs for n points.
+size_t fps_scratch_floats(int n);
+
+// xyz: n points, 3 floats each at xyz + i*stride. Writes npoint indices (npoint >= 1, n >= 1).
+// threads > 1 splits the points over a thread team with one barrier per selected point.
+void furthest_point_sample(const float* xyz, int stride, int n, int npoint, int32_t* out,
+                           float* scratch, int threads);
+
+// Plain scalar version of the same semantics: the test oracle.
+void furthest_point_sample_naive(const float* xyz, int stride, int n, int npoint, int32_t* out);
+
+}  // namespace mmism

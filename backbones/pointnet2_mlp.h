@@ -1,0 +1,57 @@
+// One shared-MLP layer of the point branch (a 1x1 Conv1d/Conv2d, BN folded, ReLU fused) on
+// point-major activations: Y[rows x out] = act(X[rows x in] W^T + b). Point-major rows make
+// the PointNet++ grouping a row gather and the max-pool over nsample a max over consecutive
+// rows, which run_maxpool() fuses into the GEMM epilogue so the last SA layer is never stored.
+// Weights are packed at construction into 32-column strips; run() allocates nothing.
+#pragma once
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "runtime/tensor.h"
+#include "weights/weights_file.h"
+
+namespace mmism {
+
+class PointLinear {
+ public:
+  static constexpr int kStrip = 32;  // output columns per packed strip (and padding unit)
+  static constexpr int kRows = 8;    // rows per micro-tile
+
+  PointLinear() = default;
+  // weight: out x in row-major (BN already folded); bias: out values or empty (zeros).
+  PointLinear(int in, int out, const std::vector<float>& weight, const std::vector<float>& bias,
+              bool relu);
+
+  int in() const { return in_; }
+  int out() const { return out_; }
+  int out_padded() const { return out_pad_; }  // multiple of kStrip; Y must have this many columns
+  bool relu() const { return relu_; }
+  const float* bias() const { return bias_.data(); }
+  double flops(int64_t rows) const { return 2.0 * double(rows) * in_ * out_; }
+
+  // Y (rows x out_padded, row stride ldy) = act(X W^T + b); padding columns come out 0.
+  void run(const float* X, int64_t ldx, int rows, float* Y, int64_t ldy) const;
+  // Rows split over a thread team.
+  void run_parallel(const float* X, int64_t ldx, int rows, float* Y, int64_t ldy, int threads) const;
+  // pooled[g] = max over rows [g*group, (g+1)*group) of relu(X W^T + b). ReLU layers only;
+  // group % kRows == 0 and rows % group == 0. pooled: rows/group x out_padded, stride ldp.
+  void run_maxpool(const float* X, int64_t ldx, int rows, int group, float* pooled, int64_t ldp) const;
+
+ private:
+  int in_ = 0, out_ = 0, out_pad_ = 0;
+  bool relu_ = false;
+  Tensor packed_;            // [out_pad/32][in][32]
+  std::vector<float> bias_;  // out_pad
+};
+
+// Folded 1x1 conv weights (out x in) and bias from `conv_prefix`.weight ([out, in], [out, in, 1]
+// or [out, in, 1, 1]) and optional `.bias`, with the BatchNorm at `bn_prefix` ("" = none,
+// eps 1e-5) folded in. Throws WeightsError naming the tensor on a shape mismatch.
+void load_folded_conv1x1(const WeightsFile& w, const std::string& conv_prefix,
+                         const std::string& bn_prefix, int in, int out, std::vector<float>& weight,
+                         std::vector<float>& bias);
+PointLinear load_point_linear(const WeightsFile& w, const std::string& conv_prefix,
+                              const std::string& bn_prefix, int in, int out, bool relu);
+
+}  // namespace mmism

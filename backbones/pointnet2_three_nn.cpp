@@ -1,0 +1,139 @@
+#include "backbones/pointnet2_three_nn.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#ifdef __AVX512F__
+#include <immintrin.h>
+#endif
+
+namespace mmism {
+namespace {
+
+inline float sq_dist(float ax, float ay, float az, float bx, float by, float bz) {
+  const float dx = ax - bx, dy = ay - by, dz = az - bz;
+  float s = dx * dx;
+  s = s + dy * dy;
+  s = s + dz * dz;
+  return s;
+}
+
+struct Top3 {
+  float d[3];
+  int32_t i[3];
+  void init() {
+    d[0] = d[1] = d[2] = std::numeric_limits<float>::infinity();
+    i[0] = i[1] = i[2] = 0;
+  }
+  void push(float v, int32_t k) {
+    if (v < d[0]) {
+      d[2] = d[1], i[2] = i[1];
+      d[1] = d[0], i[1] = i[0];
+      d[0] = v, i[0] = k;
+    } else if (v < d[1]) {
+      d[2] = d[1], i[2] = i[1];
+      d[1] = v, i[1] = k;
+    } else if (v < d[2]) {
+      d[2] = v, i[2] = k;
+    }
+  }
+};
+
+inline int round16(int n) { return (n + 15) / 16 * 16; }
+
+}  // namespace
+
+size_t three_nn_scratch_floats(int m) { return size_t(3) * round16(std::max(m, 1)) + 16; }
+
+void three_nn(const float* unknown, int us, int n, const float* known, int ks, int m, int32_t* idx,
+              float* dist, float* scratch, int threads) {
+  const int mp = round16(m);
+  float* base = reinterpret_cast<float*>((reinterpret_cast<uintptr_t>(scratch) + 63) & ~uintptr_t(63));
+  float *X = base, *Y = X + mp, *Z = Y + mp;
+  for (int k = 0; k < m; ++k) {
+    const float* p = known + int64_t(k) * ks;
+    X[k] = p[0], Y[k] = p[1], Z[k] = p[2];
+  }
+  // Padding at infinity: d2 = inf never passes the strict '<'.
+  for (int k = m; k < mp; ++k) X[k] = Y[k] = Z[k] = std::numeric_limits<float>::infinity();
+#pragma omp parallel for num_threads(threads) schedule(static) if (threads > 1 && int64_t(n) * m >= (1 << 16))
+  for (int j = 0; j < n; ++j) {
+    const float* u = unknown + int64_t(j) * us;
+    const float ux = u[0], uy = u[1], uz = u[2];
+    Top3 t;
+    t.init();
+#ifdef __AVX512F__
+    const __m512 vx = _mm512_set1_ps(ux), vy = _mm512_set1_ps(uy), vz = _mm512_set1_ps(uz);
+    alignas(64) float d[16];
+    for (int k = 0; k < mp; k += 16) {
+      const __m512 dx = _mm512_sub_ps(vx, _mm512_load_ps(X + k));
+      const __m512 dy = _mm512_sub_ps(vy, _mm512_load_ps(Y + k));
+      const __m512 dz = _mm512_sub_ps(vz, _mm512_load_ps(Z + k));
+      __m512 s = _mm512_mul_ps(dx, dx);
+      s = _mm512_add_ps(s, _mm512_mul_ps(dy, dy));
+      s = _mm512_add_ps(s, _mm512_mul_ps(dz, dz));
+      unsigned mask = _mm512_cmp_ps_mask(s, _mm512_set1_ps(t.d[2]), _CMP_LT_OQ);
+      if (!mask) continue;
+      _mm512_store_ps(d, s);
+      while (mask) {  // ascending lanes = ascending indices
+        const int l = __builtin_ctz(mask);
+        mask &= mask - 1;
+        t.push(d[l], k + l);
+      }
+    }
+#else
+    for (int k = 0; k < m; ++k) t.push(sq_dist(ux, uy, uz, X[k], Y[k], Z[k]), k);
+#endif
+    for (int q = 0; q < 3; ++q) {
+      idx[j * 3 + q] = t.i[q];
+      dist[j * 3 + q] = std::sqrt(t.d[q]);
+    }
+  }
+}
+
+void three_nn_naive(const float* unknown, int us, int n, const float* known, int ks, int m,
+                    int32_t* idx, float* dist) {
+  for (int j = 0; j < n; ++j) {
+    const float* u = unknown + int64_t(j) * us;
+    Top3 t;
+    t.init();
+    for (int k = 0; k < m; ++k) {
+      const float* p = known + int64_t(k) * ks;
+      t.push(sq_dist(u[0], u[1], u[2], p[0], p[1], p[2]), k);
+    }
+    for (int q = 0; q < 3; ++q) {
+      idx[j * 3 + q] = t.i[q];
+      dist[j * 3 + q] = std::sqrt(t.d[q]);
+    }
+  }
+}
+
+void interpolation_weights(const float* dist, int n, float* weight) {
+  for (int j = 0; j < n; ++j) {
+    float r[3];
+    for (int q = 0; q < 3; ++q) r[q] = 1.0f / (dist[j * 3 + q] + 1e-8f);
+    float norm = r[0] + r[1];
+    norm = norm + r[2];
+    for (int q = 0; q < 3; ++q) weight[j * 3 + q] = r[q] / norm;
+  }
+}
+
+void three_interpolate(const float* feat, int64_t ldf, int C, const int32_t* idx,
+                       const float* weight, int n, float* out, int64_t ldo, int threads) {
+#pragma omp parallel for num_threads(threads) schedule(static) if (threads > 1 && int64_t(n) * C >= (1 << 16))
+  for (int j = 0; j < n; ++j) {
+    const float* f0 = feat + idx[j * 3 + 0] * ldf;
+    const float* f1 = feat + idx[j * 3 + 1] * ldf;
+    const float* f2 = feat + idx[j * 3 + 2] * ldf;
+    const float w0 = weight[j * 3 + 0], w1 = weight[j * 3 + 1], w2 = weight[j * 3 + 2];
+    float* o = out + j * ldo;
+    for (int c = 0; c < C; ++c) {
+      float s = f0[c] * w0;
+      s = s + f1[c] * w1;
+      o[c] = s + f2[c] * w2;
+    }
+  }
+}
+
+}  // namespace mmism

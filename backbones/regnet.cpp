@@ -1,0 +1,186 @@
+#include "backbones/regnet.h"
+
+#include <algorithm>
+#include <stdexcept>
+
+#include "weights/load_layers.h"
+
+namespace mmism {
+namespace {
+
+// regnet_x_400mf: BlockParams.from_init_params(depth=22, w_0=24, w_a=24.48, w_m=2.54,
+// group_width=16) gives these stage widths and depths; bottleneck multiplier 1, stride 2.
+constexpr int kStemWidth = 32;
+constexpr int kWidths[4] = {32, 64, 160, 400};
+constexpr int kDepths[4] = {1, 2, 7, 12};
+constexpr int kGroupWidth = 16;
+
+Conv2d::Spec spec(int in_c, int out_c, int k, int stride, int groups, Act act) {
+  Conv2d::Spec s;
+  s.in_c = in_c;
+  s.out_c = out_c;
+  s.kh = s.kw = k;
+  s.stride = stride;
+  s.pad = k / 2;
+  s.groups = groups;
+  s.act = act;
+  return s;
+}
+
+// A 1x1 conv (no bias) followed by BN, folded: weight [out_c][in_c], bias [out_c].
+void load_folded_1x1(const WeightsFile& w, const std::string& conv, const std::string& bn, int in_c,
+                     int out_c, std::vector<float>& weight, std::vector<float>& bias) {
+  weight = w.floats(conv + ".weight", {out_c, in_c, 1, 1});
+  bias.clear();
+  fold_batchnorm(load_batchnorm(w, bn, out_c, 1e-5f), weight, bias, out_c);
+}
+
+// out = relu(out + x), the identity residual of ResBottleneckBlock.
+void add_relu_inplace(float* out, const float* x, int64_t n) {
+  for (int64_t i = 0; i < n; ++i) {
+    const float v = out[i] + x[i];
+    out[i] = v > 0.f ? v : 0.f;
+  }
+}
+
+// dst[c][i][j] = src[c][s*i][s*j]: the input a 1x1 stride-s projection sees.
+void subsample(ConstCHW src, int s, CHW dst) {
+  for (int c = 0; c < dst.c; ++c) {
+    const float* sp = src.channel(c);
+    float* dp = dst.channel(c);
+    for (int i = 0; i < dst.h; ++i) {
+      const float* row = sp + int64_t(i) * s * src.w;
+      float* drow = dp + int64_t(i) * dst.w;
+      for (int j = 0; j < dst.w; ++j) drow[j] = row[j * s];
+    }
+  }
+}
+
+void check_view(ConstCHW v, int c, int h, int w, const char* what) {
+  if (!v.data || v.c != c || v.h != h || v.w != w)
+    throw std::invalid_argument(std::string("RegNetX400MF: ") + what + " must be " +
+                                std::to_string(c) + "x" + std::to_string(h) + "x" +
+                                std::to_string(w) + ", got " + std::to_string(v.c) + "x" +
+                                std::to_string(v.h) + "x" + std::to_string(v.w));
+}
+
+}  // namespace
+
+RegNetX400MF::RegNetX400MF(const WeightsFile& w, const std::string& prefix, int in_h, int in_w)
+    : in_h_(in_h), in_w_(in_w) {
+  if (in_h <= 0 || in_w <= 0 || in_h % 32 != 0 || in_w % 32 != 0)
+    throw std::invalid_argument("RegNetX400MF: input size must be positive multiples of 32");
+  auto track = [&](const Conv2d& conv, int h, int wd) {
+    scratch_ = std::max(scratch_, conv.scratch_floats(h, wd));
+    flops_ += conv.flops(h, wd);
+  };
+
+  stem_ = load_conv(w, prefix + "stem.0", prefix + "stem.1", spec(3, kStemWidth, 3, 2, 1, Act::ReLU));
+  track(stem_, in_h, in_w);
+  level_c_[0] = kStemWidth;
+  level_h_[0] = stem_.out_h(in_h);
+  level_w_[0] = stem_.out_w(in_w);
+
+  int c_in = kStemWidth, h = level_h_[0], wd = level_w_[0];
+  stages_.resize(4);
+  for (int s = 0; s < 4; ++s) {
+    const int c_out = kWidths[s];
+    for (int i = 0; i < kDepths[s]; ++i) {
+      Block b;
+      b.c_in = i == 0 ? c_in : c_out;
+      b.c_out = c_out;
+      b.w_b = c_out;  // bottleneck multiplier 1
+      b.stride = i == 0 ? 2 : 1;
+      b.proj = b.c_in != b.c_out || b.stride != 1;
+      b.in_h = h;
+      b.in_w = wd;
+      const std::string p = prefix + "trunk_output.block" + std::to_string(s + 1) + ".block" +
+                            std::to_string(s + 1) + "-" + std::to_string(i) + ".";
+      const int groups = b.w_b / kGroupWidth;
+      b.a = load_conv(w, p + "f.a.0", p + "f.a.1", spec(b.c_in, b.w_b, 1, 1, 1, Act::ReLU));
+      b.b = load_conv(w, p + "f.b.0", p + "f.b.1", spec(b.w_b, b.w_b, 3, b.stride, groups, Act::ReLU));
+      b.out_h = b.b.out_h(h);
+      b.out_w = b.b.out_w(wd);
+      if (b.proj) {
+        std::vector<float> wc, bc, wp, bp;
+        load_folded_1x1(w, p + "f.c.0", p + "f.c.1", b.w_b, c_out, wc, bc);
+        load_folded_1x1(w, p + "proj.0", p + "proj.1", b.c_in, c_out, wp, bp);
+        const int k = b.w_b + b.c_in;
+        std::vector<float> wt(size_t(c_out) * k), bias(c_out);
+        for (int o = 0; o < c_out; ++o) {
+          std::copy(wc.begin() + size_t(o) * b.w_b, wc.begin() + size_t(o + 1) * b.w_b,
+                    wt.begin() + size_t(o) * k);
+          std::copy(wp.begin() + size_t(o) * b.c_in, wp.begin() + size_t(o + 1) * b.c_in,
+                    wt.begin() + size_t(o) * k + b.w_b);
+          bias[o] = bc[o] + bp[o];
+        }
+        b.c = Conv2d(spec(k, c_out, 1, 1, 1, Act::ReLU), wt, bias);
+        stacked_floats_ = std::max(stacked_floats_, size_t(k) * b.out_h * b.out_w);
+      } else {
+        b.c = load_conv(w, p + "f.c.0", p + "f.c.1", spec(b.w_b, c_out, 1, 1, 1, Act::None));
+        stacked_floats_ = std::max(stacked_floats_, size_t(b.w_b) * b.out_h * b.out_w);
+      }
+      track(b.a, h, wd);
+      track(b.b, h, wd);
+      track(b.c, b.out_h, b.out_w);
+      a_floats_ = std::max(a_floats_, size_t(b.w_b) * h * wd);
+      ping_floats_ = std::max(ping_floats_, size_t(c_out) * b.out_h * b.out_w);
+      h = b.out_h;
+      wd = b.out_w;
+      stages_[s].push_back(std::move(b));
+    }
+    c_in = c_out;
+    level_c_[s + 1] = c_out;
+    level_h_[s + 1] = h;
+    level_w_[s + 1] = wd;
+  }
+}
+
+void RegNetX400MF::plan(Work& work) const {
+  work.a.resize({int64_t(a_floats_)});
+  work.stacked.resize({int64_t(stacked_floats_)});
+  work.ping.resize({int64_t(ping_floats_)});
+}
+
+void RegNetX400MF::run_block(const Block& blk, ConstCHW x, CHW out, Work& work, float* scratch,
+                             int threads) const {
+  CHW a{work.a.data(), blk.w_b, blk.in_h, blk.in_w};
+  blk.a.run(x, a, scratch, threads);
+  CHW fb{work.stacked.data(), blk.w_b, blk.out_h, blk.out_w};
+  blk.b.run(a, fb, scratch, threads);
+  if (blk.proj) {
+    CHW xs{fb.data + fb.numel(), blk.c_in, blk.out_h, blk.out_w};
+    subsample(x, blk.stride, xs);
+    CHW stacked{fb.data, blk.w_b + blk.c_in, blk.out_h, blk.out_w};
+    blk.c.run(stacked, out, scratch, threads);
+  } else {
+    blk.c.run(fb, out, scratch, threads);
+    add_relu_inplace(out.data, x.data, out.numel());
+  }
+}
+
+void RegNetX400MF::run(ConstCHW rgb, const std::array<CHW, kLevels>& out, Work& work,
+                       float* scratch, int threads) const {
+  check_view(rgb, 3, in_h_, in_w_, "input");
+  for (int l = 0; l < kLevels; ++l) check_view(out[l], level_c_[l], level_h_[l], level_w_[l], "output");
+  if (work.a.numel() < int64_t(a_floats_) || work.stacked.numel() < int64_t(stacked_floats_) ||
+      work.ping.numel() < int64_t(ping_floats_))
+    throw std::logic_error("RegNetX400MF::run: work not planned");
+
+  stem_.run(rgb, out[0], scratch, threads);
+  for (size_t s = 0; s < stages_.size(); ++s) {
+    const auto& blocks = stages_[s];
+    const int n = int(blocks.size());
+    ConstCHW x = out[s];
+    for (int i = 0; i < n; ++i) {
+      // Alternate between the stage output and `ping` so that the last block lands in the
+      // stage output and no block writes over its own input.
+      const Block& b = blocks[i];
+      CHW dst = ((n - 1 - i) % 2 == 0) ? out[s + 1] : CHW{work.ping.data(), b.c_out, b.out_h, b.out_w};
+      run_block(b, x, dst, work, scratch, threads);
+      x = dst;
+    }
+  }
+}
+
+}  // namespace mmism

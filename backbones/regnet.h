@@ -1,0 +1,69 @@
+// RGB backbone (ARCHITECTURE.md §1): torchvision 0.14 regnet_x_400mf() without avgpool / fc,
+// state_dict names unchanged under a prefix ("backbone_rgb."). Outputs C1 (stem) .. C5 (block4).
+//
+// Block = ResBottleneckBlock: f.a 1x1+BN+ReLU, f.b 3x3 grouped (group width 16, stride in the
+// first block of a stage)+BN+ReLU, f.c 1x1+BN, residual (proj 1x1 stride s + BN when the shape
+// changes), add, ReLU. With a projection, f.c and proj are one 1x1 conv over the stacked input
+// [f.b output ‖ strided block input] (weights [Wc | Wp], bias bc + bp, ReLU fused), so the add
+// costs nothing; identity blocks add the residual in one pass after f.c.
+#pragma once
+#include <array>
+#include <cstddef>
+#include <string>
+#include <vector>
+
+#include "kernels/conv2d.h"
+#include "runtime/tensor.h"
+#include "weights/weights_file.h"
+
+namespace mmism {
+
+class RegNetX400MF {
+ public:
+  static constexpr int kLevels = 5;  // C1..C5
+
+  // Per-run intermediates (planned once by plan(), reused by every run()).
+  struct Work {
+    Tensor a;        // f.a output
+    Tensor stacked;  // [f.b output ‖ strided input]
+    Tensor ping;     // block output ping-pong partner of the stage output
+  };
+
+  RegNetX400MF() = default;
+  // `prefix` ends with a dot ("backbone_rgb."); input size in_h x in_w (multiples of 32).
+  // Throws WeightsError naming the missing or mis-shaped tensor.
+  RegNetX400MF(const WeightsFile& w, const std::string& prefix, int in_h, int in_w);
+
+  // level 1..5 (C1..C5)
+  int channels(int level) const { return level_c_.at(level - 1); }
+  int height(int level) const { return level_h_.at(level - 1); }
+  int width(int level) const { return level_w_.at(level - 1); }
+
+  void plan(Work& work) const;
+  size_t scratch_floats() const { return scratch_; }
+  double gflop() const { return flops_ * 1e-9; }
+
+  // rgb: 3 x in_h x in_w. out[k] = C(k+1) with channels(k+1) x height(k+1) x width(k+1); the views
+  // may live inside larger buffers (the depth decoder's concat buffers) but must not overlap.
+  void run(ConstCHW rgb, const std::array<CHW, kLevels>& out, Work& work, float* scratch,
+           int threads) const;
+
+ private:
+  struct Block {
+    int c_in = 0, c_out = 0, w_b = 0, stride = 1;
+    int in_h = 0, in_w = 0, out_h = 0, out_w = 0;
+    bool proj = false;
+    Conv2d a, b, c;  // c = f.c, or [f.c | proj] on the stacked input when proj
+  };
+  void run_block(const Block& blk, ConstCHW x, CHW out, Work& work, float* scratch,
+                 int threads) const;
+
+  int in_h_ = 0, in_w_ = 0;
+  Conv2d stem_;
+  std::vector<std::vector<Block>> stages_;
+  std::array<int, kLevels> level_c_{}, level_h_{}, level_w_{};
+  size_t scratch_ = 0, a_floats_ = 0, stacked_floats_ = 0, ping_floats_ = 0;
+  double flops_ = 0;
+};
+
+}  // namespace mmism

@@ -1,0 +1,63 @@
+#include "heads/pose_head.h"
+
+#include <algorithm>
+#include <stdexcept>
+
+#include "weights/load_layers.h"
+
+namespace mmism {
+namespace {
+constexpr int C = 64;        // P2' channels
+constexpr int kHidden = 64;  // head_conv
+constexpr const char* kNames[PoseHead::kHeads] = {"hm", "wh", "reg", "hps", "hm_hp", "hp_offset"};
+}  // namespace
+
+const char* PoseHead::head_name(int h) { return kNames[h]; }
+
+PoseHead::PoseHead(const WeightsFile& w, const std::string& prefix, int num_joints, int h, int wd)
+    : h_(h), w_(wd) {
+  out_c_ = {1, 2, 2, 2 * num_joints, num_joints, 2};
+  std::vector<float> fw, fb;
+  fw.reserve(size_t(kHeads) * kHidden * C * 9);
+  for (int i = 0; i < kHeads; ++i) {
+    const std::string p = prefix + kNames[i];
+    const std::vector<float> wi = w.floats(p + ".0.weight", {kHidden, C, 3, 3});
+    const std::vector<float> bi = w.floats(p + ".0.bias", {kHidden});
+    fw.insert(fw.end(), wi.begin(), wi.end());
+    fb.insert(fb.end(), bi.begin(), bi.end());
+    Conv2d::Spec s2;
+    s2.in_c = kHidden;
+    s2.out_c = out_c_[i];
+    second_[i] = load_conv(w, p + ".2", "", s2);
+    flops_ += second_[i].flops(h, wd);
+    scratch_ = std::max(scratch_, second_[i].scratch_floats(h, wd));
+  }
+  Conv2d::Spec s1;
+  s1.in_c = C;
+  s1.out_c = kHeads * kHidden;
+  s1.kh = s1.kw = 3;
+  s1.pad = 1;
+  s1.act = Act::ReLU;
+  first_ = Conv2d(s1, fw, fb);
+  flops_ += first_.flops(h, wd);
+  scratch_ = std::max(scratch_, first_.scratch_floats(h, wd));
+}
+
+void PoseHead::plan(Work& work) const { work.hidden.resize({1, kHeads * kHidden, h_, w_}); }
+
+void PoseHead::run(ConstCHW p2, const std::array<CHW, kHeads>& out, Work& work, float* scratch,
+                   int threads) const {
+  if (p2.c != C || p2.h != h_ || p2.w != w_) throw std::invalid_argument("PoseHead::run: P2 has the wrong size");
+  for (int i = 0; i < kHeads; ++i)
+    if (out[i].c != out_c_[i] || out[i].h != h_ || out[i].w != w_)
+      throw std::invalid_argument(std::string("PoseHead::run: output ") + kNames[i] + " has the wrong size");
+  if (work.hidden.numel() < int64_t(kHeads) * kHidden * h_ * w_) throw std::logic_error("PoseHead: work not planned");
+  CHW hidden{work.hidden.data(), kHeads * kHidden, h_, w_};
+  first_.run(p2, hidden, scratch, threads);
+  for (int i = 0; i < kHeads; ++i) {
+    ConstCHW slice(hidden.data + int64_t(i) * kHidden * hidden.plane(), kHidden, h_, w_);
+    second_[i].run(slice, out[i], scratch, threads);
+  }
+}
+
+}  // namespace mmism

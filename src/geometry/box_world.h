@@ -1,0 +1,21 @@
+// Upright-frame boxes back to the world frame (ARCHITECTURE.md §8.9, ARKITSCENES.md annotation
+// form): centroid, box axes as the rows of R (axis 2 vertical), full lengths.
+#pragma once
+#include <array>
+
+#include "geometry/oriented_box.h"
+#include "geometry/upright_frame.h"
+
+namespace mmism {
+
+struct WorldBox {
+  std::array<double, 3> centroid{};
+  std::array<double, 9> axes{};  // row i = world direction of box axis i
+  std::array<double, 3> lengths{};
+};
+
+WorldBox box_to_world(const OrientedBox& b, const UprightFrame& frame);
+// Inverse for yaw-only world boxes (axis 2 vertical): heading from axis 0.
+OrientedBox box_from_world(const WorldBox& w, const UprightFrame& frame);
+
+}  // namespace mmism

@@ -1,0 +1,190 @@
+// Reading one frame: RGB, 16-bit depth, optional confidence, .pincam intrinsics, pose; resizing
+// to the model's input size with K scaled to match.
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "src/io/scene.h"
+
+namespace mmism::io {
+namespace fs = std::filesystem;
+namespace {
+
+bool file_exists(const std::string& p) {
+  std::error_code ec;
+  return fs::is_regular_file(p, ec);
+}
+
+std::string describe(const cv::Mat& m) {
+  const int d = m.depth();
+  const char* bits = d == CV_8U ? "8-bit" : d == CV_16U ? "16-bit" : d == CV_8S ? "8-bit signed"
+                     : d == CV_16S ? "16-bit signed" : d == CV_32F ? "32-bit float" : "other";
+  return std::string(bits) + " " + std::to_string(m.channels()) + "-channel";
+}
+
+cv::Mat read_image(const std::string& path, const char* what) {
+  if (!file_exists(path)) throw FrameError(path + ": missing " + what);
+  cv::Mat m = cv::imread(path, cv::IMREAD_UNCHANGED);
+  if (m.empty()) throw FrameError(path + ": cannot decode " + what + " (corrupt or not an image)");
+  return m;
+}
+
+// Shrinking uses INTER_AREA (no aliasing), enlarging bilinear (ARCHITECTURE.md §0).
+cv::Mat resize_image(const cv::Mat& m, int w, int h) {
+  if (m.cols == w && m.rows == h) return m;
+  const bool shrink = w <= m.cols && h <= m.rows;
+  cv::Mat out;
+  cv::resize(m, out, cv::Size(w, h), 0, 0, shrink ? cv::INTER_AREA : cv::INTER_LINEAR);
+  return out;
+}
+
+// Label-like maps (depth, confidence) must not be blended: nearest neighbour with pixel-centre
+// alignment (INTER_NEAREST_EXACT), matching the K scaling below.
+cv::Mat resize_nearest(const cv::Mat& m, int w, int h) {
+  if (m.cols == w && m.rows == h) return m;
+  cv::Mat out;
+  cv::resize(m, out, cv::Size(w, h), 0, 0, cv::INTER_NEAREST_EXACT);
+  return out;
+}
+
+}  // namespace
+
+Intrinsics parse_pincam_file(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw FrameError(path + ": cannot open intrinsics file");
+  std::vector<double> v;
+  std::string tok;
+  while (in >> tok) {
+    char* end = nullptr;
+    const double x = std::strtod(tok.c_str(), &end);
+    if (end == tok.c_str() || *end != '\0')
+      throw FrameError(path + ": not a number in intrinsics: '" + tok + "'");
+    v.push_back(x);
+  }
+  if (v.size() != 6)
+    throw FrameError(path + ": expected 6 numbers (width height fx fy cx cy), found " +
+                     std::to_string(v.size()));
+  for (double x : v)
+    if (!std::isfinite(x)) throw FrameError(path + ": NaN or infinite value in intrinsics");
+  if (v[0] < 1 || v[1] < 1 || v[0] != std::floor(v[0]) || v[1] != std::floor(v[1]))
+    throw FrameError(path + ": width and height must be positive integers");
+  if (v[2] <= 0 || v[3] <= 0) throw FrameError(path + ": focal lengths must be positive");
+  Intrinsics k;
+  k.width = static_cast<int>(v[0]);
+  k.height = static_cast<int>(v[1]);
+  k.fx = v[2];
+  k.fy = v[3];
+  k.cx = v[4];
+  k.cy = v[5];
+  k.path = path;
+  return k;
+}
+
+Intrinsics read_pincam(const Scene& scene, const FrameRef& f) {
+  long long ms = 0;
+  if (!parse_timestamp_ms(f.ts, &ms)) ms = std::llround(f.time * 1000.0);
+  // tenFpsDataLoader.py: the frame's own ts, else ts-0.001, else ts+0.001 (as 3-decimal strings).
+  const std::string candidates[3] = {f.ts, format_timestamp_ms(ms - 1), format_timestamp_ms(ms + 1)};
+  for (const auto& ts : candidates) {
+    FrameRef g = f;
+    g.ts = ts;
+    const std::string p = frame_path(scene, g, "lowres_wide_intrinsics", ".pincam");
+    if (file_exists(p)) return parse_pincam_file(p);
+  }
+  throw FrameError(frame_path(scene, f, "lowres_wide_intrinsics", ".pincam") +
+                   ": missing intrinsics (also tried ts-0.001 and ts+0.001)");
+}
+
+DepthMM read_depth_png_mm(const std::string& path) {
+  const cv::Mat m = read_image(path, "depth image");
+  if (m.type() != CV_16UC1)
+    throw FrameError(path + ": wrong bit depth for a depth image: " + describe(m) +
+                     ", expected 16-bit single-channel (millimetres)");
+  DepthMM d;
+  d.width = m.cols;
+  d.height = m.rows;
+  d.mm.resize(static_cast<size_t>(m.cols) * m.rows);
+  for (int r = 0; r < m.rows; ++r)
+    std::copy(m.ptr<uint16_t>(r), m.ptr<uint16_t>(r) + m.cols, d.mm.data() + static_cast<size_t>(r) * m.cols);
+  return d;
+}
+
+Gray8 read_gray8_png(const std::string& path) {
+  const cv::Mat m = read_image(path, "8-bit image");
+  if (m.type() != CV_8UC1)
+    throw FrameError(path + ": wrong format: " + describe(m) + ", expected 8-bit single-channel");
+  Gray8 g;
+  g.width = m.cols;
+  g.height = m.rows;
+  g.data.resize(static_cast<size_t>(m.cols) * m.rows);
+  for (int r = 0; r < m.rows; ++r)
+    std::copy(m.ptr<uint8_t>(r), m.ptr<uint8_t>(r) + m.cols, g.data.data() + static_cast<size_t>(r) * m.cols);
+  return g;
+}
+
+LoadedFrame load_frame(const Scene& scene, const FrameRef& f, const Trajectory& traj, int width,
+                       int height) {
+  if (width < 1 || height < 1)
+    throw FrameError(f.rgb_path + ": requested size " + std::to_string(width) + "x" +
+                     std::to_string(height) + " is not positive");
+  LoadedFrame out;
+  out.image_id = scene.video_id + "_" + f.ts;
+  out.width = width;
+  out.height = height;
+
+  // RGB: 8-bit, 3 channels (an alpha channel is dropped), stored BGR by OpenCV.
+  const std::string rgb_path = f.rgb_path.empty() ? frame_path(scene, f, "lowres_wide", ".png") : f.rgb_path;
+  cv::Mat bgr = read_image(rgb_path, "RGB image");
+  if (bgr.type() != CV_8UC3 && bgr.type() != CV_8UC4)
+    throw FrameError(rgb_path + ": wrong format for an RGB image: " + describe(bgr) +
+                     ", expected 8-bit 3-channel");
+  cv::Mat rgb;
+  cv::cvtColor(bgr, rgb, bgr.channels() == 4 ? cv::COLOR_BGRA2RGB : cv::COLOR_BGR2RGB);
+  rgb = resize_image(rgb, width, height);
+  out.rgb.resize(static_cast<size_t>(width) * height * 3);
+  for (int r = 0; r < height; ++r)
+    std::copy(rgb.ptr<uint8_t>(r), rgb.ptr<uint8_t>(r) + width * 3, out.rgb.data() + static_cast<size_t>(r) * width * 3);
+
+  // K refers to the .pincam's own width x height. Scaling maps pixel centres onto pixel centres
+  // (centres at integer coordinates, ARCHITECTURE.md §0): u' + 0.5 = (u + 0.5)·s, hence
+  // cx' = (cx + 0.5)·sx − 0.5 and fx' = fx·sx — the same geometry as cv::resize's sampling.
+  const Intrinsics k = read_pincam(scene, f);
+  const double sx = static_cast<double>(width) / k.width, sy = static_cast<double>(height) / k.height;
+  out.fx = static_cast<float>(k.fx * sx);
+  out.fy = static_cast<float>(k.fy * sy);
+  out.cx = static_cast<float>((k.cx + 0.5) * sx - 0.5);
+  out.cy = static_cast<float>((k.cy + 0.5) * sy - 0.5);
+
+  const std::string depth_path = frame_path(scene, f, "lowres_depth", ".png");
+  if (file_exists(depth_path)) {
+    DepthMM d = read_depth_png_mm(depth_path);
+    cv::Mat dm(d.height, d.width, CV_16UC1, d.mm.data());
+    cv::Mat dr = resize_nearest(dm, width, height);
+    out.depth.resize(static_cast<size_t>(width) * height);
+    for (int r = 0; r < height; ++r) {
+      const uint16_t* src = dr.ptr<uint16_t>(r);
+      float* dst = out.depth.data() + static_cast<size_t>(r) * width;
+      for (int c = 0; c < width; ++c) dst[c] = static_cast<float>(src[c]) / 1000.0f;
+    }
+  }
+
+  const std::string conf_path = frame_path(scene, f, "confidence", ".png");
+  if (file_exists(conf_path)) {
+    Gray8 g = read_gray8_png(conf_path);
+    cv::Mat cm(g.height, g.width, CV_8UC1, g.data.data());
+    cv::Mat cr = resize_nearest(cm, width, height);
+    out.confidence.resize(static_cast<size_t>(width) * height);
+    for (int r = 0; r < height; ++r)
+      std::copy(cr.ptr<uint8_t>(r), cr.ptr<uint8_t>(r) + width, out.confidence.data() + static_cast<size_t>(r) * width);
+  }
+
+  out.pose = traj.lookup(f.time);
+  return out;
+}
+
+}  // namespace mmism::io

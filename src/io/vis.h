@@ -1,0 +1,34 @@
+// The `mmism run` panel (vis/<id>_<ts>.jpg), 2 x 2 tiles at twice the input size:
+//   RGB with skeletons and projected 3D boxes | depth colour map (turbo, 0..max_depth)
+//   label overlay (RGB blended with a class palette) | bird's-eye view of the upright frame
+// Missing results leave their tile grey with a note. No OpenCV types in this header.
+#pragma once
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "mmism/mmism.h"
+
+namespace mmism::io {
+
+struct PanelInput {
+  const uint8_t* rgb = nullptr;  // width x height x 3
+  int width = 0, height = 0;
+  const float* depth = nullptr;     // metres, or nullptr
+  const uint8_t* labels = nullptr;  // class indices, or nullptr
+  const std::vector<Person>* people = nullptr;
+  const std::vector<Box3D>* boxes = nullptr;
+  const std::vector<std::string>* det_class_names = nullptr;
+  float fx = 0, fy = 0, cx = 0, cy = 0;
+  bool has_pose = false;
+  std::array<double, 16> pose{};  // camera->world
+  float min_depth = 0.1f, max_depth = 10.f;
+  std::string title;  // image id
+};
+
+// JPEG bytes of the panel.
+std::string render_panel_jpg(const PanelInput& in, int quality = 85);
+void write_panel_jpg(const std::string& path, const PanelInput& in);
+
+}  // namespace mmism::io

@@ -1,0 +1,230 @@
+// Conv2d kernels: pointwise GEMM, im2col + GEMM, direct (depthwise). Bias and activation are
+// applied to each block right after it is computed, while it is still in cache.
+#include "kernels/conv2d_impl.h"
+
+#include <algorithm>
+#include <cstring>
+
+#include "kernels/gemm.h"
+
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
+namespace mmism {
+namespace conv_impl {
+namespace {
+
+inline int reflect_index(int i, int n) {  // ReflectionPad2d: edge not repeated
+  if (i < 0) i = -i;
+  if (i >= n) i = 2 * (n - 1) - i;
+  return i;
+}
+
+// Output columns [lo, hi) whose input column ox*s + off lies inside [0, W).
+inline void valid_cols(int off, int s, int W, int ow, int& lo, int& hi) {
+  lo = off >= 0 ? 0 : (-off + s - 1) / s;
+  hi = (W - 1 - off) < 0 ? 0 : (W - 1 - off) / s + 1;
+  lo = std::min(lo, ow);
+  hi = std::max(lo, std::min(hi, ow));
+}
+
+// dst[ox] = row[ox*s + off] for ox < ow, with the padding rule outside the row.
+void gather_row(float* dst, const float* row, int off, int s, int W, int ow, bool reflect) {
+  int lo, hi;
+  valid_cols(off, s, W, ow, lo, hi);
+  for (int ox = 0; ox < lo; ++ox) dst[ox] = reflect ? row[reflect_index(ox * s + off, W)] : 0.f;
+  if (s == 1) {
+    std::memcpy(dst + lo, row + lo + off, sizeof(float) * size_t(hi - lo));
+  } else {
+    for (int ox = lo; ox < hi; ++ox) dst[ox] = row[ox * s + off];
+  }
+  for (int ox = hi; ox < ow; ++ox) dst[ox] = reflect ? row[reflect_index(ox * s + off, W)] : 0.f;
+}
+
+// acc[ox] += w * row[ox*s + off] for ox < ow, with the padding rule outside the row.
+void axpy_row(float* acc, const float* row, float w, int off, int s, int W, int ow, bool reflect) {
+  int lo, hi;
+  valid_cols(off, s, W, ow, lo, hi);
+  if (reflect) {
+    for (int ox = 0; ox < lo; ++ox) acc[ox] += w * row[reflect_index(ox * s + off, W)];
+    for (int ox = hi; ox < ow; ++ox) acc[ox] += w * row[reflect_index(ox * s + off, W)];
+  }
+  if (s == 1) {
+    const float* r = row + off;
+    for (int ox = lo; ox < hi; ++ox) acc[ox] += w * r[ox];
+  } else {
+    for (int ox = lo; ox < hi; ++ox) acc[ox] += w * row[ox * s + off];
+  }
+}
+
+
+void bias_act(float* x, int n, float b, Act act) {
+  switch (act) {
+    case Act::None:
+      for (int i = 0; i < n; ++i) x[i] += b;
+      return;
+    case Act::ReLU:
+      for (int i = 0; i < n; ++i) {
+        const float v = x[i] + b;
+        x[i] = v > 0.f ? v : 0.f;
+      }
+      return;
+    default:
+      for (int i = 0; i < n; ++i) x[i] += b;
+      apply_act(act, x, n, 1);
+      return;
+  }
+}
+
+int thread_id() {
+#ifdef _OPENMP
+  return omp_get_thread_num();
+#else
+  return 0;
+#endif
+}
+int team_size() {
+#ifdef _OPENMP
+  return omp_get_num_threads();
+#else
+  return 1;
+#endif
+}
+
+}  // namespace
+
+Path choose_path(const Conv2d::Spec& s) {
+  if (s.kh == 1 && s.kw == 1 && s.stride == 1 && s.pad == 0) return Path::Pointwise;
+  if (s.groups == s.in_c && s.groups == s.out_c && s.groups > 1) return Path::Depthwise;
+  if (blocked_supports(s)) {
+    const int cin_g = s.in_c / s.groups, k = cin_g * s.kh * s.kw;
+    // Many small groups: tiny GEMMs would be all packing. Dense with a tiny reduction (the
+    // 3-channel stem): GEMM with K = 27 is bandwidth-bound on the im2col matrix.
+    if ((s.groups > 1 && cin_g <= 64) || k <= 32) return Path::Blocked;
+  }
+  return Path::Im2col;
+}
+
+std::vector<float> pack_weight(const Conv2d::Spec& s, const std::vector<float>& w) {
+  if (choose_path(s) == Path::Blocked) return pack_blocked_weight(s, w);
+  return w;  // the other paths read the torch layout [out_c][in_c/g][kh][kw]
+}
+
+size_t scratch_floats(const Conv2d::Spec& s, int in_h, int in_w, int out_h, int out_w) {
+  const Path path = choose_path(s);
+  if (path == Path::Blocked) return blocked_scratch_floats(s, in_h, in_w, out_h, out_w);
+  if (path != Path::Im2col) return 0;
+  return size_t(s.in_c) * s.kh * s.kw * size_t(std::max(out_h, 0)) * std::max(out_w, 0);
+}
+
+void direct_conv(const Conv2d::Spec& s, const float* weight, const float* bias, ConstCHW in,
+                 CHW out, int threads) {
+  const int cin_g = s.in_c / s.groups, cout_g = s.out_c / s.groups;
+  const int oh = out.h, ow = out.w, H = in.h, W = in.w;
+  const bool reflect = s.pad_mode == PadMode::Reflect;
+#pragma omp parallel for num_threads(threads) schedule(static) if (threads > 1)
+  for (int oc = 0; oc < s.out_c; ++oc) {
+    const int g = oc / cout_g;
+    const float* wo = weight + size_t(oc) * cin_g * s.kh * s.kw;
+    float* op = out.channel(oc);
+    for (int oy = 0; oy < oh; ++oy) {
+      float* acc = op + size_t(oy) * ow;
+      for (int ox = 0; ox < ow; ++ox) acc[ox] = 0.f;
+      for (int ci = 0; ci < cin_g; ++ci) {
+        const float* ip = in.channel(g * cin_g + ci);
+        for (int ky = 0; ky < s.kh; ++ky) {
+          int iy = oy * s.stride - s.pad + ky * s.dilation;
+          if (iy < 0 || iy >= H) {
+            if (!reflect) continue;
+            iy = reflect_index(iy, H);
+          }
+          const float* row = ip + size_t(iy) * W;
+          for (int kx = 0; kx < s.kw; ++kx)
+            axpy_row(acc, row, wo[(ci * s.kh + ky) * s.kw + kx], kx * s.dilation - s.pad, s.stride,
+                     W, ow, reflect);
+        }
+      }
+      bias_act(acc, ow, bias ? bias[oc] : 0.f, s.act);
+    }
+  }
+}
+
+void run(const Conv2d::Spec& s, const float* weight, const float* bias, ConstCHW in, CHW out,
+         float* scratch, int threads) {
+  const Path path = choose_path(s);
+  if (path == Path::Depthwise) {
+    direct_conv(s, weight, bias, in, out, threads);
+    return;
+  }
+  if (path == Path::Blocked) {
+    blocked_conv(s, weight, bias, in, out, scratch, threads);
+    return;
+  }
+  const int G = s.groups, cin_g = s.in_c / G, cout_g = s.out_c / G;
+  const int oh = out.h, ow = out.w, H = in.h, W = in.w;
+  const int N = oh * ow, Kg = cin_g * s.kh * s.kw;
+  const bool reflect = s.pad_mode == PadMode::Reflect;
+  const bool pointwise = path == Path::Pointwise;
+
+  // im2col of output rows [r0, r1) of group g into scratch (full K_total x N layout).
+  auto im2col = [&](int g, int r0, int r1) {
+    for (int ci = 0; ci < cin_g; ++ci) {
+      const float* ip = in.channel(g * cin_g + ci);
+      for (int ky = 0; ky < s.kh; ++ky)
+        for (int kx = 0; kx < s.kw; ++kx) {
+          const int k = g * Kg + (ci * s.kh + ky) * s.kw + kx;
+          float* dst = scratch + size_t(k) * N;
+          for (int oy = r0; oy < r1; ++oy) {
+            float* d = dst + size_t(oy) * ow;
+            int iy = oy * s.stride - s.pad + ky * s.dilation;
+            if (iy < 0 || iy >= H) {
+              if (!reflect) {
+                std::fill(d, d + ow, 0.f);
+                continue;
+              }
+              iy = reflect_index(iy, H);
+            }
+            gather_row(d, ip + size_t(iy) * W, kx * s.dilation - s.pad, s.stride, W, ow, reflect);
+          }
+        }
+    }
+  };
+  const float* Bfull = pointwise ? in.data : scratch;
+  auto gemm_block = [&](int g, int r0, int r1, int gemm_threads) {
+    const int n0 = r0 * ow, nb = (r1 - r0) * ow;
+    float* C = out.data + size_t(g) * cout_g * N + n0;
+    gemm(cout_g, nb, Kg, weight + size_t(g) * cout_g * Kg, Kg, Bfull + size_t(g) * Kg * N + n0, N, C,
+         N, false, gemm_threads);
+    for (int o = 0; o < cout_g; ++o) bias_act(C + size_t(o) * N, nb, bias[g * cout_g + o], s.act);
+  };
+
+  // Work items: (group, block of output rows). Row blocks give the threads independent
+  // columns when there are fewer groups than threads.
+  int row_blocks = 1;
+  if (G < threads) {
+    const int min_cols = 256;
+    row_blocks = std::max(1, std::min(threads * 2 / G, N / min_cols));
+    row_blocks = std::min(row_blocks, oh);
+  }
+  const int items = G * row_blocks;
+  if (items < threads && G == 1) {  // small map: one GEMM, threads split inside it
+    if (!pointwise) im2col(0, 0, oh);
+    gemm_block(0, 0, oh, threads);
+    return;
+  }
+#pragma omp parallel num_threads(threads) if (threads > 1)
+  {
+    const int nt = team_size(), t = thread_id();
+    for (int it = t; it < items; it += nt) {
+      const int g = it / row_blocks, b = it % row_blocks;
+      const int r0 = int(int64_t(oh) * b / row_blocks), r1 = int(int64_t(oh) * (b + 1) / row_blocks);
+      if (r1 <= r0) continue;
+      if (!pointwise) im2col(g, r0, r1);
+      gemm_block(g, r0, r1, 1);
+    }
+  }
+}
+
+}  // namespace conv_impl
+}  // namespace mmism

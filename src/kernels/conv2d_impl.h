@@ -1,0 +1,41 @@
+// Internal kernels behind Conv2d (not a contract for other areas): path choice, weight packing,
+// scratch sizing and the run dispatch. Paths are chosen from the spec alone so the weight can
+// be packed once at construction.
+#pragma once
+#include <cstddef>
+#include <vector>
+
+#include "kernels/conv2d.h"
+
+namespace mmism {
+namespace conv_impl {
+
+enum class Path {
+  Pointwise,  // 1x1, stride 1, no padding: GEMM straight on the input planes
+  Depthwise,  // groups == in_c == out_c: direct per-channel kernel
+  Blocked,    // small groups (RegNet's group width 16) or a tiny reduction (stem): direct
+              // register-tiled kernel on padded, stride-phase-split input planes
+  Im2col,     // everything else: im2col + GEMM per group
+};
+
+Path choose_path(const Conv2d::Spec& s);
+std::vector<float> pack_weight(const Conv2d::Spec& s, const std::vector<float>& torch_layout);
+size_t scratch_floats(const Conv2d::Spec& s, int in_h, int in_w, int out_h, int out_w);
+// in/out already validated by Conv2d::run.
+void run(const Conv2d::Spec& s, const float* packed_weight, const float* bias, ConstCHW in, CHW out,
+         float* scratch, int threads);
+
+// Straightforward direct convolution for any spec (torch weight layout); used by the depthwise
+// path and as a cross-check in tests.
+void direct_conv(const Conv2d::Spec& s, const float* weight, const float* bias, ConstCHW in,
+                 CHW out, int threads);
+
+// Blocked direct kernel (conv2d_blocked.cpp).
+bool blocked_supports(const Conv2d::Spec& s);
+std::vector<float> pack_blocked_weight(const Conv2d::Spec& s, const std::vector<float>& torch_layout);
+size_t blocked_scratch_floats(const Conv2d::Spec& s, int in_h, int in_w, int out_h, int out_w);
+void blocked_conv(const Conv2d::Spec& s, const float* packed_weight, const float* bias, ConstCHW in,
+                  CHW out, float* scratch, int threads);
+
+}  // namespace conv_impl
+}  // namespace mmism

@@ -1,0 +1,143 @@
+// Channel-wise and element-wise kernels. Per-pixel reductions over channels walk the planes in
+// blocks of pixels with a small stack buffer so every inner loop is contiguous.
+#include "kernels/elementwise.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <stdexcept>
+#include <string>
+
+namespace mmism {
+namespace {
+
+constexpr int kBlock = 256;  // pixels per block of the channel reductions
+constexpr int64_t kParMin = int64_t(1) << 15;
+
+void check_same(ConstCHW a, ConstCHW b, const char* what) {
+  if (a.c != b.c || a.h != b.h || a.w != b.w)
+    throw std::invalid_argument(std::string(what) + ": shape mismatch " + std::to_string(a.c) +
+                                "x" + std::to_string(a.h) + "x" + std::to_string(a.w) + " vs " +
+                                std::to_string(b.c) + "x" + std::to_string(b.h) + "x" +
+                                std::to_string(b.w));
+}
+
+}  // namespace
+
+void batchnorm(const BatchNormParams& bn, ConstCHW in, CHW out, int threads) {
+  check_same(in, out, "batchnorm");
+  const size_t C = size_t(in.c);
+  if (bn.gamma.size() != C || bn.beta.size() != C || bn.mean.size() != C || bn.var.size() != C)
+    throw std::invalid_argument("batchnorm: parameters must have " + std::to_string(in.c) +
+                                " channels");
+  const int64_t P = in.plane();
+#pragma omp parallel for num_threads(threads) schedule(static) if (threads > 1 && in.numel() >= kParMin)
+  for (int c = 0; c < in.c; ++c) {
+    // y = x * scale + shift, scale = gamma / sqrt(var + eps), shift = beta - mean * scale
+    const float scale = bn.gamma[c] / std::sqrt(bn.var[c] + bn.eps);
+    const float shift = bn.beta[c] - bn.mean[c] * scale;
+    const float* x = in.channel(c);
+    float* y = out.channel(c);
+    for (int64_t i = 0; i < P; ++i) y[i] = x[i] * scale + shift;
+  }
+}
+
+void add(ConstCHW a, ConstCHW b, CHW out, int threads) {
+  check_same(a, b, "add");
+  check_same(a, out, "add");
+  const int64_t n = a.numel();
+  const float* x = a.data;
+  const float* y = b.data;
+  float* z = out.data;
+#pragma omp parallel for num_threads(threads) schedule(static) if (threads > 1 && n >= kParMin)
+  for (int64_t i = 0; i < n; ++i) z[i] = x[i] + y[i];
+}
+
+void concat_channels(const std::vector<ConstCHW>& parts, CHW out) {
+  int c = 0;
+  for (const ConstCHW& p : parts) {
+    if (p.h != out.h || p.w != out.w)
+      throw std::invalid_argument("concat_channels: part is " + std::to_string(p.h) + "x" +
+                                  std::to_string(p.w) + ", output " + std::to_string(out.h) + "x" +
+                                  std::to_string(out.w));
+    c += p.c;
+  }
+  if (c != out.c)
+    throw std::invalid_argument("concat_channels: parts have " + std::to_string(c) +
+                                " channels, output " + std::to_string(out.c));
+  float* dst = out.data;
+  for (const ConstCHW& p : parts) {
+    const size_t n = size_t(p.numel());
+    if (dst != p.data) std::memmove(dst, p.data, n * sizeof(float));
+    dst += n;
+  }
+}
+
+void softmax_channels(ConstCHW in, CHW out, int threads) {
+  check_same(in, out, "softmax_channels");
+  const int64_t P = in.plane();
+  const int C = in.c;
+  const int64_t blocks = (P + kBlock - 1) / kBlock;
+#pragma omp parallel for num_threads(threads) schedule(static) if (threads > 1 && in.numel() >= kParMin)
+  for (int64_t b = 0; b < blocks; ++b) {
+    const int64_t p0 = b * kBlock;
+    const int n = int(std::min<int64_t>(kBlock, P - p0));
+    float mx[kBlock], sum[kBlock];
+    std::fill(mx, mx + n, -INFINITY);
+    std::fill(sum, sum + n, 0.f);
+    for (int c = 0; c < C; ++c) {
+      const float* x = in.channel(c) + p0;
+      for (int i = 0; i < n; ++i) mx[i] = std::max(mx[i], x[i]);
+    }
+    for (int c = 0; c < C; ++c) {
+      const float* x = in.channel(c) + p0;
+      float* y = out.channel(c) + p0;
+      for (int i = 0; i < n; ++i) {
+        y[i] = std::exp(x[i] - mx[i]);
+        sum[i] += y[i];
+      }
+    }
+    for (int i = 0; i < n; ++i) sum[i] = 1.f / sum[i];
+    for (int c = 0; c < C; ++c) {
+      float* y = out.channel(c) + p0;
+      for (int i = 0; i < n; ++i) y[i] *= sum[i];
+    }
+  }
+}
+
+void l2_normalize_channels(ConstCHW in, CHW out, int threads) {
+  check_same(in, out, "l2_normalize_channels");
+  const int64_t P = in.plane();
+  const int C = in.c;
+  const int64_t blocks = (P + kBlock - 1) / kBlock;
+#pragma omp parallel for num_threads(threads) schedule(static) if (threads > 1 && in.numel() >= kParMin)
+  for (int64_t b = 0; b < blocks; ++b) {
+    const int64_t p0 = b * kBlock;
+    const int n = int(std::min<int64_t>(kBlock, P - p0));
+    float ss[kBlock];
+    std::fill(ss, ss + n, 0.f);
+    for (int c = 0; c < C; ++c) {
+      const float* x = in.channel(c) + p0;
+      for (int i = 0; i < n; ++i) ss[i] += x[i] * x[i];
+    }
+    // F.normalize: x / max(||x||, eps), eps = 1e-12
+    for (int i = 0; i < n; ++i) ss[i] = std::max(std::sqrt(ss[i]), 1e-12f);
+    for (int c = 0; c < C; ++c) {
+      const float* x = in.channel(c) + p0;
+      float* y = out.channel(c) + p0;
+      for (int i = 0; i < n; ++i) y[i] = x[i] / ss[i];
+    }
+  }
+}
+
+void spatial_mean(ConstCHW in, float* out) {
+  const int64_t P = in.plane();
+  for (int c = 0; c < in.c; ++c) {
+    const float* x = in.channel(c);
+    double s = 0;  // double: the mean of a large plane keeps full float precision
+    for (int64_t i = 0; i < P; ++i) s += x[i];
+    out[c] = P > 0 ? float(s / double(P)) : 0.f;
+  }
+}
+
+}  // namespace mmism

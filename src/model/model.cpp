@@ -1,0 +1,367 @@
+// The public Model: reads a weights file, builds the 2D network and (for "det") the 3D branch,
+// validates frames, prepares the inputs of ARCHITECTURE.md §0 and fills Result.
+#include <algorithm>
+#include <cmath>
+#include <new>
+#include <sstream>
+#include <thread>
+
+#include "mmism/mmism.h"
+#include "model/detector3d.h"
+#include "model/network2d.h"
+#include "runtime/stage_timer.h"
+#include "runtime/tensor.h"
+#include "weights/config.h"
+#include "weights/weights_file.h"
+
+namespace mmism {
+
+struct Model::Impl {
+  std::string source;
+  std::string checksum;
+  std::string config_text;
+  Config cfg;
+  Tasks available;
+  int threads = 1;
+  LogCallback log;
+  std::unique_ptr<Network2D> net2d;
+  std::unique_ptr<Detector3D> det3d;  // only when the file holds "det"
+
+  void say(LogLevel level, const std::string& msg) const {
+    if (log) log(level, msg);
+  }
+};
+
+struct State::Impl {
+  const Model::Impl* model = nullptr;
+  int threads = 0;  // 0 = model default
+  std::unique_ptr<Network2DState> s2d;
+  std::unique_ptr<Detector3DState> s3d;
+  // Inputs of the last run, planned once (ARCHITECTURE.md §0).
+  Tensor rgb;     // [1, 3, H, W] normalised
+  Tensor sparse;  // [1, 2, H/4, W/4]
+  Tensor rgb_u8;  // [H, W, 3] the raw values, for dump
+  Tensor K;       // [4]
+  Tensor pose;    // [4, 4]
+  bool ran_2d = false, ran_3d = false, had_pose = false;
+  Tensor scratch;  // for tensors made on request (labels as floats)
+};
+
+namespace {
+
+Tasks tasks_from_config(const Config& cfg) {
+  Tasks t;
+  for (const auto& name : cfg.tasks) {
+    if (name == "depth") t.depth = true;
+    else if (name == "seg") t.seg = true;
+    else if (name == "pose") t.pose = true;
+    else if (name == "det") t.det = true;
+    else if (name == "ego") t.ego = true;
+  }
+  return t;
+}
+
+std::unique_ptr<Model::Impl> build(WeightsFile weights, const Options& opts) {
+  auto impl = std::make_unique<Model::Impl>();
+  impl->source = weights.source();
+  impl->log = opts.log;
+  impl->checksum = weights.checksum();
+  impl->config_text = weights.config_json();
+  impl->cfg = parse_config(impl->config_text, weights.source());
+  const Config& cfg = impl->cfg;
+  if (cfg.input_height % 32 != 0 || cfg.input_width % 32 != 0 || cfg.input_height <= 0 ||
+      cfg.input_width <= 0)
+    throw Error(weights.source() + ": config input size " + std::to_string(cfg.input_width) + "x" +
+                std::to_string(cfg.input_height) + " is not a positive multiple of 32");
+  impl->available = tasks_from_config(cfg);
+  if (!impl->available.any())
+    throw Error(weights.source() + ": the config lists no known task (depth, seg, pose, det, ego)");
+  int hw = static_cast<int>(std::thread::hardware_concurrency());
+  impl->threads = opts.threads > 0 ? opts.threads : std::max(1, hw);
+  impl->net2d = std::make_unique<Network2D>(weights, cfg);
+  if (impl->available.det) impl->det3d = std::make_unique<Detector3D>(weights, cfg);
+  std::ostringstream msg;
+  msg << "loaded " << weights.source() << ": tasks " << impl->available.str() << ", "
+      << weights.tensor_count() << " tensors, checksum " << impl->checksum << ", "
+      << impl->threads << " thread(s)";
+  impl->say(LogLevel::Info, msg.str());
+  // The WeightsFile (the whole file's bytes) is dropped on return: the layers hold their own,
+  // possibly folded, float32 copies.
+  return impl;
+}
+
+template <class F>
+std::unique_ptr<Model::Impl> load_guarded(const std::string& what, F&& open) {
+  try {
+    return open();
+  } catch (const Error&) {
+    throw;
+  } catch (const WeightsError& e) {
+    throw Error(e.what());
+  } catch (const std::bad_alloc&) {
+    throw;
+  } catch (const std::exception& e) {
+    throw Error(what + ": " + e.what());
+  }
+}
+
+bool finite(double v) { return std::isfinite(v); }
+
+std::string task_list(const Tasks& t) { return t.any() ? t.str() : std::string("none"); }
+
+}  // namespace
+
+Model::Model(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+Model::~Model() = default;
+
+std::shared_ptr<const Model> Model::load(const std::string& path, const Options& opts) {
+  return std::shared_ptr<const Model>(
+      new Model(load_guarded(path, [&] { return build(WeightsFile::open(path), opts); })));
+}
+
+std::shared_ptr<const Model> Model::load_from_memory(const void* data, size_t size,
+                                                     const Options& opts, const std::string& name) {
+  if (!data || size == 0) throw Error(name + ": no data");
+  return std::shared_ptr<const Model>(new Model(
+      load_guarded(name, [&] { return build(WeightsFile::from_memory(data, size, name), opts); })));
+}
+
+Tasks Model::available_tasks() const { return impl_->available; }
+const std::vector<std::string>& Model::seg_class_names() const { return impl_->cfg.seg_class_names; }
+const std::vector<std::string>& Model::det_class_names() const { return impl_->cfg.det_class_names; }
+int Model::input_width() const { return impl_->cfg.input_width; }
+int Model::input_height() const { return impl_->cfg.input_height; }
+float Model::max_depth() const { return impl_->cfg.max_depth; }
+int Model::point_feature_dim() const { return impl_->cfg.point_feature_dim(); }
+std::string Model::config_json() const { return impl_->config_text; }
+std::string Model::checksum() const { return impl_->checksum; }
+const std::string& Model::source() const { return impl_->source; }
+int Model::threads() const { return impl_->threads; }
+
+std::unique_ptr<State> Model::new_state() const {
+  auto s = std::make_unique<State::Impl>();
+  s->model = impl_.get();
+  const Config& cfg = impl_->cfg;
+  const int H = cfg.input_height, W = cfg.input_width;
+  s->rgb.resize({1, 3, H, W});
+  s->sparse.resize({1, 2, H / 4, W / 4});
+  s->rgb_u8.resize({H, W, 3});
+  s->K.resize({4});
+  s->pose.resize({4, 4});
+  s->s2d = impl_->net2d->make_state();
+  if (impl_->det3d) s->s3d = impl_->det3d->make_state();
+  return std::make_unique<State>(std::move(s));
+}
+
+State::State(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+State::~State() = default;
+
+void State::reset() {
+  if (impl_->s2d) Network2D::reset_sequence(*impl_->s2d);
+}
+
+void State::set_threads(int threads) { impl_->threads = std::max(0, threads); }
+
+bool State::tensor(const std::string& name, std::vector<float>& data,
+                   std::vector<int64_t>& shape) const {
+  const Impl& s = *impl_;
+  auto give = [&](const Tensor& t) {
+    data.assign(t.data(), t.data() + t.numel());
+    shape = t.shape();
+    return true;
+  };
+  if (name.rfind("input.", 0) == 0) {
+    if (!s.ran_2d) return false;
+    if (name == "input.rgb") return give(s.rgb_u8);
+    if (name == "input.sparse") return give(s.sparse);
+    if (name == "input.K") return give(s.K);
+    if (name == "input.pose") return s.had_pose && give(s.pose);
+    return false;
+  }
+  if (s.ran_2d && s.s2d) {
+    if (const Tensor* t = Network2D::stage(*s.s2d, name)) return give(*t);
+    if (name == "head_seg.labels") {  // the labels are kept as bytes; dump wants [H, W] ints
+      const auto* labels = Network2D::labels(*s.s2d);
+      if (labels && !labels->empty()) {
+        const Config& cfg = s.model->cfg;
+        data.assign(labels->begin(), labels->end());
+        shape = {cfg.input_height, cfg.input_width};
+        return true;
+      }
+    }
+    if (name == "head_depth.depth") {
+      if (const Tensor* t = Network2D::depth(*s.s2d)) return give(*t);
+    }
+  }
+  if (s.ran_3d && s.s3d) {
+    if (const Tensor* t = Detector3D::stage(*s.s3d, name)) return give(*t);
+  }
+  return false;
+}
+
+Result Model::run(const Frame& frame, const Tasks& tasks, State& state) const {
+  const Impl& m = *impl_;
+  const Config& cfg = m.cfg;
+  State::Impl& s = state.impl();
+  if (s.model != impl_.get()) throw Error("run: this State was made by another Model");
+
+  // --- Validate the request and the frame --------------------------------------------------
+  if (!tasks.any()) throw Error("run: no task requested");
+  Tasks missing;
+  missing.depth = tasks.depth && !m.available.depth;
+  missing.seg = tasks.seg && !m.available.seg;
+  missing.pose = tasks.pose && !m.available.pose;
+  missing.det = tasks.det && !m.available.det;
+  missing.ego = tasks.ego && !m.available.ego;
+  if (missing.any())
+    throw Error("run: task(s) " + missing.str() + " not in weights file " + m.source +
+                " (it holds " + task_list(m.available) + ")");
+  const int H = cfg.input_height, W = cfg.input_width;
+  if (!frame.rgb) throw Error("run: frame.rgb is null");
+  if (frame.width != W || frame.height != H)
+    throw Error("run: frame is " + std::to_string(frame.width) + "x" +
+                std::to_string(frame.height) + " but the model input is " + std::to_string(W) +
+                "x" + std::to_string(H) + ": resize the image first (and scale K)");
+  if ((frame.depth != nullptr) == (frame.sparse_grid != nullptr))
+    throw Error(std::string("run: give exactly one of frame.depth and frame.sparse_grid (got ") +
+                (frame.depth ? "both" : "neither") + ")");
+  if (!finite(frame.fx) || !finite(frame.fy) || !finite(frame.cx) || !finite(frame.cy) ||
+      !(frame.fx > 0) || !(frame.fy > 0))
+    throw Error("run: bad intrinsics fx=" + std::to_string(frame.fx) + " fy=" +
+                std::to_string(frame.fy) + " cx=" + std::to_string(frame.cx) + " cy=" +
+                std::to_string(frame.cy) + " (need finite values, fx, fy > 0)");
+  if (frame.has_pose) {
+    for (double v : frame.pose)
+      if (!finite(v)) throw Error("run: frame.pose has a non-finite entry");
+  }
+  const int d = cfg.point_feature_dim();
+  if (frame.points) {
+    if (frame.num_points <= 0)
+      throw Error("run: frame.points given with num_points = " + std::to_string(frame.num_points));
+    const int64_t n = int64_t(frame.num_points) * (3 + d);
+    for (int64_t i = 0; i < n; ++i)
+      if (!std::isfinite(frame.points[i]))
+        throw Error("run: frame.points has a non-finite value at row " + std::to_string(i / (3 + d)));
+  }
+
+  const int threads = s.threads > 0 ? s.threads : m.threads;
+  Result r;
+  r.width = W;
+  r.height = H;
+  s.ran_2d = s.ran_3d = false;
+  StageTimer timer(&r.timings);
+  const auto t_start = std::chrono::steady_clock::now();
+
+  try {
+    // --- Inputs (§0) ----------------------------------------------------------------------
+    {
+      auto scope = timer.scope("input");
+      const int64_t plane = int64_t(H) * W;
+      float* out = s.rgb.data();
+      float* raw = s.rgb_u8.data();
+      for (int c = 0; c < 3; ++c) {
+        // (v/255 - mean)/std in three float steps, rounding like the reference's tensor ops.
+        const float mean = cfg.rgb_mean[c], sd = cfg.rgb_std[c];
+        for (int64_t i = 0; i < plane; ++i) out[c * plane + i] = (frame.rgb[i * 3 + c] / 255.f - mean) / sd;
+      }
+      for (int64_t i = 0; i < plane * 3; ++i) raw[i] = frame.rgb[i];
+      const int gh = H / 4, gw = W / 4;
+      float* sd = s.sparse.data();
+      float* valid = sd + int64_t(gh) * gw;
+      for (int rr = 0; rr < gh; ++rr)
+        for (int cc = 0; cc < gw; ++cc) {
+          float v = frame.depth ? frame.depth[int64_t(4 * rr + 2) * W + (4 * cc + 2)]
+                                : frame.sparse_grid[int64_t(rr) * gw + cc];
+          // 0, NaN, negative and beyond max_depth are missing returns.
+          if (!(v > 0.f) || !(v <= cfg.max_depth)) v = 0.f;
+          sd[rr * gw + cc] = v;
+          valid[rr * gw + cc] = v > 0.f ? 1.f : 0.f;
+        }
+      s.K[0] = frame.fx;
+      s.K[1] = frame.fy;
+      s.K[2] = frame.cx;
+      s.K[3] = frame.cy;
+      s.had_pose = frame.has_pose;
+      for (int i = 0; i < 16; ++i) s.pose[i] = static_cast<float>(frame.pose[i]);
+    }
+
+    // --- 2D network: exactly what the tasks need -------------------------------------------
+    Net2DRequest req;
+    req.depth = tasks.depth || tasks.det;
+    req.seg = tasks.seg || (tasks.det && cfg.semantic_fusion);
+    req.pose = tasks.pose;
+    req.ego = tasks.ego;
+    std::string why;
+    if (!m.net2d->supports(req, &why))
+      throw Error("run: weights file " + m.source + " cannot compute this request: " + why);
+    m.net2d->run(as_chw(s.rgb), as_chw(s.sparse), req, *s.s2d, threads, &r.timings);
+    s.ran_2d = true;
+
+    if (req.depth) {
+      const Tensor* depth = Network2D::depth(*s.s2d);
+      if (!depth) throw Error("run: the 2D network produced no depth");
+      r.depth.assign(depth->data(), depth->data() + depth->numel());
+    }
+    if (tasks.seg) {
+      const auto* labels = Network2D::labels(*s.s2d);
+      if (!labels) throw Error("run: the 2D network produced no labels");
+      r.labels = *labels;
+    }
+    if (tasks.pose) {
+      const auto* dets = Network2D::poses(*s.s2d);
+      if (!dets) throw Error("run: the 2D network produced no pose detections");
+      for (const PoseDetection& pd : *dets) {
+        if (!(pd.score > cfg.pose_score_threshold)) continue;
+        Person p;
+        p.x1 = pd.x1;
+        p.y1 = pd.y1;
+        p.x2 = pd.x2;
+        p.y2 = pd.y2;
+        p.score = pd.score;
+        for (int j = 0; j < 17; ++j) p.keypoints[j] = {pd.kps[2 * j], pd.kps[2 * j + 1], pd.kp_scores[j]};
+        r.people.push_back(p);
+      }
+      std::stable_sort(r.people.begin(), r.people.end(),
+                       [](const Person& a, const Person& b) { return a.score > b.score; });
+    }
+    if (tasks.ego) r.has_ego = Network2D::ego(*s.s2d, r.ego);
+
+    // --- 3D branch ----------------------------------------------------------------------------
+    if (tasks.det) {
+      Det3DInput in;
+      const Tensor* depth = Network2D::depth(*s.s2d);
+      in.depth = ConstCHW(depth->data(), 1, H, W);
+      in.rgb = frame.rgb;
+      in.fx = frame.fx;
+      in.fy = frame.fy;
+      in.cx = frame.cx;
+      in.cy = frame.cy;
+      in.has_pose = frame.has_pose;
+      in.pose = frame.pose;
+      if (cfg.semantic_fusion) {
+        const Tensor* prob = Network2D::seg_prob(*s.s2d);
+        if (!prob) throw Error("run: semantic fusion needs the seg head's probabilities");
+        in.seg_prob = as_chw(*prob);
+      }
+      in.points = frame.points;
+      in.num_points = frame.points ? frame.num_points : 0;
+      m.det3d->run(in, *s.s3d, threads, &r.timings);
+      s.ran_3d = true;
+      r.boxes = Detector3D::boxes(*s.s3d);
+    }
+  } catch (const Error&) {
+    throw;
+  } catch (const std::bad_alloc&) {
+    throw;
+  } catch (const std::exception& e) {
+    // Shape or value problems found deeper down (WeightsError, invalid_argument, ...).
+    throw Error(std::string("run: ") + e.what());
+  }
+  double total = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t_start).count();
+  double gflop = 0;
+  for (const auto& st : r.timings) gflop += st.gflop;
+  r.timings.push_back({"total", total, gflop});
+  return r;
+}
+
+}  // namespace mmism

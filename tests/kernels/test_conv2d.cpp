@@ -1,0 +1,168 @@
+// Conv2d against torch.nn.functional.conv2d (+ batch_norm + activation) goldens, through the
+// public Conv2d (all fast paths) and the plain direct kernel (the oracle of the fast paths).
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <set>
+#include <sstream>
+#include <stdexcept>
+
+#include "golden_util.h"
+#include "kernels/conv2d.h"
+#include "kernels/conv2d_impl.h"
+
+namespace mmism {
+namespace {
+using namespace kernel_test;
+
+struct Case {
+  std::string name;
+  Conv2d::Spec spec;
+  bool has_bias = false, has_bn = false;
+  float eps = 1e-5f;
+  int h = 0, w = 0;
+};
+
+std::vector<Case> read_cases() {
+  std::ifstream f(std::string(MMISM_GOLDEN_DIR) + "/kernels/conv_cases.txt");
+  if (!f) throw std::runtime_error("conv_cases.txt missing: run ctest (golden_kernels fixture)");
+  std::vector<Case> cases;
+  std::string line;
+  while (std::getline(f, line)) {
+    if (line.empty()) continue;
+    std::istringstream is(line);
+    Case c;
+    Conv2d::Spec& s = c.spec;
+    int pm, act, b, bn;
+    is >> c.name >> s.in_c >> s.out_c >> s.kh >> s.kw >> s.stride >> s.pad >> s.dilation >> s.groups >>
+        pm >> act >> b >> bn >> c.eps >> c.h >> c.w;
+    if (!is) throw std::runtime_error("bad conv case line: " + line);
+    s.pad_mode = pm ? PadMode::Reflect : PadMode::Zero;
+    s.act = Act(act);
+    c.has_bias = b;
+    c.has_bn = bn;
+    cases.push_back(c);
+  }
+  return cases;
+}
+
+BatchNormParams bn_from(const std::vector<float>& rows, int c, float eps) {
+  BatchNormParams bn;
+  bn.gamma.assign(rows.begin(), rows.begin() + c);
+  bn.beta.assign(rows.begin() + c, rows.begin() + 2 * c);
+  bn.mean.assign(rows.begin() + 2 * c, rows.begin() + 3 * c);
+  bn.var.assign(rows.begin() + 3 * c, rows.begin() + 4 * c);
+  bn.eps = eps;
+  return bn;
+}
+
+TEST(KernelsConv2d, MatchesTorchAllCases) {
+  const std::vector<Case> cases = read_cases();
+  ASSERT_GE(cases.size(), 20u);
+  std::set<conv_impl::Path> paths;
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.name);
+    paths.insert(conv_impl::choose_path(c.spec));
+    const Tensor in = golden("conv_" + c.name + "_in");
+    const Tensor ref = golden("conv_" + c.name + "_out");
+    ASSERT_TRUE(nontrivial(ref));
+    const std::vector<float> w = golden_vec("conv_" + c.name + "_w");
+    const std::vector<float> b = c.has_bias ? golden_vec("conv_" + c.name + "_b") : std::vector<float>{};
+    BatchNormParams bn;
+    if (c.has_bn) bn = bn_from(golden_vec("conv_" + c.name + "_bn"), c.spec.out_c, c.eps);
+    const Conv2d conv(c.spec, w, b, c.has_bn ? &bn : nullptr);
+    ASSERT_EQ(conv.out_h(c.h), ref.dim(-2));
+    ASSERT_EQ(conv.out_w(c.w), ref.dim(-1));
+    // Scratch pre-filled with NaN: a kernel reading a cell it never wrote fails.
+    std::vector<float> scratch(conv.scratch_floats(c.h, c.w) + 1,
+                               std::numeric_limits<float>::quiet_NaN());
+    for (int threads : {1, 2}) {
+      SCOPED_TRACE("threads " + std::to_string(threads));
+      Tensor out = nan_tensor({c.spec.out_c, conv.out_h(c.h), conv.out_w(c.w)});
+      conv.run(ConstCHW(in.data(), c.spec.in_c, c.h, c.w), as_chw(out), scratch.data(), threads);
+      EXPECT_TRUE(close_to(ref, out.data()));
+    }
+    // The direct kernel on the BN-folded torch-layout weights.
+    std::vector<float> wf = w, bf = b;
+    if (c.has_bn) fold_batchnorm(bn, wf, bf, c.spec.out_c);
+    for (int threads : {1, 2}) {
+      Tensor out = nan_tensor({c.spec.out_c, conv.out_h(c.h), conv.out_w(c.w)});
+      conv_impl::direct_conv(c.spec, wf.data(), bf.empty() ? nullptr : bf.data(),
+                             ConstCHW(in.data(), c.spec.in_c, c.h, c.w), as_chw(out), threads);
+      EXPECT_TRUE(close_to(ref, out.data())) << "direct_conv, threads " << threads;
+    }
+  }
+  // Every fast path is exercised by some case.
+  for (conv_impl::Path p : {conv_impl::Path::Pointwise, conv_impl::Path::Depthwise,
+                            conv_impl::Path::Blocked, conv_impl::Path::Im2col})
+    EXPECT_TRUE(paths.count(p)) << "no golden case takes path " << int(p);
+}
+
+// Conv1d + BatchNorm1d + ReLU shared MLP (7 -> 64 -> 64 -> 128) on a C x 1 x N point tensor.
+TEST(KernelsConv2d, SharedMlpConv1d) {
+  const Tensor in = golden("mlp_in");
+  const Tensor ref = golden("mlp_out");
+  const int n = int(in.dim(-1));
+  const int widths[] = {7, 64, 64, 128};
+  std::vector<Conv2d> layers;
+  for (int i = 0; i < 3; ++i) {
+    Conv2d::Spec s;
+    s.in_c = widths[i];
+    s.out_c = widths[i + 1];
+    s.act = Act::ReLU;
+    const BatchNormParams bn = bn_from(golden_vec("mlp_bn" + std::to_string(i)), s.out_c, 1e-5f);
+    layers.emplace_back(s, golden_vec("mlp_w" + std::to_string(i)), std::vector<float>{}, &bn);
+  }
+  for (int threads : {1, 2}) {
+    Tensor a({7, 1, n}), b;
+    std::copy(in.data(), in.data() + in.numel(), a.data());
+    for (const Conv2d& l : layers) {
+      b = nan_tensor({l.spec().out_c, 1, n});
+      EXPECT_EQ(l.scratch_floats(1, n), 0u);  // 1x1 convs run straight on the input
+      l.run(as_chw(a), as_chw(b), nullptr, threads);
+      std::swap(a, b);
+    }
+    EXPECT_TRUE(close_to(ref, a.data())) << "threads " << threads;
+  }
+}
+
+TEST(KernelsConv2d, RejectsBadSizes) {
+  Conv2d::Spec s;
+  s.in_c = 4;
+  s.out_c = 6;
+  s.kh = s.kw = 3;
+  s.pad = 1;
+  EXPECT_THROW(Conv2d(s, std::vector<float>(10), {}), std::invalid_argument);
+  EXPECT_THROW(Conv2d(s, std::vector<float>(6 * 4 * 9), std::vector<float>(5)), std::invalid_argument);
+  s.groups = 4;  // out_c 6 not divisible by 4
+  EXPECT_THROW(Conv2d(s, std::vector<float>(6 * 9), {}), std::invalid_argument);
+  s.groups = 1;
+  const Conv2d conv(s, std::vector<float>(6 * 4 * 9, 0.1f), {});
+  Tensor in({3, 5, 5}), out({6, 5, 5});
+  std::vector<float> scratch(conv.scratch_floats(5, 5));
+  EXPECT_THROW(conv.run(as_chw(in), as_chw(out), scratch.data(), 1), std::invalid_argument);
+  Tensor in4({4, 5, 5}), out_bad({6, 4, 5});
+  EXPECT_THROW(conv.run(as_chw(in4), as_chw(out_bad), scratch.data(), 1), std::invalid_argument);
+  s.pad_mode = PadMode::Reflect;
+  s.pad = 2;
+  const Conv2d refl(s, std::vector<float>(6 * 4 * 9, 0.1f), {});
+  Tensor in2({4, 2, 2}), out2({6, 4, 4});
+  std::vector<float> scratch2(refl.scratch_floats(2, 2));
+  EXPECT_THROW(refl.run(as_chw(in2), as_chw(out2), scratch2.data(), 1), std::invalid_argument);
+}
+
+TEST(KernelsConv2d, FlopsCountsMacsTwice) {
+  Conv2d::Spec s;
+  s.in_c = 32;
+  s.out_c = 32;
+  s.kh = s.kw = 3;
+  s.pad = 1;
+  s.stride = 2;
+  s.groups = 2;
+  const Conv2d conv(s, std::vector<float>(32 * 16 * 9), {});
+  EXPECT_EQ(conv.out_h(96), 48);
+  EXPECT_DOUBLE_EQ(conv.flops(96, 128), 2.0 * 32 * 16 * 9 * 48 * 64);
+}
+
+}  // namespace
+}  // namespace mmism

@@ -1,0 +1,113 @@
+// BatchNorm, activations, softmax, concat, add, L2-normalise and spatial mean vs torch goldens.
+#include <gtest/gtest.h>
+
+#include <cstring>
+
+#include "golden_util.h"
+#include "kernels/activation.h"
+#include "kernels/elementwise.h"
+
+namespace mmism {
+namespace {
+using namespace kernel_test;
+
+CHW view(Tensor& t) { return as_chw(t); }
+Tensor copy_of(const Tensor& t) { return Tensor(t); }
+
+TEST(KernelsElementwise, BatchNorm) {
+  const Tensor in = golden("bn_in"), ref = golden("bn_out");
+  const std::vector<float> p = golden_vec("bn_params");
+  const int c = int(in.dim(0));
+  BatchNormParams bn;
+  bn.gamma.assign(p.begin(), p.begin() + c);
+  bn.beta.assign(p.begin() + c, p.begin() + 2 * c);
+  bn.mean.assign(p.begin() + 2 * c, p.begin() + 3 * c);
+  bn.var.assign(p.begin() + 3 * c, p.begin() + 4 * c);
+  bn.eps = 1e-3f;
+  for (int threads : {1, 2}) {
+    Tensor out = nan_tensor(in.shape());
+    batchnorm(bn, as_chw(in), view(out), threads);
+    EXPECT_TRUE(close_to(ref, out.data())) << "threads " << threads;
+    Tensor inplace = copy_of(in);  // out may alias in
+    batchnorm(bn, as_chw(inplace), view(inplace), threads);
+    EXPECT_TRUE(close_to(ref, inplace.data())) << "in place, threads " << threads;
+  }
+  BatchNormParams bad = bn;
+  bad.var.pop_back();
+  Tensor out(in.shape());
+  EXPECT_THROW(batchnorm(bad, as_chw(in), view(out), 1), std::invalid_argument);
+}
+
+TEST(KernelsElementwise, Activations) {
+  const Tensor in = golden("act_in");
+  const std::pair<const char*, Act> acts[] = {
+      {"relu", Act::ReLU}, {"elu", Act::ELU}, {"silu", Act::SiLU}, {"sigmoid", Act::Sigmoid}};
+  for (auto [name, act] : acts) {
+    const Tensor ref = golden(std::string("act_") + name + "_out");
+    for (int threads : {1, 2}) {
+      Tensor x = copy_of(in);
+      apply_act(act, x.data(), x.numel(), threads);
+      EXPECT_TRUE(close_to(ref, x.data())) << name << ", threads " << threads;
+    }
+  }
+  Tensor x = copy_of(in);
+  apply_act(Act::None, x.data(), x.numel(), 2);
+  EXPECT_EQ(std::memcmp(x.data(), in.data(), sizeof(float) * size_t(in.numel())), 0);
+}
+
+TEST(KernelsElementwise, SoftmaxChannels) {
+  const Tensor in = golden("softmax_in"), ref = golden("softmax_out");
+  for (int threads : {1, 2}) {
+    Tensor out = nan_tensor(in.shape());
+    softmax_channels(as_chw(in), view(out), threads);
+    EXPECT_TRUE(close_to(ref, out.data())) << "threads " << threads;
+    Tensor inplace = copy_of(in);
+    softmax_channels(as_chw(inplace), view(inplace), threads);
+    EXPECT_TRUE(close_to(ref, inplace.data())) << "in place, threads " << threads;
+  }
+}
+
+TEST(KernelsElementwise, ConcatChannels) {
+  const Tensor a = golden("concat_in0"), b = golden("concat_in1"), c = golden("concat_in2");
+  const Tensor ref = golden("concat_out");
+  Tensor out = nan_tensor(ref.shape());
+  concat_channels({as_chw(a), as_chw(b), as_chw(c)}, view(out));
+  EXPECT_TRUE(close_to(ref, out.data(), 0.0));
+  Tensor wrong({9, 7, 9});
+  EXPECT_THROW(concat_channels({as_chw(a), as_chw(b), as_chw(c)}, view(wrong)), std::invalid_argument);
+}
+
+TEST(KernelsElementwise, Add) {
+  const Tensor a = golden("add_a"), b = golden("add_b"), ref = golden("add_out");
+  for (int threads : {1, 2}) {
+    Tensor out = nan_tensor(a.shape());
+    add(as_chw(a), as_chw(b), view(out), threads);
+    EXPECT_TRUE(close_to(ref, out.data())) << "threads " << threads;
+    Tensor acc = copy_of(a);
+    add(as_chw(acc), as_chw(b), view(acc), threads);
+    EXPECT_TRUE(close_to(ref, acc.data())) << "in place, threads " << threads;
+  }
+}
+
+TEST(KernelsElementwise, L2NormalizeChannels) {
+  const Tensor in = golden("l2n_in"), ref = golden("l2n_out");
+  for (int threads : {1, 2}) {
+    Tensor out = nan_tensor(in.shape());
+    l2_normalize_channels(as_chw(in), view(out), threads);
+    EXPECT_TRUE(close_to(ref, out.data())) << "threads " << threads;
+    Tensor inplace = copy_of(in);
+    l2_normalize_channels(as_chw(inplace), view(inplace), threads);
+    EXPECT_TRUE(close_to(ref, inplace.data())) << "in place, threads " << threads;
+    EXPECT_EQ(out[17], 0.f);  // the all-zero column stays zero, not NaN
+  }
+}
+
+TEST(KernelsElementwise, SpatialMean) {
+  const Tensor in = golden("mean_in"), ref = golden("mean_out");
+  std::vector<float> out(size_t(in.dim(0)), std::numeric_limits<float>::quiet_NaN());
+  spatial_mean(as_chw(in), out.data());
+  EXPECT_TRUE(close_to(ref, out.data()));
+}
+
+}  // namespace
+}  // namespace mmism

@@ -1,0 +1,214 @@
+// `mmism dump`: one frame through the model, named stage tensors written as <out>/<name>.npy
+// (float32; index tensors and labels as int32). The frame comes from a scene (--scene, --ts:
+// read exactly as `mmism run` reads it, pose included) or from files (--rgb, --depth, --pincam:
+// no pose). Other image sizes are resized to the model input as ARCHITECTURE.md §0 says.
+#include <cmath>
+#include <fstream>
+#include <set>
+#include <sstream>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "commands.h"
+#include "io/scene.h"
+#include "io/write.h"
+#include "mmism/mmism.h"
+#include "runtime/npy.h"
+
+namespace mmism::cli {
+
+namespace {
+
+bool is_index_tensor(const std::string& name) {
+  auto ends = [&](const std::string& s) {
+    return name.size() >= s.size() && name.compare(name.size() - s.size(), s.size(), s) == 0;
+  };
+  return ends("_inds") || name == "head_seg.labels";
+}
+
+// Frame from loose files; throws std::runtime_error naming the file.
+io::LoadedFrame frame_from_files(const DumpOptions& o, int W, int H) {
+  io::LoadedFrame f;
+  f.image_id = o.rgb;
+  f.width = W;
+  f.height = H;
+  cv::Mat bgr = cv::imread(o.rgb, cv::IMREAD_COLOR);
+  if (bgr.empty()) throw std::runtime_error(o.rgb + ": cannot read as an image");
+  const int w0 = bgr.cols, h0 = bgr.rows;
+  cv::Mat rgb;
+  cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
+  if (w0 != W || h0 != H) {
+    cv::Mat r;
+    bool shrink = w0 > W || h0 > H;
+    cv::resize(rgb, r, {W, H}, 0, 0, shrink ? cv::INTER_AREA : cv::INTER_LINEAR);
+    rgb = r;
+  }
+  f.rgb.assign(rgb.data, rgb.data + size_t(W) * H * 3);
+
+  std::ifstream pin(o.pincam);
+  if (!pin) throw std::runtime_error(o.pincam + ": cannot open");
+  double pw, ph, fx, fy, cx, cy;
+  if (!(pin >> pw >> ph >> fx >> fy >> cx >> cy) || !(pw > 0) || !(ph > 0))
+    throw std::runtime_error(o.pincam + ": expected 'width height fx fy cx cy'");
+  // Pixel centres onto pixel centres: cx' = (cx + 0.5) s - 0.5 (as the scene reader).
+  const double sx = double(W) / pw, sy = double(H) / ph;
+  f.fx = float(fx * sx);
+  f.fy = float(fy * sy);
+  f.cx = float((cx + 0.5) * sx - 0.5);
+  f.cy = float((cy + 0.5) * sy - 0.5);
+
+  if (!o.depth.empty()) {
+    cv::Mat d = cv::imread(o.depth, cv::IMREAD_UNCHANGED);
+    if (d.empty()) throw std::runtime_error(o.depth + ": cannot read as an image");
+    if (d.type() != CV_16UC1) throw std::runtime_error(o.depth + ": expected a 16-bit single-channel PNG (mm)");
+    if (d.cols != W || d.rows != H) {
+      cv::Mat r;
+      cv::resize(d, r, {W, H}, 0, 0, cv::INTER_NEAREST);
+      d = r;
+    }
+    f.depth.resize(size_t(W) * H);
+    for (int y = 0; y < H; ++y)
+      for (int x = 0; x < W; ++x) f.depth[size_t(y) * W + x] = d.at<uint16_t>(y, x) / 1000.f;
+  }
+  return f;
+}
+
+io::LoadedFrame frame_from_scene(const DumpOptions& o, int W, int H) {
+  auto scenes = io::find_scenes(o.scene);
+  if (scenes.size() != 1)
+    throw std::runtime_error(o.scene + ": expected one scene folder, found " + std::to_string(scenes.size()));
+  const io::Scene& sc = scenes[0];
+  const io::FrameRef* hit = nullptr;
+  double t = 0;
+  bool numeric = true;
+  try {
+    t = std::stod(o.ts);
+  } catch (const std::exception&) {
+    numeric = false;
+  }
+  for (const auto& fr : sc.frames)
+    if (fr.ts == o.ts || (numeric && std::fabs(fr.time - t) < 5e-4)) {
+      hit = &fr;
+      break;
+    }
+  if (!hit) throw std::runtime_error(sc.dir + ": no frame with timestamp " + o.ts);
+  io::Trajectory traj;
+  if (!sc.traj_path.empty()) traj = io::Trajectory::load(sc.traj_path);
+  return io::load_frame(sc, *hit, traj, W, H);
+}
+
+}  // namespace
+
+int cmd_dump(const DumpOptions& o, std::ostream& out, std::ostream& err) {
+  const bool from_scene = !o.scene.empty() || !o.ts.empty();
+  const bool from_files = !o.rgb.empty() || !o.depth.empty() || !o.pincam.empty();
+  if (from_scene == from_files || (from_scene && (o.scene.empty() || o.ts.empty())) ||
+      (from_files && (o.rgb.empty() || o.pincam.empty()))) {
+    err << "mmism dump: give either --scene DIR --ts TS or --rgb PNG [--depth PNG] --pincam FILE\n";
+    return kUsage;
+  }
+  std::shared_ptr<const Model> model;
+  Options mo;
+  mo.threads = o.threads;
+  try {
+    model = Model::load(o.weights, mo);
+  } catch (const std::exception& e) {
+    err << "mmism dump: " << e.what() << "\n";
+    return kUsage;
+  }
+  Tasks tasks = model->available_tasks();
+  try {
+    if (!o.tasks.empty()) tasks = Tasks::parse(o.tasks);
+  } catch (const std::exception& e) {
+    err << "mmism dump: --tasks: " << e.what() << "\n";
+    return kUsage;
+  }
+
+  const int W = model->input_width(), H = model->input_height();
+  io::LoadedFrame f;
+  std::vector<float> points;
+  int point_rows = 0;
+  try {
+    f = from_scene ? frame_from_scene(o, W, H) : frame_from_files(o, W, H);
+    if (!o.points.empty()) {
+      NpyArray a = read_npy(o.points);
+      if (a.shape.size() != 2 || a.shape[0] < 1 || a.shape[1] < 3)
+        throw std::runtime_error(o.points + ": expected an (N, 3+d) array, got " + shape_str(a.shape));
+      if (a.shape[1] != 3 + model->point_feature_dim())
+        throw std::runtime_error(o.points + ": rows have " + std::to_string(a.shape[1]) +
+                                 " values, the model wants 3 + " +
+                                 std::to_string(model->point_feature_dim()));
+      points = a.to_float();
+      point_rows = int(a.shape[0]);
+    }
+  } catch (const std::exception& e) {
+    err << "mmism dump: " << e.what() << "\n";
+    return kUsage;
+  }
+
+  Frame fr;
+  fr.rgb = f.rgb.data();
+  fr.width = f.width;
+  fr.height = f.height;
+  std::vector<float> grid;
+  if (!f.depth.empty()) {
+    fr.depth = f.depth.data();
+  } else {
+    grid.assign(size_t(H / 4) * (W / 4), 0.f);
+    fr.sparse_grid = grid.data();
+  }
+  fr.fx = f.fx, fr.fy = f.fy, fr.cx = f.cx, fr.cy = f.cy;
+  fr.has_pose = f.pose.valid;
+  fr.pose = f.pose.cam_to_world;
+  if (!points.empty()) {
+    fr.points = points.data();
+    fr.num_points = point_rows;
+  }
+
+  auto state = model->new_state();
+  try {
+    model->run(fr, tasks, *state);
+  } catch (const std::exception& e) {
+    err << "mmism dump: " << e.what() << "\n";
+    return kUsage;
+  }
+  try {
+    io::make_dirs(o.out);
+  } catch (const std::exception& e) {
+    err << "mmism dump: " << e.what() << "\n";
+    return kUsage;
+  }
+  std::vector<std::string> missing;
+  std::vector<float> data;
+  std::vector<int64_t> shape;
+  for (const auto& name : o.tensors) {
+    if (!state->tensor(name, data, shape)) {
+      missing.push_back(name);
+      continue;
+    }
+    const std::string path = o.out + "/" + name + ".npy";
+    try {
+      if (is_index_tensor(name)) {
+        std::vector<int32_t> ints(data.size());
+        for (size_t i = 0; i < data.size(); ++i) ints[i] = int32_t(std::lround(data[i]));
+        write_npy(path, ints.data(), shape);
+      } else {
+        write_npy(path, data.data(), shape);
+      }
+    } catch (const std::exception& e) {
+      err << "mmism dump: " << e.what() << "\n";
+      return kSomeFailed;
+    }
+    out << path << " " << shape_str(shape) << "\n";
+  }
+  if (!missing.empty()) {
+    err << "mmism dump: not computed for tasks " << tasks.str() << ":";
+    for (const auto& m : missing) err << " " << m;
+    err << "\n";
+    return kSomeFailed;
+  }
+  return kOk;
+}
+
+}  // namespace mmism::cli

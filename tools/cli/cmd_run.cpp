@@ -1,0 +1,534 @@
+// `mmism run`: the model over every frame of one or many scenes, outputs per scene
+// (INTERFACES.md "Outputs of mmism run"):
+//   OUT/<video_id>/depth/<id>_<ts>.png   seg/<id>_<ts>.png   boxes/<id>_<ts>.json
+//   vis/<id>_<ts>.jpg   points/<id>_<ts>.ply   poses.json   egomotion.traj   summary.json
+//   meta/<id>_<ts>.json — the per-frame record (people, ego-motion, input pose, timings), written
+//   last: it marks the frame done for --resume, and poses.json / egomotion.traj / summary.json
+//   are rebuilt from these records at the end of each scene, so a killed run loses nothing.
+//
+// Sharding is by scene: scenes (from all inputs, sorted by video id) are numbered k = 0, 1, ...
+// and shard I/N takes those with k mod N == I. Per-scene files (poses.json, egomotion.traj,
+// summary.json) and the ego-motion chain need a whole scene in one process.
+//
+// egomotion.traj: "ts rx ry rz tx ty tz", world->camera like lowres_wide.traj. Frame-to-frame
+// motion T_{t-1->t} (x_t = R x_{t-1} + t in camera coordinates) is chained: W_t = T W_{t-1}.
+// The chain starts at the first frame's input pose when the scene has one (so the predicted
+// and the input trajectories share a world frame), else at the identity; where the chain
+// breaks (a failed frame), it restarts from that frame's input pose (else the last estimate).
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <iomanip>
+#include <map>
+#include <set>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "commands.h"
+#include "io/scene.h"
+#include "io/vis.h"
+#include "io/write.h"
+#include "mmism/mmism.h"
+
+namespace mmism::cli {
+
+namespace {
+
+using json = nlohmann::json;
+using Clock = std::chrono::steady_clock;
+
+struct FrameRecord {  // the meta/<id>.json of one done frame
+  std::string image_id, ts;
+  std::vector<Person> people;
+  bool has_ego = false;
+  std::array<double, 6> ego{};
+  bool has_pose = false;
+  std::array<double, 16> pose{};
+  std::vector<StageTime> timings;
+};
+
+json person_json(const Person& p) {
+  json kps = json::array();
+  for (const auto& k : p.keypoints) kps.push_back({k.x, k.y, k.score});
+  return {{"box", {p.x1, p.y1, p.x2, p.y2}}, {"score", p.score}, {"keypoints", kps}};
+}
+
+Person person_from(const json& j) {
+  Person p;
+  p.x1 = j.at("box")[0];
+  p.y1 = j.at("box")[1];
+  p.x2 = j.at("box")[2];
+  p.y2 = j.at("box")[3];
+  p.score = j.at("score");
+  for (int i = 0; i < 17; ++i) {
+    const auto& k = j.at("keypoints").at(i);
+    p.keypoints[i] = {k.at(0).get<float>(), k.at(1).get<float>(), k.at(2).get<float>()};
+  }
+  return p;
+}
+
+std::string meta_text(const FrameRecord& r, const Tasks& tasks) {
+  json people = json::array();
+  for (const auto& p : r.people) people.push_back(person_json(p));
+  json timings = json::array();
+  for (const auto& t : r.timings) timings.push_back({{"name", t.name}, {"ms", t.ms}, {"gflop", t.gflop}});
+  json j = {{"image_id", r.image_id}, {"ts", r.ts},       {"tasks", tasks.str()},
+            {"people", people},       {"timings", timings}};
+  j["ego"] = r.has_ego ? json(r.ego) : json(nullptr);
+  j["input_pose"] = r.has_pose ? json(r.pose) : json(nullptr);
+  return j.dump() + "\n";
+}
+
+// Reads meta/<id>.json; false when absent, unreadable or made for fewer tasks.
+bool read_meta(const std::string& path, const Tasks& want, FrameRecord& r) {
+  std::ifstream in(path);
+  if (!in) return false;
+  try {
+    json j = json::parse(in);
+    Tasks had = Tasks::parse(j.at("tasks").get<std::string>());
+    if ((want.depth && !had.depth) || (want.seg && !had.seg) || (want.pose && !had.pose) ||
+        (want.det && !had.det) || (want.ego && !had.ego))
+      return false;
+    r.image_id = j.at("image_id");
+    r.ts = j.at("ts");
+    r.people.clear();
+    for (const auto& p : j.at("people")) r.people.push_back(person_from(p));
+    r.has_ego = !j.at("ego").is_null();
+    if (r.has_ego) r.ego = j.at("ego").get<std::array<double, 6>>();
+    r.has_pose = !j.at("input_pose").is_null();
+    if (r.has_pose) r.pose = j.at("input_pose").get<std::array<double, 16>>();
+    r.timings.clear();
+    for (const auto& t : j.at("timings"))
+      r.timings.push_back({t.at("name").get<std::string>(), t.at("ms").get<double>(), t.at("gflop").get<double>()});
+    return true;
+  } catch (const std::exception&) {
+    return false;
+  }
+}
+
+struct Paths {
+  std::string dir;
+  std::string depth(const std::string& id) const { return dir + "/depth/" + id + ".png"; }
+  std::string seg(const std::string& id) const { return dir + "/seg/" + id + ".png"; }
+  std::string boxes(const std::string& id) const { return dir + "/boxes/" + id + ".json"; }
+  std::string vis(const std::string& id) const { return dir + "/vis/" + id + ".jpg"; }
+  std::string points(const std::string& id) const { return dir + "/points/" + id + ".ply"; }
+  std::string meta(const std::string& id) const { return dir + "/meta/" + id + ".json"; }
+};
+
+class Progress {
+ public:
+  Progress(std::ostream& err, bool on, int total) : err_(err), on_(on), total_(total) {
+    tty_ = on && ::isatty(2);
+  }
+  void update(int done, int failed, int skipped, int computed, const std::string& scene, bool final = false) {
+    if (!on_) return;
+    auto now = Clock::now();
+    if (!final && std::chrono::duration<double>(now - last_).count() < (tty_ ? 0.25 : 10.0)) return;
+    last_ = now;
+    double el = std::chrono::duration<double>(now - start_).count();
+    double fps = el > 0 ? computed / el : 0;
+    int left = total_ - done - failed - skipped;
+    std::ostringstream s;
+    s << "mmism run: " << (done + failed + skipped) << "/" << total_ << " frames (" << done << " done";
+    if (failed) s << ", " << failed << " failed";
+    if (skipped) s << ", " << skipped << " resumed";
+    s << "), " << std::fixed << std::setprecision(1) << fps << " fps, ETA ";
+    if (fps > 0) s << format_time(left / fps); else s << "?";
+    s << "  [" << scene << "]";
+    if (tty_) err_ << "\r" << s.str() << "\033[K" << (final ? "\n" : "") << std::flush;
+    else err_ << s.str() << "\n" << std::flush;
+  }
+
+ private:
+  static std::string format_time(double s) {
+    char buf[32];
+    int t = int(std::lround(s));
+    if (t >= 3600) std::snprintf(buf, sizeof buf, "%dh%02dm", t / 3600, t / 60 % 60);
+    else if (t >= 60) std::snprintf(buf, sizeof buf, "%dm%02ds", t / 60, t % 60);
+    else std::snprintf(buf, sizeof buf, "%ds", t);
+    return buf;
+  }
+  std::ostream& err_;
+  bool on_, tty_ = false;
+  int total_;
+  Clock::time_point start_ = Clock::now(), last_{};
+};
+
+struct Counters {
+  int done = 0, failed = 0, skipped = 0, computed = 0;
+};
+
+struct SceneJob {
+  io::Scene scene;
+  std::vector<size_t> frames;  // indices into scene.frames after --every
+};
+
+class Runner {
+ public:
+  Runner(const RunOptions& o, std::shared_ptr<const Model> m, Tasks t, std::ostream& err, int total)
+      : opts_(o), model_(std::move(m)), tasks_(t), err_(err), progress_(err, o.progress, total),
+        state_(model_->new_state()) {}
+
+  bool run_scene(const SceneJob& job);  // false if some frame failed
+  const Counters& counters() const { return n_; }
+  void finish_progress() { progress_.update(n_.done, n_.failed, n_.skipped, n_.computed, "end", true); }
+
+ private:
+  void write_frame(const Paths& p, const io::LoadedFrame& f, const Result& r, const std::string& id);
+  bool frame_complete(const Paths& p, const std::string& id, FrameRecord& rec) const;
+  void finish_scene(const SceneJob& job, const Paths& p, const std::vector<FrameRecord>& done,
+                    const std::vector<std::pair<std::string, std::string>>& failed, int resumed,
+                    double seconds);
+
+  const RunOptions& opts_;
+  std::shared_ptr<const Model> model_;
+  Tasks tasks_;
+  std::ostream& err_;
+  Progress progress_;
+  std::unique_ptr<State> state_;
+  Counters n_;
+};
+
+bool Runner::frame_complete(const Paths& p, const std::string& id, FrameRecord& rec) const {
+  if (!read_meta(p.meta(id), tasks_, rec)) return false;
+  if (tasks_.depth && !io::file_exists(p.depth(id))) return false;
+  if (tasks_.seg && !io::file_exists(p.seg(id))) return false;
+  if (tasks_.det && !io::file_exists(p.boxes(id))) return false;
+  if (!opts_.no_vis && !io::file_exists(p.vis(id))) return false;
+  if (opts_.save_points && !io::file_exists(p.points(id))) return false;
+  return true;
+}
+
+Frame to_frame(const io::LoadedFrame& f, std::vector<float>& empty_grid) {
+  Frame fr;
+  fr.rgb = f.rgb.data();
+  fr.width = f.width;
+  fr.height = f.height;
+  if (!f.depth.empty()) {
+    fr.depth = f.depth.data();
+  } else {
+    // No LiDAR for this frame: an all-missing grid (the network then works from RGB alone).
+    empty_grid.assign(size_t(f.height / 4) * (f.width / 4), 0.f);
+    fr.sparse_grid = empty_grid.data();
+  }
+  fr.fx = f.fx;
+  fr.fy = f.fy;
+  fr.cx = f.cx;
+  fr.cy = f.cy;
+  fr.has_pose = f.pose.valid;
+  fr.pose = f.pose.cam_to_world;
+  return fr;
+}
+
+void Runner::write_frame(const Paths& p, const io::LoadedFrame& f, const Result& r, const std::string& id) {
+  if (tasks_.depth) io::write_depth_png(p.depth(id), r.depth.data(), r.width, r.height);
+  if (tasks_.seg) io::write_labels_png(p.seg(id), r.labels.data(), r.width, r.height);
+  if (tasks_.det) io::write_boxes_json(p.boxes(id), r.boxes, model_->det_class_names(), id);
+  if (!opts_.no_vis) {
+    io::PanelInput v;
+    v.rgb = f.rgb.data();
+    v.width = f.width;
+    v.height = f.height;
+    v.depth = r.depth.empty() ? nullptr : r.depth.data();
+    v.labels = r.labels.empty() ? nullptr : r.labels.data();
+    v.people = tasks_.pose ? &r.people : nullptr;
+    v.boxes = tasks_.det ? &r.boxes : nullptr;
+    v.det_class_names = &model_->det_class_names();
+    v.fx = f.fx, v.fy = f.fy, v.cx = f.cx, v.cy = f.cy;
+    v.has_pose = f.pose.valid;
+    v.pose = f.pose.cam_to_world;
+    v.max_depth = model_->max_depth();
+    v.title = id;
+    io::write_panel_jpg(p.vis(id), v);
+  }
+  if (opts_.save_points) {
+    std::vector<float> xyz;
+    std::vector<uint8_t> rgb;
+    io::cloud_from_depth(r.depth.data(), f.rgb.data(), f.width, f.height, f.fx, f.fy, f.cx, f.cy,
+                         f.pose.valid ? &f.pose.cam_to_world : nullptr, 0.f, model_->max_depth(), 1,
+                         xyz, rgb);
+    io::write_points_ply(p.points(id), xyz, rgb);
+  }
+}
+
+bool Runner::run_scene(const SceneJob& job) {
+  const io::Scene& sc = job.scene;
+  Paths p{opts_.out + "/" + sc.video_id};
+  io::make_dirs(p.dir + "/meta");
+  if (tasks_.depth) io::make_dirs(p.dir + "/depth");
+  if (tasks_.seg) io::make_dirs(p.dir + "/seg");
+  if (tasks_.det) io::make_dirs(p.dir + "/boxes");
+  if (!opts_.no_vis) io::make_dirs(p.dir + "/vis");
+  if (opts_.save_points) io::make_dirs(p.dir + "/points");
+
+  const auto t0 = Clock::now();
+  std::vector<FrameRecord> done;
+  std::vector<std::pair<std::string, std::string>> failed;
+  int resumed = 0;
+
+  io::Trajectory traj;
+  std::string traj_error;
+  if (!sc.traj_path.empty()) {
+    try {
+      traj = io::Trajectory::load(sc.traj_path);
+    } catch (const std::exception& e) {
+      traj_error = e.what();
+    }
+  }
+  const int W = model_->input_width(), H = model_->input_height();
+  std::vector<float> empty_grid;
+  state_->reset();
+  // Index (into job.frames) of the frame whose features the State holds for ego-motion.
+  long net_prev = -1;
+
+  for (size_t k = 0; k < job.frames.size(); ++k) {
+    const io::FrameRef& fr = sc.frames[job.frames[k]];
+    const std::string id = sc.video_id + "_" + fr.ts;
+    FrameRecord rec;
+    if (opts_.resume && frame_complete(p, id, rec)) {
+      done.push_back(rec);
+      ++resumed;
+      ++n_.skipped;
+      progress_.update(n_.done, n_.failed, n_.skipped, n_.computed, sc.video_id);
+      continue;
+    }
+    try {
+      if (!traj_error.empty()) throw io::FrameError(traj_error);
+      // Ego-motion needs the previous frame's features: after frames skipped by --resume,
+      // run the previous (done) frame through the ego-motion path first.
+      if (tasks_.ego && k > 0 && net_prev != long(k) - 1 && !done.empty() &&
+          done.back().image_id == sc.video_id + "_" + sc.frames[job.frames[k - 1]].ts) {
+        try {
+          io::LoadedFrame prev = io::load_frame(sc, sc.frames[job.frames[k - 1]], traj, W, H);
+          Tasks ego_only;
+          ego_only.ego = true;
+          model_->run(to_frame(prev, empty_grid), ego_only, *state_);
+          net_prev = long(k) - 1;
+        } catch (const std::exception&) {
+          state_->reset();
+        }
+      }
+      io::LoadedFrame f = io::load_frame(sc, fr, traj, W, H);
+      Result r;
+      try {
+        r = model_->run(to_frame(f, empty_grid), tasks_, *state_);
+        net_prev = long(k);
+        ++n_.computed;
+      } catch (...) {
+        state_->reset();  // the State may hold half a frame
+        net_prev = -1;
+        throw;
+      }
+      try {
+        write_frame(p, f, r, id);
+        rec.image_id = id;
+        rec.ts = fr.ts;
+        rec.people = r.people;
+        rec.has_ego = r.has_ego;
+        rec.ego = r.ego;
+        rec.has_pose = f.pose.valid;
+        rec.pose = f.pose.cam_to_world;
+        rec.timings = r.timings;
+        io::write_file_atomic(p.meta(id), meta_text(rec, tasks_));
+      } catch (...) {
+        // The network saw this frame but it will not be in the trajectory: break the chain.
+        state_->reset();
+        net_prev = -1;
+        throw;
+      }
+      done.push_back(rec);
+      ++n_.done;
+    } catch (const std::exception& e) {
+      failed.emplace_back(id, e.what());
+      ++n_.failed;
+      err_ << (opts_.progress && ::isatty(2) ? "\r\033[K" : "") << "mmism run: frame " << id
+           << " failed: " << e.what() << "\n";
+    }
+    progress_.update(n_.done, n_.failed, n_.skipped, n_.computed, sc.video_id);
+  }
+  finish_scene(job, p, done, failed, resumed, std::chrono::duration<double>(Clock::now() - t0).count());
+  progress_.update(n_.done, n_.failed, n_.skipped, n_.computed, sc.video_id, false);
+  return failed.empty();
+}
+
+void Runner::finish_scene(const SceneJob& job, const Paths& p, const std::vector<FrameRecord>& done,
+                          const std::vector<std::pair<std::string, std::string>>& failed, int resumed,
+                          double seconds) {
+  const io::Scene& sc = job.scene;
+  if (tasks_.pose) {
+    std::vector<io::PoseRecord> recs;
+    for (const auto& r : done)
+      for (const auto& person : r.people) recs.push_back({r.image_id, person});
+    io::write_poses_json(p.dir + "/poses.json", recs);
+  }
+  if (tasks_.ego) {
+    std::vector<io::TrajEntry> entries;
+    bool have = false;
+    std::array<double, 16> W{};
+    for (const auto& r : done) {
+      if (have && r.has_ego) {
+        W = io::multiply(io::rigid_from_axis_angle(r.ego), W);
+      } else if (r.has_pose) {
+        W = io::invert_rigid(r.pose);
+      } else if (!have) {
+        W = {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};
+      }
+      have = true;
+      entries.push_back({r.ts, W});
+    }
+    io::write_traj(p.dir + "/egomotion.traj", entries);
+  }
+  // Per-stage means over every done frame (this run's and resumed ones), in first-seen order.
+  std::vector<std::string> order;
+  std::map<std::string, std::pair<double, double>> sum;  // ms, gflop
+  std::map<std::string, int> count;
+  for (const auto& r : done)
+    for (const auto& t : r.timings) {
+      if (!sum.count(t.name)) order.push_back(t.name);
+      sum[t.name].first += t.ms;
+      sum[t.name].second += t.gflop;
+      ++count[t.name];
+    }
+  json stages = json::array();
+  for (const auto& name : order) {
+    double ms = sum[name].first / count[name], gf = sum[name].second / count[name];
+    stages.push_back({{"name", name}, {"ms", ms}, {"gflop", gf}, {"frames", count[name]}});
+  }
+  json done_ids = json::array(), failed_list = json::array();
+  for (const auto& r : done) done_ids.push_back(r.image_id);
+  for (const auto& f : failed) failed_list.push_back({{"image_id", f.first}, {"reason", f.second}});
+  int computed = int(done.size()) - resumed;
+  json j = {{"video_id", sc.video_id},
+            {"scene_dir", sc.dir},
+            {"weights", model_->source()},
+            {"weights_checksum", model_->checksum()},
+            {"tasks", tasks_.str()},
+            {"every", opts_.every},
+            {"shard", std::to_string(opts_.shard_index) + "/" + std::to_string(opts_.shard_count)},
+            {"frames_selected", job.frames.size()},
+            {"frames_done", done.size()},
+            {"frames_failed", failed.size()},
+            {"frames_resumed", resumed},
+            {"done", done_ids},
+            {"failed", failed_list},
+            {"stage_ms_mean", stages},
+            {"seconds", seconds},
+            {"frames_per_second", seconds > 0 ? computed / seconds : 0.0},
+            {"mmism_version", "0.1.0"}};
+  io::write_file_atomic(p.dir + "/summary.json", j.dump(1) + "\n");
+}
+
+}  // namespace
+
+int cmd_run(const RunOptions& opts, std::ostream& out, std::ostream& err) {
+  std::shared_ptr<const Model> model;
+  Options mo;
+  mo.threads = opts.threads;
+  try {
+    model = Model::load(opts.weights, mo);
+  } catch (const std::exception& e) {
+    err << "mmism run: " << e.what() << "\n";
+    return kUsage;
+  }
+  Tasks tasks = model->available_tasks();
+  if (!opts.tasks.empty()) {
+    try {
+      tasks = Tasks::parse(opts.tasks);
+    } catch (const std::exception& e) {
+      err << "mmism run: --tasks: " << e.what() << "\n";
+      return kUsage;
+    }
+    Tasks have = model->available_tasks();
+    Tasks miss;
+    miss.depth = tasks.depth && !have.depth;
+    miss.seg = tasks.seg && !have.seg;
+    miss.pose = tasks.pose && !have.pose;
+    miss.det = tasks.det && !have.det;
+    miss.ego = tasks.ego && !have.ego;
+    if (miss.any()) {
+      err << "mmism run: " << opts.weights << " has no " << miss.str() << " (it holds "
+          << have.str() << ")\n";
+      return kUsage;
+    }
+  }
+  if (opts.save_points && !tasks.depth && !tasks.det) {
+    err << "mmism run: --save-points needs the depth or det task\n";
+    return kUsage;
+  }
+  if (opts.every < 1) {
+    err << "mmism run: --every must be >= 1\n";
+    return kUsage;
+  }
+
+  // Scenes from every input, sorted by video id; the same id twice would mix outputs.
+  std::vector<io::Scene> scenes;
+  for (const auto& in : opts.inputs) {
+    try {
+      auto found = io::find_scenes(in);
+      scenes.insert(scenes.end(), found.begin(), found.end());
+    } catch (const std::exception& e) {
+      err << "mmism run: " << e.what() << "\n";
+      return kUsage;
+    }
+  }
+  std::sort(scenes.begin(), scenes.end(),
+            [](const io::Scene& a, const io::Scene& b) { return a.video_id < b.video_id; });
+  for (size_t i = 1; i < scenes.size(); ++i)
+    if (scenes[i].video_id == scenes[i - 1].video_id) {
+      if (scenes[i].dir == scenes[i - 1].dir) {
+        scenes.erase(scenes.begin() + i);
+        --i;
+        continue;
+      }
+      err << "mmism run: video id " << scenes[i].video_id << " appears twice (" << scenes[i - 1].dir
+          << ", " << scenes[i].dir << ")\n";
+      return kUsage;
+    }
+  if (scenes.empty()) {
+    err << "mmism run: no scenes found\n";
+    return kUsage;
+  }
+  std::vector<SceneJob> jobs;
+  int total = 0;
+  for (size_t k = 0; k < scenes.size(); ++k) {
+    if (int(k % opts.shard_count) != opts.shard_index) continue;
+    SceneJob job{scenes[k], {}};
+    for (size_t i = 0; i < job.scene.frames.size(); i += opts.every) job.frames.push_back(i);
+    total += int(job.frames.size());
+    jobs.push_back(std::move(job));
+  }
+  try {
+    io::make_dirs(opts.out);
+  } catch (const std::exception& e) {
+    err << "mmism run: " << e.what() << "\n";
+    return kUsage;
+  }
+  if (opts.shard_count > 1)
+    err << "mmism run: shard " << opts.shard_index << "/" << opts.shard_count << ": " << jobs.size()
+        << " of " << scenes.size() << " scenes\n";
+
+  Runner runner(opts, model, tasks, err, total);
+  bool all_ok = true;
+  for (const auto& job : jobs) {
+    try {
+      all_ok = runner.run_scene(job) && all_ok;
+    } catch (const std::exception& e) {
+      // Output folder trouble (not one frame's): the scene cannot be written.
+      err << "mmism run: scene " << job.scene.video_id << ": " << e.what() << "\n";
+      all_ok = false;
+    }
+  }
+  runner.finish_progress();
+  const Counters& n = runner.counters();
+  out << "mmism run: " << n.done << " frames done, " << n.failed << " failed, " << n.skipped
+      << " already done (--resume), " << jobs.size() << " scene(s) -> " << opts.out << "\n";
+  return all_ok ? kOk : kSomeFailed;
+}
+
+}  // namespace mmism::cli
