@@ -77,6 +77,11 @@ void BiFPN::plan(Work& work) const {
   work.t3.resize({1, C, h_[1], w_[1]});
   work.fused.resize({1, C, h_[0], w_[0]});
   work.dw.resize({1, C, h_[0], w_[0]});
+  for (Tensor* t : {&work.t4, &work.t3, &work.fused, &work.dw}) t->fill(0.f);
+  for (int l = 0; l < kLevels; ++l) {
+    work.pa[l].fill(0.f);
+    work.pb[l].fill(0.f);
+  }
 }
 
 void BiFPN::run_node(const Node& n, std::initializer_list<Source> srcs, CHW out, Work& work,
@@ -91,8 +96,7 @@ void BiFPN::run_node(const Node& n, std::initializer_list<Source> srcs, CHW out,
   }
   const int ns = int(srcs.size());
   const Source* sv = srcs.begin();
-#pragma omp parallel for num_threads(threads) schedule(static) if (threads > 1)
-  for (int c = 0; c < C; ++c) {
+  auto fuse_channel = [&](int c) {
     float* dst = fused.channel(c);
     for (int y = 0; y < H; ++y) {
       float* drow = dst + int64_t(y) * W;
@@ -128,6 +132,14 @@ void BiFPN::run_node(const Node& n, std::initializer_list<Source> srcs, CHW out,
         }
       }
     }
+  };
+  // No OpenMP region at all with one thread: libgomp allocates a team for every region that
+  // runs single-threaded, and run() must not allocate.
+  if (threads > 1) {
+#pragma omp parallel for num_threads(threads) schedule(static)
+    for (int c = 0; c < C; ++c) fuse_channel(c);
+  } else {
+    for (int c = 0; c < C; ++c) fuse_channel(c);
   }
   apply_act(Act::SiLU, fused.data, fused.numel(), threads);
   CHW dwv{work.dw.data(), C, H, W};

@@ -8,6 +8,9 @@
 #include "weights/load_layers.h"
 
 #ifdef __AVX512F__
+// GCC 12 flags the undefined-vector idiom inside its own AVX-512 headers (false positive).
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#pragma GCC diagnostic ignored "-Wuninitialized"
 #include <immintrin.h>
 #endif
 

@@ -140,6 +140,10 @@ void RegNetX400MF::plan(Work& work) const {
   work.a.resize({int64_t(a_floats_)});
   work.stacked.resize({int64_t(stacked_floats_)});
   work.ping.resize({int64_t(ping_floats_)});
+  // Touched now, so the first run does not pay the page faults.
+  work.a.fill(0.f);
+  work.stacked.fill(0.f);
+  work.ping.fill(0.f);
 }
 
 void RegNetX400MF::run_block(const Block& blk, ConstCHW x, CHW out, Work& work, float* scratch,

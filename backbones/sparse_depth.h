@@ -28,7 +28,10 @@ class SparseDepthBackbone {
   int height(int level) const { return level_h_.at(level - 2); }
   int width(int level) const { return level_w_.at(level - 2); }
 
-  void plan(Work& work) const { work.mid.resize({int64_t(mid_floats_)}); }
+  void plan(Work& work) const {
+    work.mid.resize({int64_t(mid_floats_)});
+    work.mid.fill(0.f);  // first touch at plan time, not in the first run
+  }
   size_t scratch_floats() const { return scratch_; }
   double gflop() const { return flops_ * 1e-9; }
 

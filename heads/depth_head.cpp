@@ -61,6 +61,7 @@ void DepthHead::plan(Work& work) const {
   work.x0.resize({int64_t(x0_floats_)});
   work.x1.resize({int64_t(x1_floats_)});
   work.up0.resize({1, dec_c_[0], out_height(), out_width()});
+  for (Tensor* t : {&work.x0, &work.x1, &work.up0}) t->fill(0.f);
 }
 
 void DepthHead::run(ConstCHW e4, const std::array<CHW, 4>& cat, Work& work, CHW disp0, CHW depth,

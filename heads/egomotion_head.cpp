@@ -39,6 +39,7 @@ void EgoMotionHead::plan(Work& work) const {
   work.h0.resize({1, kCh, h_, w_});
   work.h1.resize({1, kCh, h_, w_});
   work.p.resize({1, 6, h_, w_});
+  for (Tensor* t : {&work.cat, &work.prev, &work.h0, &work.h1, &work.p}) t->fill(0.f);
   work.has_prev = false;
 }
 

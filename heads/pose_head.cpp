@@ -43,7 +43,10 @@ PoseHead::PoseHead(const WeightsFile& w, const std::string& prefix, int num_join
   scratch_ = std::max(scratch_, first_.scratch_floats(h, wd));
 }
 
-void PoseHead::plan(Work& work) const { work.hidden.resize({1, kHeads * kHidden, h_, w_}); }
+void PoseHead::plan(Work& work) const {
+  work.hidden.resize({1, kHeads * kHidden, h_, w_});
+  work.hidden.fill(0.f);
+}
 
 void PoseHead::run(ConstCHW p2, const std::array<CHW, kHeads>& out, Work& work, float* scratch,
                    int threads) const {

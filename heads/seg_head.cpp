@@ -78,6 +78,7 @@ void SegHead::plan(Work& work) const {
   work.conv1.resize({1, C, h2_, w2_});
   work.slots = int(std::min(8u, std::max(1u, std::thread::hardware_concurrency())));
   work.rows.resize({work.slots, (2 * classes_ + 2) * int64_t(out_w_)});
+  for (Tensor* t : {&work.s, &work.t, &work.conv1, &work.rows}) t->fill(0.f);
 }
 
 void SegHead::labels_from_logits(ConstCHW L, Work& work, uint8_t* labels, int threads) const {
@@ -87,13 +88,7 @@ void SegHead::labels_from_logits(ConstCHW L, Work& work, uint8_t* labels, int th
   const int nt = std::max(1, std::min(threads, work.slots));
   const int OW = out_w_, OH = out_h_, NC = classes_;
   const int64_t slot_floats = (2 * int64_t(NC) + 2) * OW;
-#pragma omp parallel num_threads(nt) if (nt > 1)
-  {
-    int tid = 0, team = 1;
-#ifdef _OPENMP
-    tid = omp_get_thread_num();
-    team = omp_get_num_threads();
-#endif
+  auto rows_of_thread = [&](int tid, int team) {
     float* slot = work.rows.data() + tid * slot_floats;
     float* rowbuf[2] = {slot, slot + int64_t(NC) * OW};
     int rowsrc[2] = {-1, -1};
@@ -143,6 +138,19 @@ void SegHead::labels_from_logits(ConstCHW L, Work& work, uint8_t* labels, int th
       uint8_t* lrow = labels + int64_t(y) * OW;
       for (int x = 0; x < OW; ++x) lrow[x] = uint8_t(arg[x]);
     }
+  };
+  // No OpenMP region with one thread (libgomp would allocate a team for it).
+  if (nt > 1) {
+#pragma omp parallel num_threads(nt)
+    {
+#ifdef _OPENMP
+      rows_of_thread(omp_get_thread_num(), omp_get_num_threads());
+#else
+      rows_of_thread(0, 1);
+#endif
+    }
+  } else {
+    rows_of_thread(0, 1);
   }
 }
 

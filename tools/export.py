@@ -10,8 +10,16 @@ CHECKPOINT: a state_dict, or a dict holding one under 'state_dict' or 'model' (a
 every key (DataParallel) is stripped. num_batches_tracked buffers are dropped.
 --tasks: comma list of depth,seg,pose,det,ego; only the tensors those tasks need are written
 (default: all tasks with --random; the tasks whose heads are in the checkpoint otherwise).
---selftest: store the deterministic self-test frame and the reference outputs under selftest.*
-(always F32; with --fp16/--bf16 they are computed from the rounded weights the file holds).
+--selftest: store the deterministic self-test frame (selftest.rgb uint8 values as F32 192x256x3,
+selftest.sparse 1x2x48x64, selftest.K fx,fy,cx,cy, selftest.pose 4x4 camera->world) and the
+reference outputs selftest.<dump name>, per task present (mmism_ref/selftest.py SELFTEST_OUTPUTS):
+  depth: backbone_rgb.c5, backbone_spd.s5, head_depth.disp0, head_depth.depth
+  seg:   backbone_rgb.c5, neck.p5, head_seg.logits, head_seg.labels
+  pose:  backbone_rgb.c5, neck.p5, head_pose.{hm,wh,reg,hps,hm_hp,hp_offset,detections,joint_scores}
+  ego:   ego.features, head_egomotion.pose (the self-test frame as previous AND current frame)
+  det:   every tensor det3d returns (det.points, backbone_pc.*, fusion.features, vgen.*,
+         pnet.scores, det.boxes, ...)
+Always F32; with --fp16/--bf16 they are computed from the rounded weights the file holds.
 Exit codes: 0 ok, 2 usage error or unusable checkpoint (missing / unexpected / mis-shaped keys).
 """
 import argparse

@@ -14,6 +14,7 @@ _DTYPES = {"F32": np.dtype("<f4"), "F16": np.dtype("<f2"), "BF16": np.dtype("<u2
 _DTYPE_SIZE = {"F32": 4, "F16": 2, "BF16": 2}
 HEADER_CAP = 100 * 1024 * 1024
 MAX_DIM = 2**31 - 1
+MAX_JSON_NESTING = 32  # objects and arrays open at once, as the C++ reader
 FORMAT = "mmism"
 FORMAT_VERSION = "1"
 
@@ -85,11 +86,33 @@ def _strict_json(text, src, what):
     def constant(c):
         raise WeightsError(f"{src}: {what} is not valid JSON ({c} is not a JSON value)")
 
+    def number(t):
+        v = float(t)
+        if v in (float("inf"), float("-inf")):  # the C++ parser rejects numbers beyond double
+            raise WeightsError(f"{src}: {what} is not valid JSON (number overflow: {t})")
+        return v
+
+    def check(v, depth):
+        # Lone surrogates ("\ud800") are not Unicode: the C++ parser rejects them, so does this.
+        if isinstance(v, str):
+            v.encode("utf-8")
+        elif isinstance(v, (dict, list)):
+            if depth + 1 > MAX_JSON_NESTING:
+                raise WeightsError(f"{src}: {what} nests deeper than {MAX_JSON_NESTING} levels")
+            for k, x in (v.items() if isinstance(v, dict) else enumerate(v)):
+                if isinstance(k, str):
+                    k.encode("utf-8")
+                check(x, depth + 1)
+
     try:
-        return json.loads(text, object_pairs_hook=pairs, parse_constant=constant)
+        out = json.loads(text, object_pairs_hook=pairs, parse_constant=constant, parse_float=number)
+        check(out, 0)
+        return out
     except WeightsError:
         raise
-    except (ValueError, RecursionError) as e:
+    except RecursionError:
+        raise WeightsError(f"{src}: {what} nests deeper than {MAX_JSON_NESTING} levels") from None
+    except ValueError as e:  # UnicodeEncodeError is a ValueError
         raise WeightsError(f"{src}: {what} is not valid JSON ({e})") from None
 
 

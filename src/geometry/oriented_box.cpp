@@ -6,19 +6,20 @@
 namespace mmism {
 
 double wrap_heading(double a) {
-  // (-pi, pi]: at most a couple of turns off for decoded headings.
-  while (a > M_PI) a -= 2 * M_PI;
-  while (a <= -M_PI) a += 2 * M_PI;
-  return a;
+  // As det3d.py: fmod(a + pi, 2pi), <= 0 -> + 2pi, then - pi.
+  double h = std::fmod(a + M_PI, 2.0 * M_PI);
+  if (h <= 0.0) h += 2.0 * M_PI;
+  return h - M_PI;
 }
 
 std::array<std::array<double, 3>, 8> box_corners(const OrientedBox& b) {
   const double c = std::cos(b.heading), s = std::sin(b.heading);
-  const double hx = b.size[0] / 2, hy = b.size[1] / 2, hz = b.size[2] / 2;
+  const double hx = b.size[0] * 0.5, hy = b.size[1] * 0.5, hz = b.size[2] * 0.5;
   std::array<std::array<double, 3>, 8> out;
   for (int i = 0; i < 8; ++i) {
     const double lx = (i & 1) ? hx : -hx, ly = (i & 2) ? hy : -hy, lz = (i & 4) ? hz : -hz;
-    out[i] = {c * lx - s * ly + b.center[0], s * lx + c * ly + b.center[1], lz + b.center[2]};
+    // det3d.py box_bounds: x = cx + (c*lx - s*ly), y = cy + (s*lx + c*ly), z = cz + lz.
+    out[i] = {b.center[0] + (c * lx - s * ly), b.center[1] + (s * lx + c * ly), b.center[2] + lz};
   }
   return out;
 }

@@ -11,7 +11,7 @@ struct OrientedBox {
   double heading = 0;
 };
 
-// Heading bin * 2pi/nbins + residual (already in radians), wrapped to (-pi, pi].
+// An angle wrapped to (-pi, pi].
 double wrap_heading(double angle);
 
 // The 8 corners R(heading) (+-dx/2, +-dy/2, +-dz/2) + centre.
@@ -26,7 +26,7 @@ struct BoxInsideTest {
   explicit BoxInsideTest(const OrientedBox& b);
   bool inside(double x, double y, double z) const {
     const double dx = x - cx, dy = y - cy, dz = z - cz;
-    const double lx = dx * c + dy * s, ly = -dx * s + dy * c;
+    const double lx = c * dx + s * dy, ly = c * dy - s * dx;  // as det3d.py
     return std::abs(lx) <= hx && std::abs(ly) <= hy && std::abs(dz) <= hz;
   }
   double cx, cy, cz, c, s, hx, hy, hz;

@@ -90,6 +90,13 @@ struct LoadedFrame {
 
 // Reads one frame and resizes to width x height (bilinear; INTER_AREA when shrinking; depth
 // nearest), scaling K. Throws FrameError naming the file and the problem. `traj` may be empty.
+// Details (helper G1): RGB must be 8-bit with 3 channels (an alpha channel is dropped), returned
+// in RGB order; depth must be a 16-bit single-channel PNG (else "wrong bit depth"), metres =
+// value/1000, absent file -> depth empty; confidence (8-bit) optional. K refers to the
+// .pincam's own width x height and is scaled so pixel centres map onto pixel centres:
+// fx' = fx·sx, cx' = (cx + 0.5)·sx − 0.5 (sx = width / pincam width; same for y). Nearest
+// resizing of depth/confidence takes source pixel floor((x + 0.5)·src/dst). The pose comes from
+// traj.lookup(f.time), which may throw FrameError for a bad .traj line (see Trajectory).
 LoadedFrame load_frame(const Scene& scene, const FrameRef& f, const Trajectory& traj, int width,
                        int height);
 

@@ -3,6 +3,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -15,7 +16,7 @@ namespace mmism::io {
 namespace fs = std::filesystem;
 namespace {
 
-bool file_exists(const std::string& p) {
+bool exists_file(const std::string& p) {
   std::error_code ec;
   return fs::is_regular_file(p, ec);
 }
@@ -28,7 +29,7 @@ std::string describe(const cv::Mat& m) {
 }
 
 cv::Mat read_image(const std::string& path, const char* what) {
-  if (!file_exists(path)) throw FrameError(path + ": missing " + what);
+  if (!exists_file(path)) throw FrameError(path + ": missing " + what);
   cv::Mat m = cv::imread(path, cv::IMREAD_UNCHANGED);
   if (m.empty()) throw FrameError(path + ": cannot decode " + what + " (corrupt or not an image)");
   return m;
@@ -44,11 +45,20 @@ cv::Mat resize_image(const cv::Mat& m, int w, int h) {
 }
 
 // Label-like maps (depth, confidence) must not be blended: nearest neighbour with pixel-centre
-// alignment (INTER_NEAREST_EXACT), matching the K scaling below.
+// alignment, source index floor((x + 0.5)·src/dst) (PIL's rule; at exact ties such as a 2x
+// shrink it takes the second pixel — OpenCV's INTER_NEAREST_EXACT takes the first, so it is
+// written out here to match src/eval's resize of predictions).
+template <class T>
 cv::Mat resize_nearest(const cv::Mat& m, int w, int h) {
   if (m.cols == w && m.rows == h) return m;
-  cv::Mat out;
-  cv::resize(m, out, cv::Size(w, h), 0, 0, cv::INTER_NEAREST_EXACT);
+  cv::Mat out(h, w, m.type());
+  for (int y = 0; y < h; ++y) {
+    const int sy = std::min(m.rows - 1, static_cast<int>(std::floor((y + 0.5) * m.rows / h)));
+    const T* src = m.ptr<T>(sy);
+    T* dst = out.ptr<T>(y);
+    for (int x = 0; x < w; ++x)
+      dst[x] = src[std::min(m.cols - 1, static_cast<int>(std::floor((x + 0.5) * m.cols / w)))];
+  }
   return out;
 }
 
@@ -94,7 +104,7 @@ Intrinsics read_pincam(const Scene& scene, const FrameRef& f) {
     FrameRef g = f;
     g.ts = ts;
     const std::string p = frame_path(scene, g, "lowres_wide_intrinsics", ".pincam");
-    if (file_exists(p)) return parse_pincam_file(p);
+    if (exists_file(p)) return parse_pincam_file(p);
   }
   throw FrameError(frame_path(scene, f, "lowres_wide_intrinsics", ".pincam") +
                    ": missing intrinsics (also tried ts-0.001 and ts+0.001)");
@@ -161,10 +171,10 @@ LoadedFrame load_frame(const Scene& scene, const FrameRef& f, const Trajectory& 
   out.cy = static_cast<float>((k.cy + 0.5) * sy - 0.5);
 
   const std::string depth_path = frame_path(scene, f, "lowres_depth", ".png");
-  if (file_exists(depth_path)) {
+  if (exists_file(depth_path)) {
     DepthMM d = read_depth_png_mm(depth_path);
     cv::Mat dm(d.height, d.width, CV_16UC1, d.mm.data());
-    cv::Mat dr = resize_nearest(dm, width, height);
+    cv::Mat dr = resize_nearest<uint16_t>(dm, width, height);
     out.depth.resize(static_cast<size_t>(width) * height);
     for (int r = 0; r < height; ++r) {
       const uint16_t* src = dr.ptr<uint16_t>(r);
@@ -174,10 +184,10 @@ LoadedFrame load_frame(const Scene& scene, const FrameRef& f, const Trajectory& 
   }
 
   const std::string conf_path = frame_path(scene, f, "confidence", ".png");
-  if (file_exists(conf_path)) {
+  if (exists_file(conf_path)) {
     Gray8 g = read_gray8_png(conf_path);
     cv::Mat cm(g.height, g.width, CV_8UC1, g.data.data());
-    cv::Mat cr = resize_nearest(cm, width, height);
+    cv::Mat cr = resize_nearest<uint8_t>(cm, width, height);
     out.confidence.resize(static_cast<size_t>(width) * height);
     for (int r = 0; r < height; ++r)
       std::copy(cr.ptr<uint8_t>(r), cr.ptr<uint8_t>(r) + width, out.confidence.data() + static_cast<size_t>(r) * width);

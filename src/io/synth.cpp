@@ -124,14 +124,23 @@ class Rng {
     return (static_cast<double>(a) * 67108864.0 + static_cast<double>(b)) / 9007199254740992.0;
   }
   double uniform(double lo, double hi) { return lo + (hi - lo) * uniform(); }
-  double normal() {  // Box-Muller, one value per call
+  double normal() {  // Box-Muller; the pair's second value is kept for the next call
+    if (has_spare_) {
+      has_spare_ = false;
+      return spare_;
+    }
     const double u1 = 1.0 - uniform(), u2 = uniform();
-    return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * kPi * u2);
+    const double r = std::sqrt(-2.0 * std::log(u1)), a = 2.0 * kPi * u2;
+    spare_ = r * std::sin(a);
+    has_spare_ = true;
+    return r * std::cos(a);
   }
   int below(int n) { return std::min(n - 1, static_cast<int>(uniform() * n)); }
 
  private:
   std::mt19937 g_;
+  double spare_ = 0;
+  bool has_spare_ = false;
 };
 
 uint32_t mix(uint32_t h) {  // integer hash (lowbias32)
@@ -439,7 +448,7 @@ std::string fmt(const char* f, double a) {
   return buf;
 }
 
-void make_dirs(const fs::path& p) {
+void create_dirs(const fs::path& p) {
   std::error_code ec;
   fs::create_directories(p, ec);
   if (ec) throw std::runtime_error(p.string() + ": cannot create folder: " + ec.message());
@@ -461,7 +470,7 @@ std::vector<SynthScene> write_synthetic_scenes(const std::string& out_dir, const
     const fs::path fdir = dir / (id + "_frames");
     for (const char* sub : {"lowres_wide", "lowres_depth", "confidence", "lowres_wide_intrinsics",
                             "seg_teacher"})
-      make_dirs(fdir / sub);
+      create_dirs(fdir / sub);
 
     std::string traj;
     for (int i = 0; i < opt.frames; ++i) {

@@ -1,37 +1,25 @@
-// Activations in place; the loops are simple enough for GCC to vectorise except the exp calls.
+// Activations in place on SIMD packets (see act_packet.h): Eigen's vectorised exp and
+// logistic, never a scalar libm call.
 #include "kernels/activation.h"
 
-#include <cmath>
+#include <algorithm>
+
+#include "kernels/act_packet.h"
 
 namespace mmism {
 
-namespace {
-template <typename F>
-void for_each(float* x, int64_t n, int threads, F f) {
-  // Threading pays only for large maps.
-  const bool par = threads > 1 && n >= (int64_t(1) << 15);
-#pragma omp parallel for num_threads(threads) schedule(static) if (par)
-  for (int64_t i = 0; i < n; ++i) x[i] = f(x[i]);
-}
-}  // namespace
-
 void apply_act(Act act, float* x, int64_t n, int threads) {
-  switch (act) {
-    case Act::None:
-      return;
-    case Act::ReLU:
-      for_each(x, n, threads, [](float v) { return v > 0.f ? v : 0.f; });
-      return;
-    case Act::ELU:  // alpha = 1, as nn.ELU()
-      for_each(x, n, threads, [](float v) { return v > 0.f ? v : std::expm1(v); });
-      return;
-    case Act::SiLU:
-      for_each(x, n, threads, [](float v) { return v / (1.f + std::exp(-v)); });
-      return;
-    case Act::Sigmoid:
-      for_each(x, n, threads, [](float v) { return 1.f / (1.f + std::exp(-v)); });
-      return;
+  if (act == Act::None || n <= 0) return;
+  // Threading pays only for large maps; chunks keep each thread on contiguous memory.
+  constexpr int64_t kChunk = 1 << 14;
+  const int64_t chunks = (n + kChunk - 1) / kChunk;
+  if (threads <= 1 || chunks < 2) {
+    kern::bias_act_span(act, 0.f, x, n);
+    return;
   }
+#pragma omp parallel for num_threads(threads) schedule(static)
+  for (int64_t c = 0; c < chunks; ++c)
+    kern::bias_act_span(act, 0.f, x + c * kChunk, std::min(kChunk, n - c * kChunk));
 }
 
 }  // namespace mmism

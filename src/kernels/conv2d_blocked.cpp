@@ -11,8 +11,7 @@
 #include <algorithm>
 #include <cstring>
 
-#include <Eigen/Core>
-
+#include "kernels/act_packet.h"
 #include "kernels/conv2d_impl.h"
 
 #ifdef _OPENMP
@@ -23,8 +22,8 @@ namespace mmism {
 namespace conv_impl {
 namespace {
 
-using Packet = Eigen::internal::packet_traits<float>::type;
-constexpr int kP = Eigen::internal::packet_traits<float>::size;
+using kern::Packet;
+constexpr int kP = kern::kPacket;
 constexpr int kOcb = 8;  // output channels per register tile
 constexpr int kMaxV = 3;  // pixel packets per register tile
 constexpr int kMaxTapOffsets = 4096;  // (in_c / groups) * kh * kw
@@ -80,11 +79,11 @@ int oc_blocks(const Conv2d::Spec& s) { return (s.out_c / s.groups + kOcb - 1) / 
 // One register tile: 8 output channels x V packets starting at flat pixel p0 of group g.
 template <int V>
 void tile_kernel(const float* planes, const int64_t* tap_off, int cin_g, int taps, const float* w,
-                 float* tile_out) {
+                 const float* bias8, Act act, float* tile_out) {
   using namespace Eigen::internal;
   Packet acc[kOcb][V];
   for (int o = 0; o < kOcb; ++o)
-    for (int v = 0; v < V; ++v) acc[o][v] = pset1<Packet>(0.f);
+    for (int v = 0; v < V; ++v) acc[o][v] = pset1<Packet>(bias8[o]);
   for (int ci = 0; ci < cin_g; ++ci) {
     for (int t = 0; t < taps; ++t) {
       const float* src = planes + tap_off[ci * taps + t];
@@ -98,13 +97,75 @@ void tile_kernel(const float* planes, const int64_t* tap_off, int cin_g, int tap
     }
   }
   for (int o = 0; o < kOcb; ++o)
-    for (int v = 0; v < V; ++v) pstoreu(tile_out + o * V * kP + v * kP, acc[o][v]);
+    for (int v = 0; v < V; ++v) pstoreu(tile_out + o * V * kP + v * kP, kern::act_packet(act, acc[o][v]));
+}
+
+// dst[j] = padded_row[j*s + px] for j < Wq, where padded_row is `row` with `pad` cells of
+// zero or reflection on both sides (cells past the padded width are zero).
+void fill_phase_row(float* dst, const float* row, int W, int pad, int s, int px, int Wq,
+                    bool reflect) {
+  const int Wp = W + 2 * pad;
+  // j with 0 <= j*s + px - pad < W: the interior copy.
+  int lo = px >= pad ? 0 : (pad - px + s - 1) / s;
+  int hi = (W - 1 + pad - px) < 0 ? 0 : (W - 1 + pad - px) / s + 1;
+  lo = std::min(lo, Wq);
+  hi = std::max(lo, std::min(hi, Wq));
+  for (int j = 0; j < lo; ++j) dst[j] = reflect ? row[reflect_index(j * s + px - pad, W)] : 0.f;
+  const float* r = row + px - pad;
+  if (s == 1) {
+    std::memcpy(dst + lo, r + lo, sizeof(float) * size_t(hi - lo));
+  } else if (s == 2) {  // constant stride: vectorises to shuffles
+    for (int j = lo; j < hi; ++j) dst[j] = r[2 * j];
+  } else {
+    for (int j = lo; j < hi; ++j) dst[j] = r[j * s];
+  }
+  for (int j = hi; j < Wq; ++j) {
+    const int xp = j * s + px;
+    dst[j] = (reflect && xp < Wp) ? row[reflect_index(xp - pad, W)] : 0.f;
+  }
+}
+
+// Zero padding: clear the channel's planes in one go, then copy each input row once into its
+// phase rows (no per-row padding logic).
+void build_planes_zero_pad(const Conv2d::Spec& s, const Geometry& g, ConstCHW in, float* scratch,
+                           int c0, int c1) {
+  const int H = in.h, W = in.w, S = g.s, pad = s.pad;
+  const int64_t ch_floats = int64_t(S) * S * g.plane;
+  int lo[2], hi[2];  // per column phase: j range whose source column is inside the row
+  for (int px = 0; px < S; ++px) {
+    lo[px] = px >= pad ? 0 : (pad - px + S - 1) / S;
+    hi[px] = (W - 1 + pad - px) < 0 ? 0 : (W - 1 + pad - px) / S + 1;
+    lo[px] = std::min(lo[px], g.Wq);
+    hi[px] = std::max(lo[px], std::min(hi[px], g.Wq));
+  }
+  for (int c = c0; c < c1; ++c) {
+    float* ch = scratch + int64_t(c) * ch_floats;
+    std::memset(ch, 0, sizeof(float) * size_t(ch_floats));
+    const float* ip = in.channel(c);
+    for (int y = 0; y < H; ++y) {
+      const int yp = y + pad, py = yp % S, i = yp / S;
+      const float* row = ip + int64_t(y) * W;
+      for (int px = 0; px < S; ++px) {
+        float* d = ch + int64_t(py * S + px) * g.plane + int64_t(i) * g.Wq;
+        const float* r = row + px - pad;
+        if (S == 1) {
+          std::memcpy(d + lo[0], r + lo[0], sizeof(float) * size_t(hi[0] - lo[0]));
+        } else {
+          for (int j = lo[px]; j < hi[px]; ++j) d[j] = r[2 * j];
+        }
+      }
+    }
+  }
 }
 
 void build_planes(const Conv2d::Spec& s, const Geometry& g, ConstCHW in, float* scratch,
                   int c0, int c1) {
   const bool reflect = s.pad_mode == PadMode::Reflect;
-  const int H = in.h, W = in.w, Hp = H + 2 * s.pad, Wp = W + 2 * s.pad;
+  if (!reflect) {
+    build_planes_zero_pad(s, g, in, scratch, c0, c1);
+    return;
+  }
+  const int H = in.h, W = in.w, Hp = H + 2 * s.pad;
   for (int c = c0; c < c1; ++c) {
     const float* ip = in.channel(c);
     for (int py = 0; py < g.s; ++py)
@@ -113,23 +174,14 @@ void build_planes(const Conv2d::Spec& s, const Geometry& g, ConstCHW in, float* 
         for (int i = 0; i < g.Hq; ++i) {
           float* d = dst + int64_t(i) * g.Wq;
           const int yp = i * g.s + py;  // padded row
-          int y = yp - s.pad;
+          const int y = yp - s.pad;
           if (yp >= Hp || ((y < 0 || y >= H) && !reflect)) {
-            std::fill(d, d + g.Wq, 0.f);
+            std::memset(d, 0, sizeof(float) * size_t(g.Wq));
             continue;
           }
-          y = reflect_index(y, H);
-          const float* row = ip + int64_t(y) * W;
-          for (int j = 0; j < g.Wq; ++j) {
-            const int xp = j * g.s + px;
-            int x = xp - s.pad;
-            if (xp >= Wp || ((x < 0 || x >= W) && !reflect))
-              d[j] = 0.f;
-            else
-              d[j] = row[reflect_index(x, W)];
-          }
+          fill_phase_row(d, ip + int64_t(reflect_index(y, H)) * W, W, s.pad, g.s, px, g.Wq, reflect);
         }
-        std::fill(dst + int64_t(g.Hq) * g.Wq, dst + g.plane, 0.f);
+        std::memset(dst + int64_t(g.Hq) * g.Wq, 0, sizeof(float) * size_t(g.plane - int64_t(g.Hq) * g.Wq));
       }
   }
 }
@@ -197,43 +249,96 @@ void blocked_conv(const Conv2d::Spec& s, const float* packed, const float* bias,
     alignas(64) float tile[kOcb * kMaxV * kP];
     const int64_t i0 = items * t / nt, i1 = items * (t + 1) / nt;
     for (int64_t it = i0; it < i1; ++it) {
-      const int tile_i = int(it % g.n_tiles);
-      const int ob = int((it / g.n_tiles) % nob);
+      // Output-channel blocks innermost: the second block finds the tile's input in L1.
+      const int ob = int(it % nob);
+      const int tile_i = int((it / nob) % g.n_tiles);
       const int grp = int(it / (int64_t(g.n_tiles) * nob));
       const int p0 = tile_i * g.tile;
       const float* planes = scratch + int64_t(grp) * cin_g * ch_stride + p0;
       const float* w = packed + (int64_t(grp) * nob + ob) * wblock;
-      switch (g.V) {
-        case 1: tile_kernel<1>(planes, tap_off, cin_g, taps, w, tile); break;
-        case 2: tile_kernel<2>(planes, tap_off, cin_g, taps, w, tile); break;
-        default: tile_kernel<3>(planes, tap_off, cin_g, taps, w, tile); break;
+      float bias8[kOcb];
+      for (int o = 0; o < kOcb; ++o) {
+        const int oc_g = ob * kOcb + o;
+        bias8[o] = oc_g < cout_g ? bias[grp * cout_g + oc_g] : 0.f;
       }
-      // Scatter the valid pixels of the tile into the output rows, with bias and activation.
+      switch (g.V) {
+        case 1: tile_kernel<1>(planes, tap_off, cin_g, taps, w, bias8, s.act, tile); break;
+        case 2: tile_kernel<2>(planes, tap_off, cin_g, taps, w, bias8, s.act, tile); break;
+        default: tile_kernel<3>(planes, tap_off, cin_g, taps, w, bias8, s.act, tile); break;
+      }
+      // Scatter the valid pixels of the tile (bias and activation applied) into the output rows.
       const int p1 = std::min(p0 + g.tile, g.n_flat);
+      const int oy0 = p0 / g.Wq, ox0 = p0 % g.Wq;
       for (int o = 0; o < kOcb; ++o) {
         const int oc_g = ob * kOcb + o;
         if (oc_g >= cout_g) break;
         const int oc = grp * cout_g + oc_g;
-        const float b = bias[oc];
-        const float* tr = tile + o * g.tile;
+        const float* sp = tile + o * g.tile;
         float* op = out.channel(oc);
-        for (int p = p0; p < p1;) {
-          const int oy = p / g.Wq, ox = p % g.Wq;
-          const int seg_end = std::min(p1, (oy + 1) * g.Wq);  // end of this output row in the tile
-          const int n = std::min(seg_end - p, ow - ox);
-          if (n > 0) {
-            float* d = op + int64_t(oy) * ow + ox;
-            const float* sp = tr + (p - p0);
-            if (s.act == Act::ReLU) {
-              for (int k = 0; k < n; ++k) d[k] = std::max(sp[k] + b, 0.f);
-            } else {
-              for (int k = 0; k < n; ++k) d[k] = sp[k] + b;
-              if (s.act != Act::None) apply_act(s.act, d, n, 1);
-            }
-          }
-          p = seg_end;
+        int oy = oy0, ox = ox0;
+        for (int p = p0; p < p1; ++oy, ox = 0) {
+          const int row_left = g.Wq - ox;                 // flat cells left in this phase row
+          const int n = std::min(std::min(p1 - p, row_left), ow - ox);  // valid ones
+          if (n > 0)
+            std::memcpy(op + int64_t(oy) * ow + ox, sp + (p - p0), sizeof(float) * size_t(n));
+          p += row_left;
         }
       }
+    }
+  }
+}
+
+// Depthwise (groups == in_c == out_c): each thread builds a channel's planes and convolves it
+// right away while they are in L1/L2; a tile is V packets of pixels, one FMA per tap per packet.
+template <int V>
+void depthwise_channel(const Conv2d::Spec& s, const Geometry& g, const float* planes,
+                       const int64_t* tap_off, const float* w, float b, CHW out, int c) {
+  using namespace Eigen::internal;
+  const int ow = out.w, tile = V * kP;
+  float* op = out.channel(c);
+  alignas(64) float buf[V * kP];
+  for (int p0 = 0; p0 < g.n_flat; p0 += tile) {
+    Packet acc[V];
+    for (int v = 0; v < V; ++v) acc[v] = pset1<Packet>(b);
+    for (int t = 0; t < g.taps; ++t) {
+      const Packet wv = pset1<Packet>(w[t]);
+      const float* src = planes + tap_off[t] + p0;
+      for (int v = 0; v < V; ++v) acc[v] = pmadd(wv, ploadu<Packet>(src + v * kP), acc[v]);
+    }
+    for (int v = 0; v < V; ++v) pstoreu(buf + v * kP, kern::act_packet(s.act, acc[v]));
+    const int p1 = std::min(p0 + tile, g.n_flat);
+    int oy = p0 / g.Wq, ox = p0 % g.Wq;
+    for (int p = p0; p < p1; ++oy, ox = 0) {
+      const int row_left = g.Wq - ox;
+      const int n = std::min(std::min(p1 - p, row_left), ow - ox);
+      if (n > 0) std::memcpy(op + int64_t(oy) * ow + ox, buf + (p - p0), sizeof(float) * size_t(n));
+      p += row_left;
+    }
+  }
+}
+
+void depthwise_conv(const Conv2d::Spec& s, const float* weight, const float* bias, ConstCHW in,
+                    CHW out, float* scratch, int threads) {
+  const Geometry g = geometry(s, in.h, in.w, out.h, out.w);
+  if (g.taps > kMaxTapOffsets) return;  // excluded by blocked_supports
+  int64_t tap_off[kMaxTapOffsets];
+  for (int ky = 0; ky < s.kh; ++ky)
+    for (int kx = 0; kx < s.kw; ++kx) {
+      const int ry = ky * s.dilation, rx = kx * s.dilation;
+      tap_off[ky * s.kw + kx] = int64_t((ry % g.s) * g.s + rx % g.s) * g.plane + (ry / g.s) * g.Wq + rx / g.s;
+    }
+  const int64_t ch_stride = int64_t(g.s) * g.s * g.plane;
+  const bool par = threads > 1 && in.numel() >= (1 << 13);
+#pragma omp parallel for num_threads(threads) schedule(static) if (par)
+  for (int c = 0; c < s.in_c; ++c) {
+    build_planes(s, g, in, scratch, c, c + 1);
+    const float* planes = scratch + c * ch_stride;
+    const float* w = weight + int64_t(c) * g.taps;
+    const float b = bias[c];
+    switch (g.V) {
+      case 1: depthwise_channel<1>(s, g, planes, tap_off, w, b, out, c); break;
+      case 2: depthwise_channel<2>(s, g, planes, tap_off, w, b, out, c); break;
+      default: depthwise_channel<3>(s, g, planes, tap_off, w, b, out, c); break;
     }
   }
 }

@@ -5,7 +5,9 @@
 #include <algorithm>
 #include <cstring>
 
+#include "kernels/act_packet.h"
 #include "kernels/gemm.h"
+#include "kernels/pointwise_kernel.h"
 
 #ifdef _OPENMP
 #include <omp.h>
@@ -59,23 +61,7 @@ void axpy_row(float* acc, const float* row, float w, int off, int s, int W, int 
 }
 
 
-void bias_act(float* x, int n, float b, Act act) {
-  switch (act) {
-    case Act::None:
-      for (int i = 0; i < n; ++i) x[i] += b;
-      return;
-    case Act::ReLU:
-      for (int i = 0; i < n; ++i) {
-        const float v = x[i] + b;
-        x[i] = v > 0.f ? v : 0.f;
-      }
-      return;
-    default:
-      for (int i = 0; i < n; ++i) x[i] += b;
-      apply_act(act, x, n, 1);
-      return;
-  }
-}
+inline void bias_act(float* x, int n, float b, Act act) { kern::bias_act_span(act, b, x, n); }
 
 int thread_id() {
 #ifdef _OPENMP
@@ -94,26 +80,42 @@ int team_size() {
 
 }  // namespace
 
+// The im2col path of a strided 1x1 conv multiplies with the pointwise register kernel.
+bool uses_pointwise_gemm(const Conv2d::Spec& s) {
+  return choose_path(s) == Path::Im2col && s.kh == 1 && s.kw == 1;
+}
+
 Path choose_path(const Conv2d::Spec& s) {
   if (s.kh == 1 && s.kw == 1 && s.stride == 1 && s.pad == 0) return Path::Pointwise;
-  if (s.groups == s.in_c && s.groups == s.out_c && s.groups > 1) return Path::Depthwise;
-  if (blocked_supports(s)) {
-    const int cin_g = s.in_c / s.groups, k = cin_g * s.kh * s.kw;
-    // Many small groups: tiny GEMMs would be all packing. Dense with a tiny reduction (the
-    // 3-channel stem): GEMM with K = 27 is bandwidth-bound on the im2col matrix.
-    if ((s.groups > 1 && cin_g <= 64) || k <= 32) return Path::Blocked;
-  }
-  return Path::Im2col;
+  const bool depthwise = s.groups == s.in_c && s.groups == s.out_c && s.groups > 1;
+  if (!blocked_supports(s)) return Path::Im2col;
+  if (depthwise) return Path::Depthwise;
+  // Strided 1x1 (projection shortcuts): a subsampling im2col, then the pointwise kernel.
+  if (s.kh == 1 && s.kw == 1) return Path::Im2col;
+  // Everything else with stride <= 2 runs direct on padded planes: no 9x im2col matrix, which
+  // measured faster than im2col + Eigen for the grouped RegNet convs, the 3-channel stem and
+  // the dense 3x3 convs of the heads (tools/bench/bench_kernels).
+  return Path::Blocked;
 }
 
 std::vector<float> pack_weight(const Conv2d::Spec& s, const std::vector<float>& w) {
-  if (choose_path(s) == Path::Blocked) return pack_blocked_weight(s, w);
+  const Path path = choose_path(s);
+  if (path == Path::Blocked) return pack_blocked_weight(s, w);
+  if (path == Path::Pointwise || uses_pointwise_gemm(s)) {
+    const int G = s.groups, cin_g = s.in_c / G, cout_g = s.out_c / G;
+    const size_t per = pointwise::packed_floats(cout_g, cin_g);
+    std::vector<float> p(per * G);
+    for (int g = 0; g < G; ++g)
+      pointwise::pack(w.data() + size_t(g) * cout_g * cin_g, cout_g, cin_g, p.data() + per * g);
+    return p;
+  }
   return w;  // the other paths read the torch layout [out_c][in_c/g][kh][kw]
 }
 
 size_t scratch_floats(const Conv2d::Spec& s, int in_h, int in_w, int out_h, int out_w) {
   const Path path = choose_path(s);
-  if (path == Path::Blocked) return blocked_scratch_floats(s, in_h, in_w, out_h, out_w);
+  if (path == Path::Blocked || path == Path::Depthwise)
+    return blocked_scratch_floats(s, in_h, in_w, out_h, out_w);
   if (path != Path::Im2col) return 0;
   return size_t(s.in_c) * s.kh * s.kw * size_t(std::max(out_h, 0)) * std::max(out_w, 0);
 }
@@ -154,18 +156,26 @@ void run(const Conv2d::Spec& s, const float* weight, const float* bias, ConstCHW
          float* scratch, int threads) {
   const Path path = choose_path(s);
   if (path == Path::Depthwise) {
-    direct_conv(s, weight, bias, in, out, threads);
+    depthwise_conv(s, weight, bias, in, out, scratch, threads);
     return;
   }
   if (path == Path::Blocked) {
     blocked_conv(s, weight, bias, in, out, scratch, threads);
     return;
   }
+  if (path == Path::Pointwise) {  // register kernel: no packing of the activations
+    const int G = s.groups, cin_g = s.in_c / G, cout_g = s.out_c / G;
+    const size_t per = pointwise::packed_floats(cout_g, cin_g);
+    const int64_t n = in.plane();
+    for (int g = 0; g < G; ++g)
+      pointwise::run(weight + per * g, bias + g * cout_g, cout_g, cin_g, in.channel(g * cin_g), n,
+                     out.channel(g * cout_g), n, n, s.act, threads);
+    return;
+  }
   const int G = s.groups, cin_g = s.in_c / G, cout_g = s.out_c / G;
   const int oh = out.h, ow = out.w, H = in.h, W = in.w;
   const int N = oh * ow, Kg = cin_g * s.kh * s.kw;
   const bool reflect = s.pad_mode == PadMode::Reflect;
-  const bool pointwise = path == Path::Pointwise;
 
   // im2col of output rows [r0, r1) of group g into scratch (full K_total x N layout).
   auto im2col = [&](int g, int r0, int r1) {
@@ -190,7 +200,7 @@ void run(const Conv2d::Spec& s, const float* weight, const float* bias, ConstCHW
         }
     }
   };
-  const float* Bfull = pointwise ? in.data : scratch;
+  const float* Bfull = scratch;
   auto gemm_block = [&](int g, int r0, int r1, int gemm_threads) {
     const int n0 = r0 * ow, nb = (r1 - r0) * ow;
     float* C = out.data + size_t(g) * cout_g * N + n0;
@@ -208,8 +218,20 @@ void run(const Conv2d::Spec& s, const float* weight, const float* bias, ConstCHW
     row_blocks = std::min(row_blocks, oh);
   }
   const int items = G * row_blocks;
+  if (uses_pointwise_gemm(s)) {
+#pragma omp parallel num_threads(threads) if (threads > 1)
+    {
+      const int nt = team_size(), t = thread_id();
+      for (int g = 0; g < G; ++g) im2col(g, oh * t / nt, oh * (t + 1) / nt);
+    }
+    const size_t per = pointwise::packed_floats(cout_g, Kg);
+    for (int g = 0; g < G; ++g)
+      pointwise::run(weight + per * g, bias + g * cout_g, cout_g, Kg, scratch + size_t(g) * Kg * N, N,
+                     out.channel(g * cout_g), N, N, s.act, threads);
+    return;
+  }
   if (items < threads && G == 1) {  // small map: one GEMM, threads split inside it
-    if (!pointwise) im2col(0, 0, oh);
+    im2col(0, 0, oh);
     gemm_block(0, 0, oh, threads);
     return;
   }
@@ -220,7 +242,7 @@ void run(const Conv2d::Spec& s, const float* weight, const float* bias, ConstCHW
       const int g = it / row_blocks, b = it % row_blocks;
       const int r0 = int(int64_t(oh) * b / row_blocks), r1 = int(int64_t(oh) * (b + 1) / row_blocks);
       if (r1 <= r0) continue;
-      if (!pointwise) im2col(g, r0, r1);
+      im2col(g, r0, r1);
       gemm_block(g, r0, r1, 1);
     }
   }

@@ -12,7 +12,7 @@ namespace conv_impl {
 
 enum class Path {
   Pointwise,  // 1x1, stride 1, no padding: GEMM straight on the input planes
-  Depthwise,  // groups == in_c == out_c: direct per-channel kernel
+  Depthwise,  // groups == in_c == out_c: per-channel kernel on padded planes
   Blocked,    // small groups (RegNet's group width 16) or a tiny reduction (stem): direct
               // register-tiled kernel on padded, stride-phase-split input planes
   Im2col,     // everything else: im2col + GEMM per group
@@ -36,6 +36,10 @@ std::vector<float> pack_blocked_weight(const Conv2d::Spec& s, const std::vector<
 size_t blocked_scratch_floats(const Conv2d::Spec& s, int in_h, int in_w, int out_h, int out_w);
 void blocked_conv(const Conv2d::Spec& s, const float* packed_weight, const float* bias, ConstCHW in,
                   CHW out, float* scratch, int threads);
+// Depthwise on the same padded planes (torch weight layout [c][kh][kw]); needs
+// blocked_supports(s) and blocked_scratch_floats() of scratch.
+void depthwise_conv(const Conv2d::Spec& s, const float* weight, const float* bias, ConstCHW in,
+                    CHW out, float* scratch, int threads);
 
 }  // namespace conv_impl
 }  // namespace mmism

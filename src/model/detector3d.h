@@ -48,7 +48,10 @@ class Detector3D {
   Detector3D(const WeightsFile& weights, const Config& cfg);  // throws WeightsError
   ~Detector3D();
 
+  // Buffers planned for cfg.num_points and up to max_threads threads (default: the machine's
+  // hardware threads); run() with more threads uses max_threads.
   std::unique_ptr<Detector3DState> make_state() const;
+  std::unique_ptr<Detector3DState> make_state(int max_threads) const;
   void run(const Det3DInput& in, Detector3DState& state, int threads,
            std::vector<StageTime>* timings) const;
 

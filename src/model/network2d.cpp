@@ -262,8 +262,14 @@ std::unique_ptr<Network2DState> Network2D::make_state() const {
     add_view("head_egomotion.pose", s.ego_pose.data(), s.ego_pose.shape(), kEgo);
   }
   s.scratch.resize({int64_t(scratch)});
-  // Touch every planned page now so the first run does not pay the page faults.
-  s.scratch.fill(0.f);
+  // Touch every planned page now so the first run does not pay the page faults (the modules'
+  // plan() touch their own work buffers).
+  for (Tensor* t : {&s.scratch, &s.e4, &s.disp0, &s.depth, &s.logits, &s.prob, &s.detections,
+                    &s.joint_scores, &s.ego_pose})
+    t->fill(0.f);
+  for (Tensor& t : s.cat) t.fill(0.f);
+  for (Tensor& t : s.p) t.fill(0.f);
+  for (Tensor& t : s.pose_maps) t.fill(0.f);
   return st;
 }
 

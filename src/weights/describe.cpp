@@ -5,6 +5,8 @@
 #include <map>
 #include <sstream>
 
+#include <nlohmann/json.hpp>
+
 namespace mmism {
 
 namespace {
@@ -97,7 +99,10 @@ std::string describe_weights(const WeightsFile& w) {
   o << "selftest:   " << (selftest ? "yes (" + std::to_string(selftest) + " tensors)" : std::string("no")) << "\n";
   for (const auto& [k, v] : w.metadata())
     if (k != "format" && k != "format_version" && k != "config") o << "metadata:   " << k << " = " << v << "\n";
-  o << "config:\n" << config_to_json(c) << "\n";
+  // One line per key (compact JSON), so the 150 class names do not take 150 lines.
+  o << "config:\n";
+  const nlohmann::json cj = nlohmann::json::parse(config_to_json(c));
+  for (auto it = cj.begin(); it != cj.end(); ++it) o << "  " << it.key() << ": " << it.value().dump() << "\n";
   return o.str();
 }
 

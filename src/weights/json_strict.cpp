@@ -14,8 +14,16 @@ nlohmann::json parse_json_strict(const char* text, size_t size, const std::strin
   std::vector<std::set<std::string>> open;
   std::string duplicate;
   bool found = false;
+  // Nesting is capped: a legitimate header is 3 levels deep, and 100 MB of "[" would otherwise
+  // build ~100 M JSON values (gigabytes) before failing.
+  int nesting = 0;
   auto cb = [&](int /*depth*/, nlohmann::json::parse_event_t ev, nlohmann::json& v) {
     using E = nlohmann::json::parse_event_t;
+    if (ev == E::object_start || ev == E::array_start) {
+      if (++nesting > kMaxJsonNesting)
+        throw WeightsError(source + ": " + what + " nests deeper than " + std::to_string(kMaxJsonNesting) + " levels");
+    }
+    if (ev == E::object_end || ev == E::array_end) --nesting;
     if (ev == E::object_start) {
       open.emplace_back();
     } else if (ev == E::object_end) {

@@ -77,6 +77,8 @@ def conv_cases():
         ("grouped_dil2_s2", 8, 8, (3, 3), 2, 2, 2, 2, "zeros", "none", True, False, 1e-5, 13, 14),
         ("grouped_reflect_elu", 8, 8, (3, 3), 1, 1, 1, 2, "reflect", "elu", True, False, 1e-5, 7, 10),
         ("grouped_k5_s2_silu", 16, 16, (5, 5), 2, 2, 1, 4, "zeros", "silu", True, False, 1e-5, 10, 9),
+        ("stride3_reflect", 6, 8, (3, 3), 3, 1, 1, 1, "reflect", "relu", True, False, 1e-5, 13, 17),
+        ("dense_s2_odd", 16, 24, (3, 3), 2, 1, 1, 1, "zeros", "relu", True, True, 1e-5, 25, 31),
         ("tiny_1x1_input", 4, 5, (3, 3), 1, 1, 1, 1, "zeros", "none", True, False, 1e-5, 1, 1),
     ]
 
@@ -133,6 +135,8 @@ def write_convs(w, rng):
         w.save("mlp_w%d" % i, wt)
         w.save("mlp_bn%d" % i, np.stack([gamma, beta, mean, var]))
     w.save("mlp_out", cur[0].numpy())
+    # PointNet++ SA pooling: max over groups of 20 consecutive columns (npoint 15 x nsample 20).
+    w.save("mlp_max20_out", cur[0].reshape(128, 15, 20).max(dim=-1).values.numpy())
     with open(os.path.join(w.out, "conv_cases.txt"), "w") as f:
         f.write("\n".join(lines) + "\n")
 

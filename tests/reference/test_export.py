@@ -16,6 +16,8 @@ import export
 import mmism_weights
 from mmism_ref import DEFAULT_CONFIG, MMISM, init_random, preprocess, prefixes_for_tasks
 from mmism_ref.det3d_loader import load_det3d
+from mmism_ref.selftest import selftest_tensors
+from mmism_ref.weights_io import load_model
 
 HAVE_DET = load_det3d() is not None
 ALL = ["depth", "seg", "pose", "det", "ego"] if HAVE_DET else ["depth", "seg", "pose", "ego"]
@@ -85,7 +87,6 @@ class Export(unittest.TestCase):
                            if not k.startswith("selftest.")}, strict=False)
         m.eval()
         with torch.no_grad():
-            o = m(torch.zeros(1), torch.zeros(1), tasks=()) if False else None
             rgb = t["selftest.rgb"].astype(np.uint8)
             x, _ = preprocess(rgb, None, DEFAULT_CONFIG)
             o = m(x, torch.from_numpy(t["selftest.sparse"]), tasks=("depth",))
@@ -227,11 +228,12 @@ class Export(unittest.TestCase):
         if HAVE_DET:
             self.assertIn("selftest.det.boxes", t)
             self.assertIn("selftest.pnet.scores", t)
-        # the stored outputs are what the model computes from the stored weights and inputs
-        m = MMISM(dict(DEFAULT_CONFIG, tasks=ALL))
-        m.load_state_dict({k: torch.from_numpy(v) for k, v in t.items()
-                           if not k.startswith("selftest.")}, strict=False)
-        m.eval()
+        # the stored outputs are what the model loaded from the file computes on the frame
+        m, _, st = load_model(a)
+        again = selftest_tensors(m, 9)
+        self.assertEqual(set(again), set(st))
+        for k, v in st.items():
+            np.testing.assert_array_equal(again[k], v, k)
         x, _ = preprocess(rgb.astype(np.uint8), None, DEFAULT_CONFIG)
         with torch.no_grad():
             o = m(x, torch.from_numpy(t["selftest.sparse"]), tasks=("depth", "seg", "pose"))

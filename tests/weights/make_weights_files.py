@@ -4,7 +4,8 @@ give for each stored dtype. Also the fuzzing seeds of tools/fuzz.
 
 Usage: make_weights_files.py --out DIR
 Writes DIR/rt_{F32,F16,BF16}.safetensors, DIR/exp_<dtype>__<tensor>.npy, DIR/checksums.json,
-DIR/config.json (the config stored in every file)."""
+DIR/config.json (the config stored in every file), DIR/reference_default_config.json (the
+default config of the reference model in tools/mmism_ref, when importable)."""
 import argparse
 import json
 import os
@@ -77,6 +78,14 @@ def main():
             assert np.array_equal(back[name], e, equal_nan=True), (dt, name)
     with open(os.path.join(args.out, "checksums.json"), "w") as f:
         json.dump(sums, f)
+    # The exporter's default config (tools/mmism_ref), which the C++ defaults must equal.
+    try:
+        from mmism_ref.config import DEFAULT_CONFIG
+    except Exception as e:  # the reference model is another area; say so, the C++ test skips
+        print(f"make_weights_files: no mmism_ref default config ({type(e).__name__}: {e})")
+    else:
+        with open(os.path.join(args.out, "reference_default_config.json"), "w") as f:
+            json.dump(DEFAULT_CONFIG, f)
 
 
 if __name__ == "__main__":

@@ -1,6 +1,9 @@
 // parse_config: defaults, every key's type check, required keys, ranges, and the JSON printer.
 #include <gtest/gtest.h>
 
+#include <fstream>
+#include <iterator>
+
 #include <nlohmann/json.hpp>
 
 #include "weights/config.h"
@@ -109,6 +112,22 @@ TEST(Config, ToJsonPrintsShortFloats) {
   EXPECT_NE(s.find("0.485"), std::string::npos);
   EXPECT_EQ(s.find("0.48500001"), std::string::npos) << s.substr(0, 400);
   EXPECT_EQ(parse_config(s, "z").rgb_mean, Config{}.rgb_mean);
+}
+
+// The reference model's default config (tools/mmism_ref/config.py, what tools/export.py writes)
+// parses and equals the C++ defaults key for key.
+TEST(Config, ReferenceDefaultConfigEqualsCppDefaults) {
+  std::ifstream f(MMISM_GOLDEN_DIR "/weights_files/reference_default_config.json");
+  if (!f) GTEST_SKIP() << "tools/mmism_ref not importable (see golden_weights_files output)";
+  std::string text((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  Config ref = parse_config(text, "reference_default_config.json");
+  Config d;
+  d.tasks = ref.tasks;
+  EXPECT_EQ(config_to_json(ref), config_to_json(d));
+  EXPECT_EQ(ref.seg_class_names, d.seg_class_names);
+  EXPECT_EQ(ref.det_class_names, d.det_class_names);
+  EXPECT_EQ(ref.det_mean_sizes, d.det_mean_sizes);
+  EXPECT_EQ(ref.tasks, (std::vector<std::string>{"depth", "seg", "pose", "det", "ego"}));
 }
 
 TEST(Config, MissingRequiredKey) {

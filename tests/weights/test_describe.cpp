@@ -30,7 +30,8 @@ TEST(Describe, ShowsTasksCountsDtypesChecksumAndConfig) {
   // The base file has none of the depth task's tensors.
   EXPECT_TRUE(has(d, "depth: MISSING tensors under backbone_rgb. backbone_spd. head_depth.")) << d;
   EXPECT_TRUE(has(d, "selftest:   yes (1 tensors)")) << d;
-  EXPECT_TRUE(has(d, "\"num_points\": 20000")) << d;
+  EXPECT_TRUE(has(d, "\n  num_points: 20000\n")) << d;
+  EXPECT_TRUE(has(d, "\n  det_mean_sizes: [[0.505,0.999,1.014],")) << d;
 }
 
 TEST(Describe, TaskPrefixesFollowTheSpec) {

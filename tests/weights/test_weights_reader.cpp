@@ -157,6 +157,14 @@ std::vector<Hostile> hostile_table() {
          p.raw_header = h.replace(h.find("conv.weight"), 11, "conv.\xff");
        }, "", "not valid JSON"},
       {"header_nan_literal", [](FileParts& p) { set_entry(p, "conv.weight", R"({"dtype":"F32","shape":[NaN],"data_offsets":[6,30]})"); }, "", "not valid JSON"},
+      {"header_lone_surrogate", [](FileParts& p) {
+         std::string h = p.header_text();
+         p.raw_header = h.replace(h.find("conv.weight"), 11, "conv.\\ud800");
+       }, "", "not valid JSON"},
+      {"header_number_overflow", [](FileParts& p) { set_entry(p, "conv.weight", R"({"dtype":"F32","shape":[1e400],"data_offsets":[6,30]})"); }, "", "not valid JSON"},
+      {"config_nul_byte", [](FileParts& p) { p.metadata = metadata_json("mmism", "1", std::string("{\"tasks\":[\"depth\"]}\0", 20)); }, "", "config is not valid JSON"},
+      {"header_nesting_33", [](FileParts& p) { set_entry(p, "conv.bias", std::string(32, '[') + std::string(32, ']')); }, "", "nests deeper than 32"},
+      {"header_nesting_100k", [](FileParts& p) { p.raw_header = std::string(100000, '['); }, "", "nests deeper than 32"},
       {"header_is_array", [](FileParts& p) { p.raw_header = "[1,2,3]"; }, "", "not a JSON object"},
       {"header_empty_object", [](FileParts& p) { p.raw_header = "{}"; }, "", "__metadata__"},
       {"no_metadata", [](FileParts& p) { p.metadata = ""; }, "", "no __metadata__"},
@@ -270,6 +278,8 @@ TEST(WeightsReader, HostileFilesAreRejectedWithClearMessages) {
   ok.entries.push_back({"empty.a", entry_json("F32", "[0,5]", 30, 30)});
   ok.entries.push_back({"empty.b", entry_json("BF16", "[3,0,2147483647]", 30, 30)});
   ok.entries.push_back({"empty.first", entry_json("F16", "[0]", 0, 0)});
+  // Config nested exactly 32 deep (an ignored key): allowed.
+  ok.metadata = metadata_json("mmism", "1", R"({"tasks":["depth"],"x":)" + std::string(31, '[') + std::string(31, ']') + "}");
   ok.raw_header = ok.header_text() + "      ";
   WeightsFile w = load(ok, "ok.safetensors");
   EXPECT_EQ(w.tensor_count(), 6u);

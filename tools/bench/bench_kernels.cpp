@@ -9,6 +9,7 @@
 
 #include "kernels/conv2d.h"
 #include "kernels/gemm.h"
+#include "kernels/shared_mlp.h"
 #include "runtime/tensor.h"
 
 namespace mmism {
@@ -45,6 +46,7 @@ struct ConvShape {
   std::string name;
   int in_c, out_c, k, stride, groups, h, w;
   Act act;
+  PadMode pad_mode = PadMode::Zero;
 };
 
 void BM_Conv(benchmark::State& st, ConvShape c) {
@@ -57,6 +59,7 @@ void BM_Conv(benchmark::State& st, ConvShape c) {
   s.pad = c.k / 2;
   s.groups = c.groups;
   s.act = c.act;
+  s.pad_mode = c.pad_mode;
   const int fan_in = c.in_c / c.groups * c.k * c.k;
   const BatchNormParams bn = random_bn(c.out_c, 3);
   const Conv2d conv(s, random_vec(size_t(c.out_c) * fan_in, 0.1f, 1), {}, &bn);
@@ -106,6 +109,37 @@ void BM_SA1SharedMlp(benchmark::State& st) {
   set_rate(st, flops);
 }
 
+// The same MLP fused (SharedMlp: column tiles through all layers), with the SA max over the
+// 64 neighbours (range(1) = 1) or without (the full 128 x 131072 output).
+void BM_SA1SharedMlpFused(benchmark::State& st) {
+  const int threads = int(st.range(0));
+  const bool with_max = st.range(1) != 0;
+  const int npoint = 2048, nsample = 64, n = npoint * nsample;
+  const int widths[] = {7, 64, 64, 128};
+  std::vector<BatchNormParams> bns;
+  std::vector<SharedMlp::Layer> layers(3);
+  for (int i = 0; i < 3; ++i) bns.push_back(random_bn(widths[i + 1], 10 + i));
+  for (int i = 0; i < 3; ++i)
+    layers[i] = {widths[i], widths[i + 1], random_vec(size_t(widths[i]) * widths[i + 1], 0.2f, i), {},
+                 &bns[i], Act::ReLU};
+  const SharedMlp mlp(layers);
+  Tensor in({7, npoint, nsample});
+  const std::vector<float> x = random_vec(size_t(in.numel()), 1.f, 5);
+  std::copy(x.begin(), x.end(), in.data());
+  Tensor out(with_max ? Shape{128, npoint} : Shape{128, npoint, nsample});
+  out.fill(0.f);
+  std::vector<float> scratch(mlp.scratch_floats(threads), 0.f);
+  for (auto _ : st) {
+    if (with_max)
+      mlp.run_max(as_chw(in), nsample, as_chw(out), scratch.data(), threads);
+    else
+      mlp.run(as_chw(in), as_chw(out), scratch.data(), threads);
+    benchmark::DoNotOptimize(out.data());
+    benchmark::ClobberMemory();
+  }
+  set_rate(st, mlp.flops(n));
+}
+
 void BM_Gemm1024(benchmark::State& st) {
   const int threads = int(st.range(0));
   const int n = 1024;
@@ -144,13 +178,31 @@ std::vector<ConvShape> regnet_shapes() {
   return v;
 }
 
+// Other heavy convs of the frame (ARCHITECTURE.md §4-7), for comparison with the RegNet ones.
+std::vector<ConvShape> other_shapes() {
+  return {
+      {"depth_upconv0_1_16-16_192x256", 16, 16, 3, 1, 1, 192, 256, Act::ELU, PadMode::Reflect},
+      {"depth_upconv1_1_64-32_96x128", 64, 32, 3, 1, 1, 96, 128, Act::ELU, PadMode::Reflect},
+      {"depth_upconv2_1_112-64_48x64", 112, 64, 3, 1, 1, 48, 64, Act::ELU, PadMode::Reflect},
+      {"depth_upconv4_1_480-256_12x16", 480, 256, 3, 1, 1, 12, 16, Act::ELU, PadMode::Reflect},
+      {"seg_conv_64-64_48x64", 64, 64, 3, 1, 1, 48, 64, Act::ReLU},
+      {"pose_heads_fused_64-384_48x64", 64, 384, 3, 1, 1, 48, 64, Act::ReLU},
+      {"bifpn_dw_64_48x64", 64, 64, 3, 1, 64, 48, 64, Act::None},
+  };
+}
+
 int register_all() {
   benchmark::RegisterBenchmark("gemm_1024", BM_Gemm1024)->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
   for (const ConvShape& c : regnet_shapes())
     benchmark::RegisterBenchmark(("regnet/" + c.name).c_str(), BM_Conv, c)
         ->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
+  for (const ConvShape& c : other_shapes())
+    benchmark::RegisterBenchmark(("other/" + c.name).c_str(), BM_Conv, c)
+        ->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
   benchmark::RegisterBenchmark("votenet_sa1_mlp_7-64-64-128", BM_SA1SharedMlp)
       ->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
+  benchmark::RegisterBenchmark("votenet_sa1_mlp_fused", BM_SA1SharedMlpFused)
+      ->ArgsProduct({{1, 2}, {0, 1}})->ArgNames({"threads", "max"})->UseRealTime()->Unit(benchmark::kMillisecond);
   return 0;
 }
 const int registered = register_all();

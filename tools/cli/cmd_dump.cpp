@@ -7,8 +7,10 @@
 #include <set>
 #include <sstream>
 
-#include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
+#include <climits>
+#include <cstdio>
+#include <cstdlib>
+#include <unistd.h>
 
 #include "commands.h"
 #include "io/scene.h"
@@ -27,51 +29,43 @@ bool is_index_tensor(const std::string& name) {
   return ends("_inds") || name == "head_seg.labels";
 }
 
-// Frame from loose files; throws std::runtime_error naming the file.
+// Frame from loose files, read by the scene reader itself (the same decoding, resizing and K
+// scaling as `mmism run`): the files are linked into a temporary raw-layout scene.
 io::LoadedFrame frame_from_files(const DumpOptions& o, int W, int H) {
-  io::LoadedFrame f;
-  f.image_id = o.rgb;
-  f.width = W;
-  f.height = H;
-  cv::Mat bgr = cv::imread(o.rgb, cv::IMREAD_COLOR);
-  if (bgr.empty()) throw std::runtime_error(o.rgb + ": cannot read as an image");
-  const int w0 = bgr.cols, h0 = bgr.rows;
-  cv::Mat rgb;
-  cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
-  if (w0 != W || h0 != H) {
-    cv::Mat r;
-    bool shrink = w0 > W || h0 > H;
-    cv::resize(rgb, r, {W, H}, 0, 0, shrink ? cv::INTER_AREA : cv::INTER_LINEAR);
-    rgb = r;
+  char tmpl[] = "/tmp/mmism_dump_XXXXXX";
+  if (!::mkdtemp(tmpl)) throw std::runtime_error("cannot make a temporary folder in /tmp");
+  const std::string root = tmpl, id = "dump", scene = root + "/" + id, ts = "0.000";
+  std::vector<std::string> made;
+  auto link = [&](const std::string& target, const std::string& sub, const std::string& ext) {
+    io::make_dirs(scene + "/" + sub);
+    std::string at = scene + "/" + sub + "/" + id + "_" + ts + ext;
+    char buf[PATH_MAX];
+    if (!::realpath(target.c_str(), buf)) throw std::runtime_error(target + ": no such file");
+    if (::symlink(buf, at.c_str()) != 0) throw std::runtime_error(at + ": cannot link");
+    made.push_back(at);
+    made.push_back(scene + "/" + sub);
+  };
+  auto cleanup = [&] {
+    for (const auto& p : made) ::remove(p.c_str());
+    ::rmdir(scene.c_str());
+    ::rmdir(root.c_str());
+  };
+  try {
+    link(o.rgb, "lowres_wide", ".png");
+    link(o.pincam, "lowres_wide_intrinsics", ".pincam");
+    if (!o.depth.empty()) link(o.depth, "lowres_depth", ".png");
+    auto scenes = io::find_scenes(scene);
+    if (scenes.size() != 1 || scenes[0].frames.size() != 1)
+      throw std::runtime_error("internal: the temporary scene was not recognised");
+    io::Trajectory none;
+    io::LoadedFrame f = io::load_frame(scenes[0], scenes[0].frames[0], none, W, H);
+    f.image_id = o.rgb;
+    cleanup();
+    return f;
+  } catch (...) {
+    cleanup();
+    throw;
   }
-  f.rgb.assign(rgb.data, rgb.data + size_t(W) * H * 3);
-
-  std::ifstream pin(o.pincam);
-  if (!pin) throw std::runtime_error(o.pincam + ": cannot open");
-  double pw, ph, fx, fy, cx, cy;
-  if (!(pin >> pw >> ph >> fx >> fy >> cx >> cy) || !(pw > 0) || !(ph > 0))
-    throw std::runtime_error(o.pincam + ": expected 'width height fx fy cx cy'");
-  // Pixel centres onto pixel centres: cx' = (cx + 0.5) s - 0.5 (as the scene reader).
-  const double sx = double(W) / pw, sy = double(H) / ph;
-  f.fx = float(fx * sx);
-  f.fy = float(fy * sy);
-  f.cx = float((cx + 0.5) * sx - 0.5);
-  f.cy = float((cy + 0.5) * sy - 0.5);
-
-  if (!o.depth.empty()) {
-    cv::Mat d = cv::imread(o.depth, cv::IMREAD_UNCHANGED);
-    if (d.empty()) throw std::runtime_error(o.depth + ": cannot read as an image");
-    if (d.type() != CV_16UC1) throw std::runtime_error(o.depth + ": expected a 16-bit single-channel PNG (mm)");
-    if (d.cols != W || d.rows != H) {
-      cv::Mat r;
-      cv::resize(d, r, {W, H}, 0, 0, cv::INTER_NEAREST);
-      d = r;
-    }
-    f.depth.resize(size_t(W) * H);
-    for (int y = 0; y < H; ++y)
-      for (int x = 0; x < W; ++x) f.depth[size_t(y) * W + x] = d.at<uint16_t>(y, x) / 1000.f;
-  }
-  return f;
 }
 
 io::LoadedFrame frame_from_scene(const DumpOptions& o, int W, int H) {

@@ -1,0 +1,69 @@
+// PointNet++ set abstraction as VoteNet's PointnetSAModuleVotes (use_xyz, normalize_xyz, max
+// pooling): FPS -> ball query -> [(xyz[idx] - centre) / r || features[idx]] -> shared MLP
+// (3 ConvBNReLU layers) -> max over nsample.
+//
+// Layer 1 is split by linearity: W1 [g; f] = W1x g + W1f f. W1f f is computed once per input
+// point (pf, N x c1) instead of once per (centre, slot), so grouping becomes a row gather of pf
+// plus the 3-term xyz part; layers 2 and 3 run per block of centres in cache with the max-pool
+// fused into layer 3. Same sums as the reference in a different order (float rounding only).
+#pragma once
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "backbones/pointnet2_ball_query.h"
+#include "backbones/pointnet2_mlp.h"
+#include "mmism/mmism.h"
+#include "runtime/tensor.h"
+#include "weights/weights_file.h"
+
+namespace mmism {
+
+struct SASpec {
+  int npoint = 0;
+  float radius = 0;
+  int nsample = 0;
+  int in_features = 0;  // feature channels of the input points (excluding xyz)
+  int c1 = 0, c2 = 0, c3 = 0;
+};
+
+// Per-run buffers of one SA layer, planned for up to max_points input points.
+struct SAWork {
+  std::vector<int32_t> inds;  // npoint
+  Tensor new_xyz;             // npoint x 3
+  std::vector<int32_t> ball;  // npoint x nsample
+  Tensor pf;                  // max_points x c1_pad
+  Tensor pooled;              // npoint x c3_pad (the output features, point-major)
+  Tensor h1, h2;              // per thread: block_rows x c1_pad, block_rows x c2_pad
+  Tensor fps_scratch;
+  BallQueryGrid grid;
+  int threads = 1;
+};
+
+class SetAbstraction {
+ public:
+  SetAbstraction() = default;
+  // prefix: e.g. "backbone_pc.sa1" (keys prefix.mlp_module.layer{0,1,2}.conv/bn.bn).
+  SetAbstraction(const WeightsFile& w, const std::string& prefix, const SASpec& spec);
+
+  const SASpec& spec() const { return spec_; }
+  int out_ld() const { return l3_.out_padded(); }
+  void plan(SAWork& work, int max_points, int threads) const;
+  // xyz: n x 3 (stride xs), feat: n x in_features point-major (row stride ldf; unused when
+  // in_features == 0). Results in work.inds / new_xyz / pooled. `name` prefixes the timings.
+  void run(const float* xyz, int xs, int n, const float* feat, int64_t ldf, SAWork& work,
+           int threads, const std::string& name, std::vector<StageTime>* timings) const;
+  double mlp_flops() const;  // of layers 2-3 plus the per-point part of layer 1 (planned sizes)
+
+ private:
+  SASpec spec_;
+  std::string prefix_;
+  PointLinear l1f_;              // in_features -> c1, no bias, no activation
+  std::vector<float> w1x_;       // 3 x c1_pad (xyz part of layer 1, transposed)
+  std::vector<float> b1_;        // c1_pad
+  int c1_pad_ = 0;
+  PointLinear l2_, l3_;
+  int block_centres_ = 1;
+};
+
+}  // namespace mmism

@@ -1,0 +1,36 @@
+// VoteNet's VotingModule (vote_factor 1) and the L2 normalisation after it (ARCHITECTURE.md
+// §8.7, voting.py): conv1/bn1/ReLU, conv2/bn2/ReLU, conv3 -> 3 + C channels; vote_xyz = seed +
+// offset, vote_feat = (seed_feat + residual) / ||.||_2 over channels (no epsilon).
+#pragma once
+#include <string>
+#include <vector>
+
+#include "backbones/pointnet2_mlp.h"
+#include "mmism/mmism.h"
+#include "runtime/tensor.h"
+#include "weights/weights_file.h"
+
+namespace mmism {
+
+struct VoteWork {
+  Tensor h1, h2, net;  // n x pads
+  Tensor xyz;          // n x 3
+  Tensor feat;         // n x c (point-major, stride feat_ld)
+};
+
+class VotingModule {
+ public:
+  VotingModule() = default;
+  VotingModule(const WeightsFile& w, const std::string& prefix, int c);
+  int c() const { return c_; }
+  int feat_ld() const { return c_; }
+  void plan(VoteWork& work, int n) const;
+  void run(const float* seed_xyz, int n, const float* seed_feat, int64_t ld, VoteWork& work,
+           int threads, std::vector<StageTime>* timings) const;
+
+ private:
+  int c_ = 0;
+  PointLinear l1_, l2_, l3_;
+};
+
+}  // namespace mmism

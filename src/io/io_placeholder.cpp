@@ -1,1 +1,0 @@
-// keeps the mmism_io target non-empty until the readers land

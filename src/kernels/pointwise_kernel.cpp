@@ -1,0 +1,147 @@
+// Register-tiled pointwise kernel, see pointwise_kernel.h.
+#include "kernels/pointwise_kernel.h"
+
+#include <algorithm>
+#include <cstring>
+
+#include "kernels/act_packet.h"
+
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
+namespace mmism {
+namespace pointwise {
+namespace {
+
+using kern::Packet;
+constexpr int kP = kern::kPacket;
+constexpr int kV = 3;           // pixel packets per register tile
+constexpr int kCols = kV * kP;  // columns per register tile
+
+// One 8 x (V packets) tile: acc = bias + sum_k w[k][0..8] * x[k][0..V*P].
+template <int V>
+inline void tile(const float* w, int K, const float* x, int64_t ldx, const float* bias,
+                 Packet (&acc)[kOcb][V]) {
+  using namespace Eigen::internal;
+  for (int o = 0; o < kOcb; ++o)
+    for (int v = 0; v < V; ++v) acc[o][v] = pset1<Packet>(bias[o]);
+  for (int k = 0; k < K; ++k) {
+    const float* xr = x + k * ldx;
+    Packet xv[V];
+    for (int v = 0; v < V; ++v) xv[v] = ploadu<Packet>(xr + v * kP);
+    for (int o = 0; o < kOcb; ++o) {
+      const Packet wv = pset1<Packet>(w[o]);
+      for (int v = 0; v < V; ++v) acc[o][v] = pmadd(wv, xv[v], acc[o][v]);
+    }
+    w += kOcb;
+  }
+}
+
+template <int V>
+void full_tiles(const float* packed, const float* bias8, int n_oc, int K, const float* x,
+                int64_t ldx, float* out, int64_t ldo, Act act) {
+  using namespace Eigen::internal;
+  Packet acc[kOcb][V];
+  tile<V>(packed, K, x, ldx, bias8, acc);
+  for (int o = 0; o < kOcb; ++o)
+    for (int v = 0; v < V; ++v) acc[o][v] = kern::act_packet(act, acc[o][v]);
+  if (n_oc == kOcb) {
+    for (int o = 0; o < kOcb; ++o)
+      for (int v = 0; v < V; ++v) pstoreu(out + o * ldo + v * kP, acc[o][v]);
+  } else {
+    alignas(64) float buf[kOcb][V * kP];
+    for (int o = 0; o < kOcb; ++o)
+      for (int v = 0; v < V; ++v) pstoreu(&buf[o][v * kP], acc[o][v]);
+    for (int o = 0; o < n_oc; ++o) std::memcpy(out + o * ldo, buf[o], sizeof(float) * V * kP);
+  }
+}
+
+// Fewer columns than one packet: scalar (only tiny maps get here).
+void scalar_columns(const float* packed, const float* bias, int out_c, int K, const float* x,
+                    int64_t ldx, float* out, int64_t ldo, int ncols, Act act) {
+  for (int oc = 0; oc < out_c; ++oc) {
+    const float* w = packed + size_t(oc / kOcb) * K * kOcb + oc % kOcb;
+    float* d = out + oc * ldo;
+    for (int j = 0; j < ncols; ++j) {
+      float sum = 0.f;
+      for (int k = 0; k < K; ++k) sum += w[k * kOcb] * x[k * ldx + j];
+      d[j] = sum;
+    }
+    kern::bias_act_span(act, bias[oc], d, ncols);
+  }
+}
+
+}  // namespace
+
+size_t packed_floats(int out_c, int in_c) {
+  return size_t((out_c + kOcb - 1) / kOcb) * in_c * kOcb;
+}
+
+void pack(const float* w, int out_c, int in_c, float* packed) {
+  const int nob = (out_c + kOcb - 1) / kOcb;
+  for (int ob = 0; ob < nob; ++ob)
+    for (int k = 0; k < in_c; ++k)
+      for (int o = 0; o < kOcb; ++o) {
+        const int oc = ob * kOcb + o;
+        packed[(size_t(ob) * in_c + k) * kOcb + o] = oc < out_c ? w[size_t(oc) * in_c + k] : 0.f;
+      }
+}
+
+void run_columns(const float* packed, const float* bias, int out_c, int in_c, const float* x,
+                 int64_t ldx, float* out, int64_t ldo, int64_t c0, int64_t c1, Act act) {
+  const int nob = (out_c + kOcb - 1) / kOcb;
+  float bias8[kOcb];
+  // Column tiles outermost, output-channel blocks inside: a tile's input rows stay in L1
+  // while every block of weights passes over them.
+  int64_t c = c0;
+  for (; c + kCols <= c1; c += kCols)
+    for (int ob = 0; ob < nob; ++ob) {
+      const int n_oc = std::min(kOcb, out_c - ob * kOcb);
+      for (int o = 0; o < kOcb; ++o) bias8[o] = o < n_oc ? bias[ob * kOcb + o] : 0.f;
+      full_tiles<kV>(packed + size_t(ob) * in_c * kOcb, bias8, n_oc, in_c, x + c, ldx,
+                     out + int64_t(ob) * kOcb * ldo + c, ldo, act);
+    }
+  for (; c + kP <= c1; c += kP)
+    for (int ob = 0; ob < nob; ++ob) {
+      const int n_oc = std::min(kOcb, out_c - ob * kOcb);
+      for (int o = 0; o < kOcb; ++o) bias8[o] = o < n_oc ? bias[ob * kOcb + o] : 0.f;
+      full_tiles<1>(packed + size_t(ob) * in_c * kOcb, bias8, n_oc, in_c, x + c, ldx,
+                    out + int64_t(ob) * kOcb * ldo + c, ldo, act);
+    }
+  if (c < c1) {
+    if (c1 - c0 >= kP) {
+      // Ragged end: one more packet tile ending at c1, overlapping columns already done
+      // (recomputed to the same values, inside this call's own range).
+      c = c1 - kP;
+      for (int ob = 0; ob < nob; ++ob) {
+        const int n_oc = std::min(kOcb, out_c - ob * kOcb);
+        for (int o = 0; o < kOcb; ++o) bias8[o] = o < n_oc ? bias[ob * kOcb + o] : 0.f;
+        full_tiles<1>(packed + size_t(ob) * in_c * kOcb, bias8, n_oc, in_c, x + c, ldx,
+                      out + int64_t(ob) * kOcb * ldo + c, ldo, act);
+      }
+    } else {
+      scalar_columns(packed, bias, out_c, in_c, x + c, ldx, out + c, ldo, int(c1 - c), act);
+    }
+  }
+}
+
+void run(const float* packed, const float* bias, int out_c, int in_c, const float* x, int64_t ldx,
+         float* out, int64_t ldo, int64_t n, Act act, int threads) {
+  const int64_t tiles = (n + kP - 1) / kP;
+  const bool par = threads > 1 && tiles >= 2 && double(n) * out_c * in_c >= 2e5;
+#pragma omp parallel num_threads(threads) if (par)
+  {
+#ifdef _OPENMP
+    const int nt = omp_get_num_threads(), t = omp_get_thread_num();
+#else
+    const int nt = 1, t = 0;
+#endif
+    // Split on whole packets so only the last range has a ragged tail.
+    const int64_t c0 = std::min(n, tiles * t / nt * kP), c1 = std::min(n, tiles * (t + 1) / nt * kP);
+    if (c1 > c0) run_columns(packed, bias, out_c, in_c, x, ldx, out, ldo, c0, c1, act);
+  }
+}
+
+}  // namespace pointwise
+}  // namespace mmism

@@ -1,0 +1,29 @@
+// Internal: register-tiled 1x1 convolution (a GEMM out = W * X + bias with X and out
+// row-major, channels x columns), with bias and activation applied in registers. No packing of
+// X: each step loads V packets of one input row and broadcasts 8 weights, so it is a
+// packing-free GEMM for the channel counts of pointwise convs and shared MLPs.
+#pragma once
+#include <cstddef>
+#include <cstdint>
+
+#include "kernels/activation.h"
+
+namespace mmism {
+namespace pointwise {
+
+constexpr int kOcb = 8;  // output channels per register tile
+
+// Packs W [out_c][in_c] (one group) as [out_c/8 rounded up][in_c][8], zero-padded.
+void pack(const float* w, int out_c, int in_c, float* packed);
+size_t packed_floats(int out_c, int in_c);
+
+// Columns [c0, c1) of out (out_c x ldo) = act(W x + bias), single-threaded.
+void run_columns(const float* packed, const float* bias, int out_c, int in_c, const float* x,
+                 int64_t ldx, float* out, int64_t ldo, int64_t c0, int64_t c1, Act act);
+
+// Whole product over n columns, split over threads by column ranges.
+void run(const float* packed, const float* bias, int out_c, int in_c, const float* x, int64_t ldx,
+         float* out, int64_t ldo, int64_t n, Act act, int threads);
+
+}  // namespace pointwise
+}  // namespace mmism

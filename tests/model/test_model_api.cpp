@@ -1,0 +1,303 @@
+// The public API: bad requests and frames throw mmism::Error (never crash), tasks missing from
+// the file are named, the §0 input preparation, and one Model shared by two threads with
+// separate States gives exactly the single-thread results.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+#include <limits>
+#include <thread>
+
+#include "mmism/mmism.h"
+
+namespace {
+
+const std::string kDir = MMISM_GOLDEN_DIR "/model_weights/";
+const std::string kAll = kDir + "random.safetensors";
+const std::string kDepthOnly = kDir + "depth_only.safetensors";
+
+struct TestFrame {
+  std::vector<uint8_t> rgb;
+  std::vector<float> depth;
+  mmism::Frame frame;
+};
+
+// A deterministic room-like frame; `variant` shifts the texture and the camera.
+TestFrame make_frame(int variant) {
+  const int W = 256, H = 192;
+  TestFrame t;
+  t.rgb.resize(W * H * 3);
+  t.depth.resize(W * H);
+  for (int v = 0; v < H; ++v)
+    for (int u = 0; u < W; ++u) {
+      int i = v * W + u;
+      t.rgb[3 * i + 0] = uint8_t((u * 3 + variant * 17) % 256);
+      t.rgb[3 * i + 1] = uint8_t((v * 5 + u / 7) % 256);
+      t.rgb[3 * i + 2] = uint8_t(128 + 100 * std::sin((u + v + variant * 9) / 19.0));
+      float d = 1.f + 4.f * (1.f - float(v) / H) + 0.2f * variant;
+      if (u > 90 && u < 170 && v > 60 && v < 140) d = 1.5f;
+      t.depth[i] = (i % 11 == 0) ? 0.f : d;
+    }
+  mmism::Frame& f = t.frame;
+  f.rgb = t.rgb.data();
+  f.depth = t.depth.data();
+  f.fx = f.fy = 211.5f;
+  f.cx = 127.5f;
+  f.cy = 95.5f;
+  f.has_pose = true;
+  f.pose = {1, 0, 0, 0.1 * variant, 0, 0, 1, 0, 0, -1, 0, 1.4, 0, 0, 0, 1};
+  return t;
+}
+
+std::shared_ptr<const mmism::Model> load_all(int threads = 1) {
+  mmism::Options o;
+  o.threads = threads;
+  return mmism::Model::load(kAll, o);
+}
+
+void expect_error(const std::function<void()>& fn, const std::string& part) {
+  try {
+    fn();
+    ADD_FAILURE() << "no mmism::Error (expected one mentioning '" << part << "')";
+  } catch (const mmism::Error& e) {
+    EXPECT_NE(std::string(e.what()).find(part), std::string::npos) << e.what();
+  } catch (const std::exception& e) {
+    ADD_FAILURE() << "wrong exception type: " << e.what();
+  }
+}
+
+TEST(Tasks, ParseAndStr) {
+  mmism::Tasks t = mmism::Tasks::parse(" det, depth ");
+  EXPECT_TRUE(t.det && t.depth && !t.seg && !t.pose && !t.ego);
+  EXPECT_EQ(t.str(), "depth,det");
+  EXPECT_EQ(mmism::Tasks::parse("all").str(), "depth,seg,pose,det,ego");
+  EXPECT_EQ(mmism::Tasks::parse(mmism::Tasks::all().str()).str(), mmism::Tasks::all().str());
+  expect_error([] { mmism::Tasks::parse("depth,sef"); }, "sef");
+  expect_error([] { mmism::Tasks::parse(""); }, "empty");
+}
+
+TEST(ModelLoad, BadFiles) {
+  expect_error([] { mmism::Model::load("/nonexistent/x.safetensors"); }, "/nonexistent/x.safetensors");
+  std::string junk = "definitely not a safetensors file";
+  expect_error([&] { mmism::Model::load_from_memory(junk.data(), junk.size(), {}, "junk.bin"); }, "junk.bin");
+  expect_error([] { mmism::Model::load_from_memory(nullptr, 0); }, "<memory>");
+}
+
+TEST(ModelLoad, FromMemoryMatchesFile) {
+  std::ifstream in(kAll, std::ios::binary);
+  std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  auto a = load_all();
+  mmism::Options o;
+  o.threads = 1;
+  auto b = mmism::Model::load_from_memory(bytes.data(), bytes.size(), o, "mem");
+  EXPECT_EQ(a->checksum(), b->checksum());
+  EXPECT_EQ(a->available_tasks().str(), "depth,seg,pose,det,ego");
+  EXPECT_EQ(a->input_width(), 256);
+  EXPECT_EQ(a->input_height(), 192);
+  EXPECT_EQ(a->seg_class_names().size(), 150u);
+  EXPECT_EQ(a->det_class_names().size(), 17u);
+  TestFrame f = make_frame(0);
+  auto sa = a->new_state(), sb = b->new_state();
+  auto ra = a->run(f.frame, mmism::Tasks::parse("depth"), *sa);
+  auto rb = b->run(f.frame, mmism::Tasks::parse("depth"), *sb);
+  EXPECT_EQ(ra.depth, rb.depth);
+}
+
+TEST(ModelRun, BadFrames) {
+  auto m = load_all();
+  auto s = m->new_state();
+  const mmism::Tasks all = mmism::Tasks::all();
+  TestFrame t = make_frame(0);
+  {
+    mmism::Frame f = t.frame;
+    f.rgb = nullptr;
+    expect_error([&] { m->run(f, all, *s); }, "rgb is null");
+  }
+  {
+    mmism::Frame f = t.frame;
+    f.width = 320;
+    f.height = 240;
+    expect_error([&] { m->run(f, all, *s); }, "resize");
+  }
+  {
+    mmism::Frame f = t.frame;
+    std::vector<float> grid(48 * 64, 2.f);
+    f.sparse_grid = grid.data();
+    expect_error([&] { m->run(f, all, *s); }, "both");
+  }
+  {
+    mmism::Frame f = t.frame;
+    f.depth = nullptr;
+    expect_error([&] { m->run(f, all, *s); }, "neither");
+  }
+  {
+    mmism::Frame f = t.frame;
+    f.fx = std::numeric_limits<float>::quiet_NaN();
+    expect_error([&] { m->run(f, all, *s); }, "intrinsics");
+  }
+  {
+    mmism::Frame f = t.frame;
+    f.fy = -3;
+    expect_error([&] { m->run(f, all, *s); }, "intrinsics");
+  }
+  {
+    mmism::Frame f = t.frame;
+    f.pose[5] = std::numeric_limits<double>::infinity();
+    expect_error([&] { m->run(f, all, *s); }, "pose");
+  }
+  {
+    mmism::Frame f = t.frame;
+    std::vector<float> pts(10 * 7, 0.5f);
+    pts[33] = std::numeric_limits<float>::quiet_NaN();
+    f.points = pts.data();
+    f.num_points = 10;
+    expect_error([&] { m->run(f, mmism::Tasks::parse("det"), *s); }, "points");
+  }
+  expect_error([&] { m->run(t.frame, mmism::Tasks{}, *s); }, "no task");
+  // A State of another Model.
+  auto other = load_all();
+  auto s2 = other->new_state();
+  expect_error([&] { m->run(t.frame, all, *s2); }, "another Model");
+  // After all that the State still works.
+  EXPECT_NO_THROW(m->run(t.frame, mmism::Tasks::parse("depth"), *s));
+}
+
+TEST(ModelRun, TaskMissingFromFile) {
+  mmism::Options o;
+  o.threads = 1;
+  auto m = mmism::Model::load(kDepthOnly, o);
+  EXPECT_EQ(m->available_tasks().str(), "depth");
+  auto s = m->new_state();
+  TestFrame t = make_frame(0);
+  try {
+    m->run(t.frame, mmism::Tasks::parse("depth,seg,det"), *s);
+    ADD_FAILURE() << "no error";
+  } catch (const mmism::Error& e) {
+    std::string w = e.what();
+    EXPECT_NE(w.find("seg,det"), std::string::npos) << w;
+    EXPECT_NE(w.find(kDepthOnly), std::string::npos) << w;
+  }
+  mmism::Result r = m->run(t.frame, mmism::Tasks::parse("depth"), *s);
+  EXPECT_EQ(r.depth.size(), 256u * 192u);
+}
+
+TEST(ModelRun, InputPreparation) {
+  auto m = load_all();
+  auto s = m->new_state();
+  TestFrame t = make_frame(1);
+  // Grid cells sampled at (4r+2, 4c+2): plant NaN, negative and too-far values there.
+  const int W = 256;
+  t.depth[(4 * 3 + 2) * W + (4 * 5 + 2)] = std::numeric_limits<float>::quiet_NaN();
+  t.depth[(4 * 4 + 2) * W + (4 * 5 + 2)] = -1.f;
+  t.depth[(4 * 5 + 2) * W + (4 * 5 + 2)] = 10.5f;
+  t.depth[(4 * 6 + 2) * W + (4 * 5 + 2)] = 10.0f;
+  m->run(t.frame, mmism::Tasks::parse("depth"), *s);
+  std::vector<float> sp, rgb;
+  std::vector<int64_t> shape;
+  ASSERT_TRUE(s->tensor("input.sparse", sp, shape));
+  ASSERT_EQ(shape, (std::vector<int64_t>{1, 2, 48, 64}));
+  for (int r = 0; r < 48; ++r)
+    for (int c = 0; c < 64; ++c) {
+      float d = t.depth[(4 * r + 2) * W + (4 * c + 2)];
+      float want = (d > 0.f && d <= 10.f) ? d : 0.f;
+      ASSERT_EQ(sp[r * 64 + c], want) << r << "," << c;
+      ASSERT_EQ(sp[48 * 64 + r * 64 + c], want > 0 ? 1.f : 0.f) << r << "," << c;
+    }
+  ASSERT_TRUE(s->tensor("input.rgb", rgb, shape));
+  ASSERT_EQ(shape, (std::vector<int64_t>{192, 256, 3}));
+  for (size_t i = 0; i < rgb.size(); ++i) ASSERT_EQ(rgb[i], float(t.rgb[i]));
+  std::vector<float> c5;
+  ASSERT_TRUE(s->tensor("backbone_rgb.c5", c5, shape));
+  EXPECT_EQ(shape, (std::vector<int64_t>{1, 400, 6, 8}));
+  EXPECT_FALSE(s->tensor("no.such.tensor", c5, shape));
+}
+
+TEST(ModelRun, ResultsFilled) {
+  auto m = load_all();
+  auto s = m->new_state();
+  TestFrame a = make_frame(0), b = make_frame(1);
+  mmism::Result r1 = m->run(a.frame, mmism::Tasks::all(), *s);
+  EXPECT_EQ(r1.width, 256);
+  EXPECT_EQ(r1.height, 192);
+  EXPECT_EQ(r1.depth.size(), 256u * 192u);
+  EXPECT_EQ(r1.labels.size(), 256u * 192u);
+  EXPECT_FALSE(r1.has_ego);  // first frame of the State
+  for (float d : r1.depth) ASSERT_TRUE(d >= 0.1f - 1e-5f && d <= 10.f + 1e-4f) << d;
+  for (size_t i = 1; i < r1.people.size(); ++i) EXPECT_GE(r1.people[i - 1].score, r1.people[i].score);
+  for (const auto& b3 : r1.boxes) {
+    EXPECT_GE(b3.label, 0);
+    EXPECT_LT(b3.label, 17);
+  }
+  ASSERT_FALSE(r1.timings.empty());
+  EXPECT_EQ(r1.timings.back().name, "total");
+  mmism::Result r2 = m->run(b.frame, mmism::Tasks::all(), *s);
+  EXPECT_TRUE(r2.has_ego);
+  for (double v : r2.ego) EXPECT_TRUE(std::isfinite(v));
+  s->reset();
+  mmism::Result r3 = m->run(b.frame, mmism::Tasks::parse("ego"), *s);
+  EXPECT_FALSE(r3.has_ego);
+}
+
+void expect_same(const mmism::Result& a, const mmism::Result& b) {
+  EXPECT_EQ(a.depth, b.depth);
+  EXPECT_EQ(a.labels, b.labels);
+  ASSERT_EQ(a.people.size(), b.people.size());
+  for (size_t i = 0; i < a.people.size(); ++i) {
+    EXPECT_EQ(a.people[i].score, b.people[i].score);
+    for (int j = 0; j < 17; ++j) {
+      EXPECT_EQ(a.people[i].keypoints[j].x, b.people[i].keypoints[j].x);
+      EXPECT_EQ(a.people[i].keypoints[j].y, b.people[i].keypoints[j].y);
+    }
+  }
+  ASSERT_EQ(a.boxes.size(), b.boxes.size());
+  for (size_t i = 0; i < a.boxes.size(); ++i) {
+    EXPECT_EQ(a.boxes[i].label, b.boxes[i].label);
+    EXPECT_EQ(a.boxes[i].score, b.boxes[i].score);
+    EXPECT_EQ(a.boxes[i].center, b.boxes[i].center);
+    EXPECT_EQ(a.boxes[i].centroid, b.boxes[i].centroid);
+  }
+  EXPECT_EQ(a.has_ego, b.has_ego);
+  EXPECT_EQ(a.ego, b.ego);
+}
+
+TEST(ModelRun, TwoThreadsShareOneModel) {
+  auto m = load_all(1);
+  const mmism::Tasks all = mmism::Tasks::all();
+  TestFrame f0 = make_frame(0), f1 = make_frame(1), f2 = make_frame(2), f3 = make_frame(3);
+  // Single-threaded reference: two streams, one after the other.
+  std::vector<mmism::Result> ref_a, ref_b;
+  {
+    auto s = m->new_state();
+    ref_a.push_back(m->run(f0.frame, all, *s));
+    ref_a.push_back(m->run(f1.frame, all, *s));
+    s->reset();
+    ref_b.push_back(m->run(f2.frame, all, *s));
+    ref_b.push_back(m->run(f3.frame, all, *s));
+  }
+  std::vector<mmism::Result> got_a, got_b;
+  std::string err_a, err_b;
+  auto stream = [&](const TestFrame* x, const TestFrame* y, std::vector<mmism::Result>* out, std::string* err) {
+    try {
+      auto s = m->new_state();
+      out->push_back(m->run(x->frame, all, *s));
+      out->push_back(m->run(y->frame, all, *s));
+    } catch (const std::exception& e) {
+      *err = e.what();
+    }
+  };
+  std::thread ta(stream, &f0, &f1, &got_a, &err_a), tb(stream, &f2, &f3, &got_b, &err_b);
+  ta.join();
+  tb.join();
+  ASSERT_EQ(err_a, "");
+  ASSERT_EQ(err_b, "");
+  ASSERT_EQ(got_a.size(), 2u);
+  ASSERT_EQ(got_b.size(), 2u);
+  for (int i = 0; i < 2; ++i) {
+    SCOPED_TRACE(i);
+    expect_same(ref_a[i], got_a[i]);
+    expect_same(ref_b[i], got_b[i]);
+  }
+  EXPECT_TRUE(got_a[1].has_ego);
+}
+
+}  // namespace

@@ -1,0 +1,225 @@
+// Point ops of the 3D branch against their plain oracles (same semantics, ARCHITECTURE.md §8.5)
+// on random and crafted point sets: FPS, ball query (grid vs full scan), three-NN, the point MLP.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <random>
+#include <vector>
+
+#include "backbones/pointnet2_ball_query.h"
+#include "backbones/pointnet2_fps.h"
+#include "backbones/pointnet2_mlp.h"
+#include "backbones/pointnet2_three_nn.h"
+
+namespace mmism {
+namespace {
+
+std::vector<float> random_points(int n, unsigned seed, float lo = -3.f, float hi = 3.f, int stride = 3) {
+  std::mt19937 g(seed);
+  std::uniform_real_distribution<float> u(lo, hi);
+  std::vector<float> p(size_t(n) * stride, 0.f);
+  for (int i = 0; i < n; ++i)
+    for (int k = 0; k < stride; ++k) p[size_t(i) * stride + k] = u(g);
+  return p;
+}
+
+std::vector<int32_t> fps(const std::vector<float>& p, int stride, int npoint, int threads) {
+  const int n = int(p.size() / stride);
+  std::vector<float> scratch(fps_scratch_floats(n));
+  std::vector<int32_t> out(npoint, -1);
+  furthest_point_sample(p.data(), stride, n, npoint, out.data(), scratch.data(), threads);
+  return out;
+}
+
+std::vector<int32_t> fps_naive(const std::vector<float>& p, int stride, int npoint) {
+  std::vector<int32_t> out(npoint, -1);
+  furthest_point_sample_naive(p.data(), stride, int(p.size() / stride), npoint, out.data());
+  return out;
+}
+
+TEST(Fps, MatchesNaiveOnRandomSets) {
+  for (int n : {1, 5, 17, 100, 1000, 9000, 20000}) {
+    auto p = random_points(n, 11 + n);
+    const int np = std::min(n * 2, 512);
+    const auto ref = fps_naive(p, 3, np);
+    EXPECT_EQ(fps(p, 3, np, 1), ref) << "n=" << n;
+    EXPECT_EQ(fps(p, 3, np, 2), ref) << "n=" << n << " 2 threads";
+  }
+}
+
+TEST(Fps, StridedInputAndQuantisedTies) {
+  // Coordinates on a coarse lattice: many exactly equal distances, ties -> lowest index.
+  std::mt19937 g(5);
+  std::uniform_int_distribution<int> q(-4, 4);
+  const int n = 12000, stride = 7;
+  std::vector<float> p(size_t(n) * stride, 0.5f);
+  for (int i = 0; i < n; ++i)
+    for (int k = 0; k < 3; ++k) p[size_t(i) * stride + k] = 0.25f * q(g);
+  const auto ref = fps_naive(p, stride, 700);
+  EXPECT_EQ(fps(p, stride, 700, 1), ref);
+  EXPECT_EQ(fps(p, stride, 700, 2), ref);
+}
+
+TEST(Fps, OriginPointsAreSkipped) {
+  auto p = random_points(3000, 3);
+  // Points at / near the origin: magnitude <= 1e-3 in double is skipped; float(1e-3)
+  // itself (slightly above 1e-3 in double) is not.
+  for (int i = 1; i < 3000; i += 3) p[i * 3] = p[i * 3 + 1] = p[i * 3 + 2] = 0.f;
+  p[2 * 3 + 0] = std::sqrt(1e-3f);  // x*x rounds near 1e-3
+  p[2 * 3 + 1] = p[2 * 3 + 2] = 0.f;
+  const auto ref = fps_naive(p, 3, 1500);
+  const auto got = fps(p, 3, 1500, 2);
+  EXPECT_EQ(got, ref);
+  for (size_t j = 1; j < got.size(); ++j) EXPECT_NE(got[j] % 3, 1) << "origin point selected at " << j;
+}
+
+TEST(Fps, AllPointsSkippedOrDuplicate) {
+  std::vector<float> zeros(3 * 500, 0.f);
+  EXPECT_EQ(fps(zeros, 3, 64, 1), std::vector<int32_t>(64, 0));
+  // All duplicates of one point: after the first pick every value is 0 -> argmax 0.
+  std::vector<float> dup(3 * 9000);
+  for (int i = 0; i < 9000; ++i) dup[i * 3] = 1.f, dup[i * 3 + 1] = 2.f, dup[i * 3 + 2] = 3.f;
+  EXPECT_EQ(fps(dup, 3, 100, 2), fps_naive(dup, 3, 100));
+  EXPECT_EQ(fps(dup, 3, 100, 2), std::vector<int32_t>(100, 0));
+  // Point 0 at the origin and the rest duplicates: D's rule picks the first active point.
+  dup[0] = dup[1] = dup[2] = 0.f;
+  EXPECT_EQ(fps(dup, 3, 10, 2), fps_naive(dup, 3, 10));
+}
+
+std::vector<int32_t> ball_grid(const std::vector<float>& pts, int stride, const std::vector<float>& ctr,
+                               float r, int ns, int threads) {
+  const int n = int(pts.size() / stride), m = int(ctr.size() / 3);
+  BallQueryGrid g;
+  g.reserve(n, ns, 2);
+  g.build(pts.data(), stride, n, r);
+  std::vector<int32_t> idx(size_t(m) * ns, -1);
+  g.query(ctr.data(), 3, m, ns, idx.data(), threads);
+  return idx;
+}
+
+std::vector<int32_t> ball_ref(const std::vector<float>& pts, int stride, const std::vector<float>& ctr,
+                              float r, int ns) {
+  const int n = int(pts.size() / stride), m = int(ctr.size() / 3);
+  std::vector<int32_t> idx(size_t(m) * ns, -1);
+  ball_query_naive(pts.data(), stride, n, ctr.data(), 3, m, r, ns, idx.data());
+  return idx;
+}
+
+TEST(BallQuery, GridEqualsFullScan) {
+  for (float r : {0.05f, 0.2f, 0.4f, 1.2f, 5.f}) {
+    for (int ns : {8, 16, 64}) {
+      auto pts = random_points(20000, 7, -2.f, 2.f, 4);
+      std::vector<float> ctr;
+      for (int j = 0; j < 300; ++j)
+        for (int k = 0; k < 3; ++k) ctr.push_back(pts[size_t(j * 61) * 4 + k]);
+      ctr.insert(ctr.end(), {9.f, 9.f, 9.f, -2.5f, 0.f, 0.f});  // outside the points' bounds
+      EXPECT_EQ(ball_grid(pts, 4, ctr, r, ns, 2), ball_ref(pts, 4, ctr, r, ns)) << "r=" << r << " ns=" << ns;
+    }
+  }
+}
+
+TEST(BallQuery, CraftedSets) {
+  // Everything inside one ball: the first nsample indices.
+  auto tight = random_points(5000, 9, -0.01f, 0.01f);
+  std::vector<float> c = {0.f, 0.f, 0.f, 0.005f, 0.f, 0.f};
+  auto got = ball_grid(tight, 3, c, 0.2f, 64, 1);
+  EXPECT_EQ(got, ball_ref(tight, 3, c, 0.2f, 64));
+  for (int s = 0; s < 64; ++s) EXPECT_EQ(got[s], s);
+  // Duplicates everywhere, points exactly on the radius (d2 == r2 is rejected), and points
+  // on a lattice aligned with the cell boundaries.
+  std::vector<float> lat;
+  for (int i = 0; i < 30; ++i)
+    for (int j = 0; j < 30; ++j)
+      for (int k = 0; k < 6; ++k) lat.insert(lat.end(), {0.2f * i, 0.2f * j, 0.2f * (k % 3)});
+  std::vector<float> cl;
+  for (int j = 0; j < 200; ++j) cl.insert(cl.end(), {lat[j * 27 * 3], lat[j * 27 * 3 + 1], lat[j * 27 * 3 + 2]});
+  EXPECT_EQ(ball_grid(lat, 3, cl, 0.2f, 16, 2), ball_ref(lat, 3, cl, 0.2f, 16));
+  EXPECT_EQ(ball_grid(lat, 3, cl, 0.4f, 32, 2), ball_ref(lat, 3, cl, 0.4f, 32));
+  // No hit at all -> all zeros; NaN centre and NaN / inf points never match.
+  std::vector<float> far = {100.f, 100.f, 100.f, NAN, 0.f, 0.f};
+  auto none = ball_grid(tight, 3, far, 0.2f, 16, 1);
+  EXPECT_EQ(none, std::vector<int32_t>(32, 0));
+  auto bad = tight;
+  bad[0] = NAN;
+  bad[4] = INFINITY;
+  EXPECT_EQ(ball_grid(bad, 3, c, 0.2f, 64, 1), ball_ref(bad, 3, c, 0.2f, 64));
+  // A single point.
+  std::vector<float> one = {0.1f, 0.f, 0.f};
+  EXPECT_EQ(ball_grid(one, 3, c, 0.2f, 8, 1), ball_ref(one, 3, c, 0.2f, 8));
+}
+
+TEST(BallQuery, HugeExtentStillExact) {
+  auto pts = random_points(4000, 21, -1.f, 1.f);
+  pts[0] = 1e7f;  // one far point forces coarser cells
+  pts[5] = -3e6f;
+  std::vector<float> ctr(pts.begin() + 30, pts.begin() + 30 + 3 * 100);
+  EXPECT_EQ(ball_grid(pts, 3, ctr, 0.2f, 16, 2), ball_ref(pts, 3, ctr, 0.2f, 16));
+}
+
+TEST(ThreeNN, MatchesNaiveWithTies) {
+  std::mt19937 g(4);
+  std::uniform_int_distribution<int> q(-3, 3);
+  for (int m : {1, 2, 3, 4, 37, 512}) {
+    std::vector<float> known(size_t(m) * 3), unk(3 * 1024);
+    for (auto& v : known) v = 0.5f * q(g);
+    for (auto& v : unk) v = 0.5f * q(g);
+    std::vector<int32_t> i1(3 * 1024), i2(3 * 1024);
+    std::vector<float> d1(3 * 1024), d2(3 * 1024), scratch(three_nn_scratch_floats(m));
+    three_nn(unk.data(), 3, 1024, known.data(), 3, m, i1.data(), d1.data(), scratch.data(), 2);
+    three_nn_naive(unk.data(), 3, 1024, known.data(), 3, m, i2.data(), d2.data());
+    EXPECT_EQ(i1, i2) << "m=" << m;
+    for (size_t k = 0; k < d1.size(); ++k)
+      EXPECT_TRUE(d1[k] == d2[k] || (std::isinf(d1[k]) && std::isinf(d2[k]))) << k;
+    if (m < 3)
+      for (int j = 0; j < 1024; ++j) {
+        EXPECT_TRUE(std::isinf(d1[j * 3 + 2]));
+        EXPECT_EQ(i1[j * 3 + 2], 0);
+      }
+  }
+}
+
+TEST(PointLinear, MatchesPlainProductAndPools) {
+  std::mt19937 g(8);
+  std::normal_distribution<float> nd(0.f, 1.f);
+  for (int in : {3, 7, 64, 131}) {
+    for (int out : {16, 64, 114, 259}) {
+      const int rows = 64 + 5;
+      std::vector<float> w(size_t(in) * out), b(out), x(size_t(rows) * (in + 1));
+      for (auto& v : w) v = nd(g);
+      for (auto& v : b) v = nd(g);
+      for (auto& v : x) v = nd(g);
+      for (bool relu : {false, true}) {
+        PointLinear L(in, out, w, b, relu);
+        const int ldy = L.out_padded() + 3;
+        std::vector<float> y(size_t(rows) * ldy, NAN);
+        L.run(x.data(), in + 1, rows, y.data(), ldy);
+        double maxerr = 0, maxref = 1;
+        for (int r = 0; r < rows; ++r)
+          for (int o = 0; o < out; ++o) {
+            double s = b[o];
+            for (int k = 0; k < in; ++k) s += double(x[size_t(r) * (in + 1) + k]) * w[size_t(o) * in + k];
+            if (relu) s = std::max(s, 0.0);
+            maxerr = std::max(maxerr, std::abs(s - y[size_t(r) * ldy + o]));
+            maxref = std::max(maxref, std::abs(s));
+          }
+        EXPECT_LE(maxerr, 1e-5 * maxref * std::sqrt(double(in))) << in << "->" << out;
+        for (int r = 0; r < rows; ++r)
+          for (int o = out; o < L.out_padded(); ++o) EXPECT_EQ(y[size_t(r) * ldy + o], 0.f);
+        if (relu) {
+          std::vector<float> pooled(size_t(4) * L.out_padded(), NAN);
+          L.run_maxpool(x.data(), in + 1, 64, 16, pooled.data(), L.out_padded());
+          for (int gi = 0; gi < 4; ++gi)
+            for (int o = 0; o < out; ++o) {
+              float m = 0.f;
+              for (int r = gi * 16; r < gi * 16 + 16; ++r) m = std::max(m, y[size_t(r) * ldy + o]);
+              EXPECT_EQ(pooled[size_t(gi) * L.out_padded() + o], m);
+            }
+        }
+      }
+    }
+  }
+}
+
+}  // namespace
+}  // namespace mmism

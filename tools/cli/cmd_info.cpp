@@ -1,0 +1,24 @@
+// `mmism info FILE`: what a weights file holds (src/weights/describe.h). Exit 2 with the
+// reader's message when the file is unusable.
+#include <exception>
+
+#include "commands.h"
+#include "weights/describe.h"
+#include "weights/weights_file.h"
+
+namespace mmism::cli {
+
+int cmd_info(const std::string& path, std::ostream& out, std::ostream& err) {
+  try {
+    WeightsFile w = WeightsFile::open(path);
+    out << describe_weights(w);
+    return kOk;
+  } catch (const WeightsError& e) {
+    err << "mmism info: " << e.what() << "\n";
+  } catch (const std::exception& e) {  // e.g. out of memory: still a clean exit
+    err << "mmism info: " << path << ": " << e.what() << "\n";
+  }
+  return kUsage;
+}
+
+}  // namespace mmism::cli
