@@ -135,7 +135,7 @@ void BiFPN::run_node(const Node& n, std::initializer_list<Source> srcs, CHW out,
   };
   // No OpenMP region at all with one thread: libgomp allocates a team for every region that
   // runs single-threaded, and run() must not allocate.
-  if (threads > 1) {
+  if (threads > 1 && fused.numel() >= (int64_t(1) << 15)) {  // threads pay only on big levels
 #pragma omp parallel for num_threads(threads) schedule(static)
     for (int c = 0; c < C; ++c) fuse_channel(c);
   } else {

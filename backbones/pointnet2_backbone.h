@@ -29,6 +29,13 @@ class Pointnet2Backbone {
   void run(const float* points, int n, BackboneWork& work, int threads,
            std::vector<StageTime>* timings) const;
 
+  // The same in pieces, for callers that chain fp2 row by row with later per-seed stages:
+  // SA1-4 and fp1, then fp2_prepare() and fp2_rows() for disjoint seed ranges (any thread).
+  void run_to_fp1(const float* points, int n, BackboneWork& work, int threads,
+                  std::vector<StageTime>* timings) const;
+  void fp2_prepare(BackboneWork& work) const;
+  void fp2_rows(BackboneWork& work, int r0, int r1, double* ms) const;
+
   // Seeds of the last run: xyz (num_seeds x 3) and features (num_seeds x seed_ld).
   static const float* seed_xyz(const BackboneWork& w) { return w.sa[1].new_xyz.data(); }
   static const float* seed_features(const BackboneWork& w) { return w.fp[1].out.data(); }

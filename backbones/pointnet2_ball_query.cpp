@@ -159,13 +159,24 @@ void BallQueryGrid::query_one(float cx, float cy, float cz, int nsample, int32_t
   const __m512 vcx = _mm512_set1_ps(cx), vcy = _mm512_set1_ps(cy), vcz = _mm512_set1_ps(cz);
   const __m512 vr2 = _mm512_set1_ps(r2);
 #endif
+  // The non-empty neighbour cells ordered by their lowest point index: the nsample-th hit
+  // (T) tightens early, and once a cell starts at or above T every later one does too.
+  int cells[27], firsts[27], nc = 0;
   for (int iz = lo[2]; iz <= hi[2]; ++iz)
-    for (int iy = lo[1]; iy <= hi[1]; ++iy) {
-      const int rowcell = (iz * ny_ + iy) * nx_;
+    for (int iy = lo[1]; iy <= hi[1]; ++iy)
       for (int ix = lo[0]; ix <= hi[0]; ++ix) {
-        const int cell = rowcell + ix;
+        const int cell = (iz * ny_ + iy) * nx_ + ix;
+        if (start_[cell] == start_[cell + 1]) continue;
+        int k = nc++;
+        const int f = order_[start_[cell]];
+        for (; k > 0 && firsts[k - 1] > f; --k) cells[k] = cells[k - 1], firsts[k] = firsts[k - 1];
+        cells[k] = cell, firsts[k] = f;
+      }
+  for (int ci = 0; ci < nc; ++ci) {
+    {  // one cell: its points in index order
+        const int cell = cells[ci];
         const int s = start_[cell], e = start_[cell + 1];
-        if (s == e || order_[s] >= T) continue;
+        if (order_[s] >= T) break;
         int nh = 0;
 #ifdef __AVX512F__
         const __m512i vT = _mm512_set1_epi32(T);
@@ -234,6 +245,20 @@ void BallQueryGrid::query(const float* centres, int cstride, int m, int nsample,
       const float* c = centres + int64_t(j) * cstride;
       query_one(c[0], c[1], c[2], nsample, idx + int64_t(j) * nsample, scratch);
     }
+  }
+}
+
+int BallQueryGrid::max_threads() const {
+  return max_nsample_ > 0 ? int(thread_scratch_.size() / (4 * max_nsample_ + 64)) : 0;
+}
+
+void BallQueryGrid::query_range(const float* centres, int cstride, int j0, int j1, int nsample,
+                                int32_t* idx, int tid) const {
+  const int per = 4 * max_nsample_ + 64;
+  int32_t* scratch = thread_scratch_.data() + size_t(tid) * per;
+  for (int j = j0; j < j1; ++j) {
+    const float* c = centres + int64_t(j) * cstride;
+    query_one(c[0], c[1], c[2], nsample, idx + int64_t(j) * nsample, scratch);
   }
 }
 

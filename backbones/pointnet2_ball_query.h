@@ -23,7 +23,13 @@ class BallQueryGrid {
   // idx: m x nsample. Centres at centres + j*cstride.
   void query(const float* centres, int cstride, int m, int nsample, int32_t* idx, int threads);
 
+  // Centres [j0, j1) only (rows j of idx), with thread slot `tid` (< max_threads) of scratch;
+  // safe to call concurrently with distinct tids after build().
+  void query_range(const float* centres, int cstride, int j0, int j1, int nsample, int32_t* idx,
+                   int tid) const;
+
   int num_cells() const { return ncell_; }
+  int max_threads() const;
 
  private:
   float radius_ = 0, r2_ = 0;
@@ -33,7 +39,7 @@ class BallQueryGrid {
   std::vector<int32_t> cell_of_;        // per point, -1 if left out
   std::vector<int32_t> order_;          // point indices in cell order
   std::vector<float> sx_, sy_, sz_;     // coordinates in cell order (+16 padding)
-  std::vector<int32_t> thread_scratch_; // per thread: hits, best, merged
+  mutable std::vector<int32_t> thread_scratch_; // per thread: hits, best, merged
   void query_one(float cx, float cy, float cz, int nsample, int32_t* row, int32_t* scratch) const;
 };
 

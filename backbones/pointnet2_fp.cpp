@@ -1,6 +1,7 @@
 #include "backbones/pointnet2_fp.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cstring>
 
 #include "backbones/pointnet2_three_nn.h"
@@ -31,25 +32,49 @@ void FeaturePropagation::plan(FPWork& wk, int n, int m) const {
   wk.nn_scratch.fill(0.f);
 }
 
+namespace {
+double now_ms() {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+}  // namespace
+
+void FeaturePropagation::prepare(const float* known_xyz, int m, FPWork& wk) const {
+  three_nn_prepare(known_xyz, 3, m, wk.nn_scratch.data());
+}
+
+void FeaturePropagation::run_rows(const float* unknown_xyz, int m, const float* unknown_feat,
+                                  int64_t ldu, const float* known_feat, int64_t ldk, FPWork& wk, int r0,
+                                  int r1, double* ms) const {
+  if (r1 <= r0) return;
+  const double t0 = now_ms();
+  three_nn_rows(unknown_xyz, 3, r0, r1, m, wk.nn_scratch.data(), wk.idx.data(), wk.dist.data());
+  interpolation_weights(wk.dist.data() + 3 * r0, r1 - r0, wk.weight.data() + 3 * r0);
+  float* X = wk.x.data() + int64_t(r0) * in_pad_;
+  three_interpolate(known_feat, ldk, known_c_, wk.idx.data() + 3 * r0, wk.weight.data() + 3 * r0, r1 - r0, X,
+                    in_pad_, 1);
+  for (int j = r0; j < r1; ++j)
+    std::memcpy(wk.x.data() + int64_t(j) * in_pad_ + known_c_, unknown_feat + j * ldu, sizeof(float) * unknown_c_);
+  const double t1 = now_ms();
+  const int64_t ldh = l1_.out_padded(), ldo = l2_.out_padded();
+  l1_.run(X, in_pad_, r1 - r0, wk.h.data() + r0 * ldh, ldh);
+  l2_.run(wk.h.data() + r0 * ldh, ldh, r1 - r0, wk.out.data() + r0 * ldo, ldo);
+  if (ms) ms[0] += t1 - t0, ms[1] += now_ms() - t1;
+}
+
 void FeaturePropagation::run(const float* unknown_xyz, int n, const float* known_xyz, int m,
                              const float* unknown_feat, int64_t ldu, const float* known_feat,
                              int64_t ldk, FPWork& wk, int threads, const std::string& name,
                              std::vector<StageTime>* timings) const {
   StageTimer timer(timings);
-  {
-    auto t = timer.scope(name + ".interpolate");
-    three_nn(unknown_xyz, 3, n, known_xyz, 3, m, wk.idx.data(), wk.dist.data(), wk.nn_scratch.data(),
-             threads);
-    interpolation_weights(wk.dist.data(), n, wk.weight.data());
-    three_interpolate(known_feat, ldk, known_c_, wk.idx.data(), wk.weight.data(), n, wk.x.data(),
-                      in_pad_, threads);
-    for (int j = 0; j < n; ++j)
-      std::memcpy(wk.x.data() + int64_t(j) * in_pad_ + known_c_, unknown_feat + j * ldu,
-                  sizeof(float) * unknown_c_);
+  auto t = timer.scope(name, flops(n) * 1e-9);
+  prepare(known_xyz, m, wk);
+  const int nt = std::max(1, std::min(threads, n / 64));
+#pragma omp parallel for num_threads(nt) schedule(static) if (nt > 1)
+  for (int i = 0; i < nt; ++i) {
+    const int per = (n / 8 + nt - 1) / nt * 8;
+    run_rows(unknown_xyz, m, unknown_feat, ldu, known_feat, ldk, wk, std::min(n, i * per),
+             std::min(n, (i + 1) * per), nullptr);
   }
-  auto t = timer.scope(name + ".mlp", (l1_.flops(n) + l2_.flops(n)) * 1e-9);
-  l1_.run_parallel(wk.x.data(), in_pad_, n, wk.h.data(), l1_.out_padded(), threads);
-  l2_.run_parallel(wk.h.data(), l1_.out_padded(), n, wk.out.data(), l2_.out_padded(), threads);
 }
 
 }  // namespace mmism

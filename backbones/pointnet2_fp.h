@@ -31,6 +31,12 @@ class FeaturePropagation {
   int out_ld() const { return l2_.out_padded(); }
   int out_c() const { return l2_.out(); }
   void plan(FPWork& work, int max_unknown, int max_known) const;
+  // Row-split form: prepare() once (known points), then run_rows() for any ranges of unknown
+  // rows, concurrently for disjoint ranges. ms (optional) += interpolation, mlp.
+  void prepare(const float* known_xyz, int m, FPWork& work) const;
+  void run_rows(const float* unknown_xyz, int m, const float* unknown_feat, int64_t ldu,
+                const float* known_feat, int64_t ldk, FPWork& work, int r0, int r1, double* ms) const;
+  double flops(int rows) const { return l1_.flops(rows) + l2_.flops(rows); }
   // Features point-major. Result in work.out.
   void run(const float* unknown_xyz, int n, const float* known_xyz, int m, const float* unknown_feat,
            int64_t ldu, const float* known_feat, int64_t ldk, FPWork& work, int threads,

@@ -83,17 +83,13 @@ inline Best update_range(const float* X, const float* Y, const float* Z, float* 
 #endif
 }
 
-}  // namespace
 
-size_t fps_scratch_floats(int n) { return size_t(4) * round_up(std::max(n, 1), kLanes) + kLanes; }
-
-void furthest_point_sample(const float* xyz, int stride, int n, int npoint, int32_t* out,
-                           float* scratch, int threads) {
-  if (npoint <= 0) return;
+// SoA planes (64-byte aligned inside scratch), padded to 16 with skipped points.
+void init_planes(const float* xyz, int stride, int n, float* scratch, float*& X, float*& Y, float*& Z,
+                 float*& T) {
   const int np = round_up(n, kLanes);
-  // 64-byte align the four planes inside the scratch.
   float* base = reinterpret_cast<float*>((reinterpret_cast<uintptr_t>(scratch) + 63) & ~uintptr_t(63));
-  float *X = base, *Y = X + np, *Z = Y + np, *T = Z + np;
+  X = base, Y = X + np, Z = Y + np, T = Z + np;
   for (int i = 0; i < n; ++i) {
     const float* p = xyz + int64_t(i) * stride;
     X[i] = p[0];
@@ -102,6 +98,34 @@ void furthest_point_sample(const float* xyz, int stride, int n, int npoint, int3
     T[i] = skipped(p[0], p[1], p[2]) ? -1.f : 1e10f;
   }
   for (int i = n; i < np; ++i) X[i] = Y[i] = Z[i] = 0.f, T[i] = -1.f;
+}
+
+}  // namespace
+
+size_t fps_scratch_floats(int n) { return size_t(4) * round_up(std::max(n, 1), kLanes) + kLanes; }
+
+void furthest_point_sample_publish(const float* xyz, int stride, int n, int npoint, int32_t* out,
+                                   float* scratch, std::atomic<int>* progress, int every) {
+  if (npoint <= 0) return;
+  float *X, *Y, *Z, *T;
+  init_planes(xyz, stride, n, scratch, X, Y, Z, T);
+  const int np = round_up(n, kLanes);
+  out[0] = 0;
+  int old = 0;
+  for (int j = 1; j < npoint; ++j) {
+    if (progress && j % every == 0) progress->store(j, std::memory_order_release);
+    old = update_range(X, Y, Z, T, 0, np, X[old], Y[old], Z[old]).i;
+    out[j] = old;
+  }
+  if (progress) progress->store(npoint, std::memory_order_release);
+}
+
+void furthest_point_sample(const float* xyz, int stride, int n, int npoint, int32_t* out,
+                           float* scratch, int threads) {
+  if (npoint <= 0) return;
+  const int np = round_up(n, kLanes);
+  float *X, *Y, *Z, *T;
+  init_planes(xyz, stride, n, scratch, X, Y, Z, T);
   out[0] = 0;
   if (npoint == 1) return;
 

@@ -3,6 +3,7 @@
 // initialised to 1e10; points whose float32 (x*x + y*y) + z*z <= 0.001 (compared in double)
 // are never updated or selected (value -1 in the argmax); next = argmax, ties -> lowest index.
 #pragma once
+#include <atomic>
 #include <cstddef>
 #include <cstdint>
 
@@ -15,6 +16,11 @@ size_t fps_scratch_floats(int n);
 // threads > 1 splits the points over a thread team with one barrier per selected point.
 void furthest_point_sample(const float* xyz, int stride, int n, int npoint, int32_t* out,
                            float* scratch, int threads);
+
+// Single-threaded, publishing progress for a consumer running concurrently: after out[j] is
+// written, progress->store(j + 1, release) every `every` points and at the end.
+void furthest_point_sample_publish(const float* xyz, int stride, int n, int npoint, int32_t* out,
+                                   float* scratch, std::atomic<int>* progress, int every);
 
 // Plain scalar version of the same semantics: the test oracle.
 void furthest_point_sample_naive(const float* xyz, int stride, int n, int npoint, int32_t* out);

@@ -143,6 +143,28 @@ void PointLinear::run_maxpool(const float* X, int64_t ldx, int rows, int group, 
 #endif
 }
 
+void PointLinear::run_maxpool_tiles(const float* X, int64_t ldx, int tiles, const int32_t* owner,
+                                    float* pooled, int64_t ldp) const {
+  if (!relu_) throw std::invalid_argument("PointLinear::run_maxpool_tiles: needs a ReLU layer");
+  const int strips = out_pad_ / S;
+  const float* P = packed_.data();
+  for (int t = 0; t < tiles; ++t) {
+    float* dst = pooled + owner[t] * ldp;
+    const float* A = X + int64_t(t) * 8 * ldx;
+#ifdef __AVX512F__
+    for (int s = 0; s < strips; ++s)
+      tile8<1>(A, ldx, in_, P + int64_t(s) * in_ * S, bias_.data() + s * S, true, dst + s * S, 0);
+#else
+    float acc[S];
+    for (int r = 0; r < 8; ++r)
+      for (int s = 0; s < strips; ++s) {
+        row_strip(A + r * ldx, in_, P + int64_t(s) * in_ * S, bias_.data() + s * S, acc);
+        for (int j = 0; j < S; ++j) dst[s * S + j] = std::max(dst[s * S + j], acc[j]);
+      }
+#endif
+  }
+}
+
 void load_folded_conv1x1(const WeightsFile& w, const std::string& conv_prefix,
                          const std::string& bn_prefix, int in, int out, std::vector<float>& weight,
                          std::vector<float>& bias) {

@@ -37,6 +37,10 @@ class PointLinear {
   // pooled[g] = max over rows [g*group, (g+1)*group) of relu(X W^T + b). ReLU layers only;
   // group % kRows == 0 and rows % group == 0. pooled: rows/group x out_padded, stride ldp.
   void run_maxpool(const float* X, int64_t ldx, int rows, int group, float* pooled, int64_t ldp) const;
+  // Variable groups: tile t (rows [8t, 8t+8)) is max-pooled into pooled + owner[t] * ldp.
+  // The caller zeroes the pooled rows first.
+  void run_maxpool_tiles(const float* X, int64_t ldx, int tiles, const int32_t* owner, float* pooled,
+                         int64_t ldp) const;
 
  private:
   int in_ = 0, out_ = 0, out_pad_ = 0;

@@ -1,11 +1,19 @@
 #include "backbones/pointnet2_sa.h"
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
+#include <thread>
 
 #include "backbones/pointnet2_fps.h"
 #include "runtime/stage_timer.h"
 
+#ifdef __AVX512F__
+// GCC 12 flags the undefined-vector idiom inside its own AVX-512 headers (false positive).
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#pragma GCC diagnostic ignored "-Wuninitialized"
+#include <immintrin.h>
+#endif
 #ifdef _OPENMP
 #include <omp.h>
 #endif
@@ -21,8 +29,18 @@ double now_ms() {
 
 }  // namespace
 
-SetAbstraction::SetAbstraction(const WeightsFile& w, const std::string& prefix, const SASpec& spec)
+SetAbstraction::SetAbstraction(const WeightsFile& w, const std::string& prefix, const SASpec& spec,
+                               const std::string& timing_name)
     : spec_(spec), prefix_(prefix) {
+  // The parts get a short name (after the last '.'), <= 15 characters so that StageTime's
+  // std::string stays in its small-string buffer: run() allocates nothing even with timings.
+  const std::string t = timing_name.empty() ? prefix : timing_name;
+  const std::string p = t.substr(t.rfind('.') + 1).substr(0, 5);
+  tnames_[0] = t;
+  tnames_[1] = p + ".fps cpu";
+  tnames_[2] = p + ".ballq cpu";
+  tnames_[3] = p + ".group cpu";
+  tnames_[4] = p + ".mlp cpu";
   const std::string m = prefix + ".mlp_module.layer";
   std::vector<float> wt, b;
   const int in1 = 3 + spec.in_features;
@@ -61,6 +79,7 @@ void SetAbstraction::plan(SAWork& wk, int max_points, int threads) const {
   wk.h1.fill(0.f);
   wk.h2.resize({wk.threads, rows, l2_.out_padded()});
   wk.h2.fill(0.f);
+  wk.owner.assign(size_t(wk.threads) * (rows / 8 + 1), 0);
   wk.fps_scratch.resize({int64_t(fps_scratch_floats(max_points))});
   wk.fps_scratch.fill(0.f);
   wk.grid.reserve(max_points, s.nsample, wk.threads);
@@ -72,94 +91,172 @@ double SetAbstraction::mlp_flops() const {
   return l2_.flops(int64_t(rows)) + l3_.flops(int64_t(rows)) + 2.0 * rows * 3 * s.c1;
 }
 
-void SetAbstraction::run(const float* xyz, int xs, int n, const float* feat, int64_t ldf, SAWork& wk,
-                         int threads, const std::string& name, std::vector<StageTime>* timings) const {
-  const SASpec& s = spec_;
-  StageTimer timer(timings);
-  threads = std::max(1, std::min(threads, wk.threads));
-  {
-    auto t = timer.scope(name + ".fps");
-    furthest_point_sample(xyz, xs, n, s.npoint, wk.inds.data(), wk.fps_scratch.data(), threads);
-    for (int j = 0; j < s.npoint; ++j)
-      for (int k = 0; k < 3; ++k) wk.new_xyz[j * 3 + k] = xyz[int64_t(wk.inds[j]) * xs + k];
-  }
-  {
-    auto t = timer.scope(name + ".ball_query");
-    wk.grid.build(xyz, xs, n, s.radius);
-    wk.grid.query(wk.new_xyz.data(), 3, s.npoint, s.nsample, wk.ball.data(), threads);
-  }
-  const int64_t ld1 = c1_pad_, ld2 = l2_.out_padded(), ld3 = l3_.out_padded();
-  double t_pf0 = now_ms();
-  if (s.in_features > 0) l1f_.run_parallel(feat, ldf, n, wk.pf.data(), ld1, threads);
-  const double t_pf = now_ms() - t_pf0;
-
-  // Fused grouping + layers 2-3 + max-pool per block of centres.
-  const int nblocks = (s.npoint + block_centres_ - 1) / block_centres_;
-  double gather_ms[64] = {0}, mlp_ms[64] = {0};
-  const double t0 = now_ms();
-#pragma omp parallel num_threads(threads) if (threads > 1)
-  {
-#ifdef _OPENMP
-    const int tid = omp_get_thread_num();
-#else
-    const int tid = 0;
+void SetAbstraction::gather_rows(const float* xyz, int xs, const float* centre, const int32_t* ids,
+                                 int nrows, const float* pf, float* H1) const {
+  const int ld1 = c1_pad_;
+  const float r = spec_.radius;
+  const bool has_f = spec_.in_features > 0;
+  const float* W0 = w1x_.data();
+  const float* W1 = W0 + c1_pad_;
+  const float* W2 = W1 + c1_pad_;
+  const float* B = b1_.data();
+  const float cx = centre[0], cy = centre[1], cz = centre[2];
+  for (int q = 0; q < nrows; ++q) {
+    const int32_t p = ids[q];
+    if (has_f && q + 4 < nrows) {  // pf rows are scattered over a table larger than L2
+#ifdef __AVX512F__
+      const char* nxt = reinterpret_cast<const char*>(pf + int64_t(ids[q + 4]) * ld1);
+      for (int b = 0; b < ld1 * 4; b += 64) _mm_prefetch(nxt + b, _MM_HINT_T0);
 #endif
-    const int rows_max = block_centres_ * s.nsample;
-    float* H1 = wk.h1.data() + int64_t(tid) * rows_max * ld1;
-    float* H2 = wk.h2.data() + int64_t(tid) * rows_max * ld2;
-    const float r = s.radius;
-    const bool has_f = s.in_features > 0;
-    const float* W0 = w1x_.data();
-    const float* W1 = W0 + c1_pad_;
-    const float* W2 = W1 + c1_pad_;
-    const float* B = b1_.data();
-    const float* PF = wk.pf.data();
-#pragma omp for schedule(dynamic, 2)
-    for (int blk = 0; blk < nblocks; ++blk) {
-      const int j0 = blk * block_centres_, j1 = std::min(s.npoint, j0 + block_centres_);
-      const int rows = (j1 - j0) * s.nsample;
-      const double ta = now_ms();
-      for (int j = j0; j < j1; ++j) {
-        const float cx = wk.new_xyz[j * 3 + 0], cy = wk.new_xyz[j * 3 + 1], cz = wk.new_xyz[j * 3 + 2];
-        const int32_t* ids = wk.ball.data() + int64_t(j) * s.nsample;
-        for (int q = 0; q < s.nsample; ++q) {
-          const int32_t p = ids[q];
-          const float* px = xyz + int64_t(p) * xs;
-          // (x - c) / r as a division, as the reference's normalize_xyz.
-          const float gx = (px[0] - cx) / r, gy = (px[1] - cy) / r, gz = (px[2] - cz) / r;
-          float* h = H1 + int64_t((j - j0) * s.nsample + q) * ld1;
-          if (has_f) {
-            const float* f = PF + int64_t(p) * ld1;
-            for (int c = 0; c < ld1; ++c) {
-              const float v = f[c] + ((gx * W0[c] + gy * W1[c]) + gz * W2[c]) + B[c];
-              h[c] = v > 0.f ? v : 0.f;
-            }
-          } else {
-            for (int c = 0; c < ld1; ++c) {
-              const float v = ((gx * W0[c] + gy * W1[c]) + gz * W2[c]) + B[c];
-              h[c] = v > 0.f ? v : 0.f;
-            }
-          }
-        }
-      }
-      const double tb = now_ms();
-      l2_.run(H1, ld1, rows, H2, ld2);
-      l3_.run_maxpool(H2, ld2, rows, s.nsample, wk.pooled.data() + int64_t(j0) * ld3, ld3);
-      const double tc = now_ms();
-      if (tid < 64) gather_ms[tid] += tb - ta, mlp_ms[tid] += tc - tb;
+    }
+    const float* px = xyz + int64_t(p) * xs;
+    // (x - c) / r as a division, as the reference's normalize_xyz.
+    const float gx = (px[0] - cx) / r, gy = (px[1] - cy) / r, gz = (px[2] - cz) / r;
+    float* h = H1 + int64_t(q) * ld1;
+    const float* f = has_f ? pf + int64_t(p) * ld1 : nullptr;
+#ifdef __AVX512F__
+    const __m512 vx = _mm512_set1_ps(gx), vy = _mm512_set1_ps(gy), vz = _mm512_set1_ps(gz);
+    const __m512 zero = _mm512_setzero_ps();
+    for (int c = 0; c < ld1; c += 16) {
+      __m512 v = _mm512_add_ps(_mm512_add_ps(_mm512_mul_ps(vx, _mm512_loadu_ps(W0 + c)),
+                                             _mm512_mul_ps(vy, _mm512_loadu_ps(W1 + c))),
+                               _mm512_mul_ps(vz, _mm512_loadu_ps(W2 + c)));
+      if (f) v = _mm512_add_ps(_mm512_loadu_ps(f + c), v);
+      v = _mm512_add_ps(v, _mm512_loadu_ps(B + c));
+      _mm512_storeu_ps(h + c, _mm512_max_ps(v, zero));
+    }
+#else
+    for (int c = 0; c < ld1; ++c) {
+      float v = (gx * W0[c] + gy * W1[c]) + gz * W2[c];
+      if (f) v = f[c] + v;
+      v = v + B[c];
+      h[c] = v > 0.f ? v : 0.f;
+    }
+#endif
+  }
+}
+
+void SetAbstraction::process_block(const float* xyz, int xs, int blk, SAWork& wk, int tid,
+                                   double* ms) const {
+  const SASpec& s = spec_;
+  const int64_t ld1 = c1_pad_, ld2 = l2_.out_padded(), ld3 = l3_.out_padded();
+  const int rows_max = block_centres_ * s.nsample;
+  float* H1 = wk.h1.data() + int64_t(tid) * rows_max * ld1;
+  float* H2 = wk.h2.data() + int64_t(tid) * rows_max * ld2;
+  int32_t* owner = wk.owner.data() + size_t(tid) * (rows_max / 8 + 1);
+  const int j0 = blk * block_centres_, j1 = std::min(s.npoint, j0 + block_centres_);
+  const double t0 = now_ms();
+  for (int j = j0; j < j1; ++j)
+    for (int k = 0; k < 3; ++k) wk.new_xyz[j * 3 + k] = xyz[int64_t(wk.inds[j]) * xs + k];
+  wk.grid.query_range(wk.new_xyz.data(), 3, j0, j1, s.nsample, wk.ball.data(), tid);
+  const double t1 = now_ms();
+  int rows = 0;
+  for (int j = j0; j < j1; ++j) {
+    const int32_t* ids = wk.ball.data() + int64_t(j) * s.nsample;
+    int cnt = 1;  // distinct hits: the slots after them repeat slot 0
+    while (cnt < s.nsample && ids[cnt] != ids[0]) ++cnt;
+    const int nrows = std::min(s.nsample, (cnt + 7) / 8 * 8);
+    gather_rows(xyz, xs, wk.new_xyz.data() + j * 3, ids, nrows, wk.pf.data(), H1 + int64_t(rows) * ld1);
+    for (int t = 0; t < nrows / 8; ++t) owner[rows / 8 + t] = j - j0;
+    rows += nrows;
+  }
+  const double t2 = now_ms();
+  float* pooled = wk.pooled.data() + int64_t(j0) * ld3;
+  std::fill(pooled, pooled + int64_t(j1 - j0) * ld3, 0.f);
+  l2_.run(H1, ld1, rows, H2, ld2);
+  l3_.run_maxpool_tiles(H2, ld2, rows / 8, owner, pooled, ld3);
+  const double t3 = now_ms();
+  ms[1] += t1 - t0, ms[2] += t2 - t1, ms[3] += t3 - t2;
+}
+
+void SetAbstraction::prepare(const float* xyz, int xs, int n, const float* feat, int64_t ldf,
+                             SAWork& wk, double* ms) const {
+  const double t0 = now_ms();
+  wk.grid.build(xyz, xs, n, spec_.radius);
+  const double t1 = now_ms();
+  if (spec_.in_features > 0) l1f_.run(feat, ldf, n, wk.pf.data(), c1_pad_);
+  ms[1] += t1 - t0, ms[3] += now_ms() - t1;
+}
+
+namespace {
+// Waits for an atomic to reach a value: spin briefly, then yield (robust on a busy machine).
+void wait_for(const std::atomic<int>& a, int value) {
+  for (int spins = 0; a.load(std::memory_order_acquire) < value; ++spins) {
+    if (spins < 2000) {
+#ifdef __AVX512F__
+      _mm_pause();
+#endif
+    } else {
+      std::this_thread::yield();
     }
   }
-  const double wall = now_ms() - t0;
+}
+}  // namespace
+
+void SetAbstraction::run(const float* xyz, int xs, int n, const float* feat, int64_t ldf, SAWork& wk,
+                         int threads, std::vector<StageTime>* timings) const {
+  const SASpec& s = spec_;
+  if (n > int(wk.pf.dim(0))) plan(wk, n, wk.threads);
+  threads = std::max(1, std::min({threads, wk.threads, wk.grid.max_threads()}));
+  const int nblocks = (s.npoint + block_centres_ - 1) / block_centres_;
+  // Per thread: fps, ball query, grouping, mlp (ms of each thread's own work).
+  double ms[64][4] = {};
+  const double t_start = now_ms();
+  if (threads == 1) {
+    const double t0 = now_ms();
+    furthest_point_sample_publish(xyz, xs, n, s.npoint, wk.inds.data(), wk.fps_scratch.data(), nullptr, 1);
+    ms[0][0] += now_ms() - t0;
+    prepare(xyz, xs, n, feat, ldf, wk, ms[0]);
+    for (int b = 0; b < nblocks; ++b) process_block(xyz, xs, b, wk, 0, ms[0]);
+  } else {
+    // Thread 0 runs FPS and publishes centres; thread 1 bins the points and computes the
+    // per-point part of layer 1; then every thread takes blocks of centres as FPS releases
+    // them. FPS is sequential, so this hides it behind the MLP instead of splitting it.
+    std::atomic<int> ready{0}, prepared{0}, next{0};
+#pragma omp parallel num_threads(threads)
+    {
+#ifdef _OPENMP
+      const int tid = omp_get_thread_num(), team = omp_get_num_threads();
+#else
+      const int tid = 0, team = 1;
+#endif
+      double* my = ms[std::min(tid, 63)];
+      if (tid == 0) {
+        const double t0 = now_ms();
+        furthest_point_sample_publish(xyz, xs, n, s.npoint, wk.inds.data(), wk.fps_scratch.data(), &ready,
+                                      block_centres_);
+        my[0] += now_ms() - t0;
+        if (team == 1) {  // the runtime gave no second thread
+          prepare(xyz, xs, n, feat, ldf, wk, my);
+          prepared.store(1, std::memory_order_release);
+        }
+      } else if (tid == 1) {
+        prepare(xyz, xs, n, feat, ldf, wk, my);
+        prepared.store(1, std::memory_order_release);
+      }
+      wait_for(prepared, 1);
+      for (;;) {
+        const int b = next.fetch_add(1, std::memory_order_relaxed);
+        if (b >= nblocks) break;
+        wait_for(ready, std::min(s.npoint, (b + 1) * block_centres_));
+        process_block(xyz, xs, b, wk, tid, my);
+      }
+    }
+  }
+  const double wall = now_ms() - t_start;
   if (timings) {
-    double g = 0, m = 0;
-    for (int t = 0; t < 64; ++t) g += gather_ms[t], m += mlp_ms[t];
-    const double frac = (g + m) > 0 ? g / (g + m) : 0;
-    // The fused loop's wall time, split by the measured share of gathering in it.
-    timings->push_back({name + ".group", wall * frac, 0});
+    double sum[4] = {0, 0, 0, 0};
+    for (int t = 0; t < threads; ++t)
+      for (int k = 0; k < 4; ++k) sum[k] += ms[t][k];
     const double rows = double(s.npoint) * s.nsample;
     const double gf = (l2_.flops(int64_t(rows)) + l3_.flops(int64_t(rows)) +
                        (s.in_features > 0 ? l1f_.flops(n) : 0.0)) * 1e-9;
-    timings->push_back({name + ".mlp", wall * (1 - frac) + t_pf, gf});
+    // Wall time of the layer, then the CPU time of its parts (overlapped when threads > 1).
+    timings->push_back({tnames_[0], wall, gf});
+    timings->push_back({tnames_[1], sum[0], 0});
+    timings->push_back({tnames_[2], sum[1], 0});
+    timings->push_back({tnames_[3], sum[2], 0});
+    timings->push_back({tnames_[4], sum[3], gf});
   }
 }
 

@@ -6,6 +6,8 @@
 // point (pf, N x c1) instead of once per (centre, slot), so grouping becomes a row gather of pf
 // plus the 3-term xyz part; layers 2 and 3 run per block of centres in cache with the max-pool
 // fused into layer 3. Same sums as the reference in a different order (float rounding only).
+// Slots past a centre's hit count repeat its first hit (ball query), so only the distinct rows,
+// rounded up to a tile of 8 with further repeats, go through the MLP: the max is unchanged.
 #pragma once
 #include <cstdint>
 #include <string>
@@ -35,6 +37,7 @@ struct SAWork {
   Tensor pf;                  // max_points x c1_pad
   Tensor pooled;              // npoint x c3_pad (the output features, point-major)
   Tensor h1, h2;              // per thread: block_rows x c1_pad, block_rows x c2_pad
+  std::vector<int32_t> owner; // per thread: block_rows / 8 tile -> centre (in the block)
   Tensor fps_scratch;
   BallQueryGrid grid;
   int threads = 1;
@@ -43,21 +46,34 @@ struct SAWork {
 class SetAbstraction {
  public:
   SetAbstraction() = default;
-  // prefix: e.g. "backbone_pc.sa1" (keys prefix.mlp_module.layer{0,1,2}.conv/bn.bn).
-  SetAbstraction(const WeightsFile& w, const std::string& prefix, const SASpec& spec);
+  // prefix: e.g. "backbone_pc.sa1" (keys prefix.mlp_module.layer{0,1,2}.conv/bn.bn);
+  // timing_name names the StageTime entries ("" = prefix).
+  SetAbstraction(const WeightsFile& w, const std::string& prefix, const SASpec& spec,
+                 const std::string& timing_name = "");
 
   const SASpec& spec() const { return spec_; }
   int out_ld() const { return l3_.out_padded(); }
   void plan(SAWork& work, int max_points, int threads) const;
   // xyz: n x 3 (stride xs), feat: n x in_features point-major (row stride ldf; unused when
-  // in_features == 0). Results in work.inds / new_xyz / pooled. `name` prefixes the timings.
+  // in_features == 0). Results in work.inds / new_xyz / pooled. Timings: the timing name (wall)
+  // and "<last part>.{fps,ballq,group,mlp} cpu", e.g. "sa1.fps cpu": summed thread time of
+  // FPS, ball query, grouping, MLP (overlapped with each other when threads > 1).
   void run(const float* xyz, int xs, int n, const float* feat, int64_t ldf, SAWork& work,
-           int threads, const std::string& name, std::vector<StageTime>* timings) const;
+           int threads, std::vector<StageTime>* timings) const;
   double mlp_flops() const;  // of layers 2-3 plus the per-point part of layer 1 (planned sizes)
 
  private:
+  // Grid over the input points and the per-point part of layer 1 (ms[1] += grid, ms[3] += pf).
+  void prepare(const float* xyz, int xs, int n, const float* feat, int64_t ldf, SAWork& work,
+               double* ms) const;
+  // Ball query, grouping, layers 2-3 and pooling of block `blk` of centres (FPS done for it);
+  // ms[1..3] += ball query, grouping, mlp.
+  void process_block(const float* xyz, int xs, int blk, SAWork& work, int tid, double* ms) const;
+  void gather_rows(const float* xyz, int xs, const float* centre, const int32_t* ids, int nrows,
+                   const float* pf, float* H1) const;
   SASpec spec_;
   std::string prefix_;
+  std::string tnames_[5];  // wall, fps, ball_query, group, mlp (built once)
   PointLinear l1f_;              // in_features -> c1, no bias, no activation
   std::vector<float> w1x_;       // 3 x c1_pad (xyz part of layer 1, transposed)
   std::vector<float> b1_;        // c1_pad

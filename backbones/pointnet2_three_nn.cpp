@@ -49,8 +49,7 @@ inline int round16(int n) { return (n + 15) / 16 * 16; }
 
 size_t three_nn_scratch_floats(int m) { return size_t(3) * round16(std::max(m, 1)) + 16; }
 
-void three_nn(const float* unknown, int us, int n, const float* known, int ks, int m, int32_t* idx,
-              float* dist, float* scratch, int threads) {
+void three_nn_prepare(const float* known, int ks, int m, float* scratch) {
   const int mp = round16(m);
   float* base = reinterpret_cast<float*>((reinterpret_cast<uintptr_t>(scratch) + 63) & ~uintptr_t(63));
   float *X = base, *Y = X + mp, *Z = Y + mp;
@@ -60,8 +59,15 @@ void three_nn(const float* unknown, int us, int n, const float* known, int ks, i
   }
   // Padding at infinity: d2 = inf never passes the strict '<'.
   for (int k = m; k < mp; ++k) X[k] = Y[k] = Z[k] = std::numeric_limits<float>::infinity();
-#pragma omp parallel for num_threads(threads) schedule(static) if (threads > 1 && int64_t(n) * m >= (1 << 16))
-  for (int j = 0; j < n; ++j) {
+}
+
+void three_nn_rows(const float* unknown, int us, int j0, int j1, int m, const float* scratch,
+                   int32_t* idx, float* dist) {
+  const int mp = round16(m);
+  const float* base =
+      reinterpret_cast<const float*>((reinterpret_cast<uintptr_t>(scratch) + 63) & ~uintptr_t(63));
+  const float *X = base, *Y = X + mp, *Z = Y + mp;
+  for (int j = j0; j < j1; ++j) {
     const float* u = unknown + int64_t(j) * us;
     const float ux = u[0], uy = u[1], uz = u[2];
     Top3 t;
@@ -92,6 +98,17 @@ void three_nn(const float* unknown, int us, int n, const float* known, int ks, i
       idx[j * 3 + q] = t.i[q];
       dist[j * 3 + q] = std::sqrt(t.d[q]);
     }
+  }
+}
+
+void three_nn(const float* unknown, int us, int n, const float* known, int ks, int m, int32_t* idx,
+              float* dist, float* scratch, int threads) {
+  three_nn_prepare(known, ks, m, scratch);
+  const int nt = (threads > 1 && int64_t(n) * m >= (1 << 16)) ? threads : 1;
+#pragma omp parallel for num_threads(nt) schedule(static) if (nt > 1)
+  for (int t = 0; t < nt; ++t) {
+    const int per = (n + nt - 1) / nt;
+    three_nn_rows(unknown, us, std::min(n, t * per), std::min(n, (t + 1) * per), m, scratch, idx, dist);
   }
 }
 

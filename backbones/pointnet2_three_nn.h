@@ -14,6 +14,11 @@ size_t three_nn_scratch_floats(int m);
 // unknown: n points (stride us), known: m points (stride ks). idx, dist: n x 3.
 void three_nn(const float* unknown, int us, int n, const float* known, int ks, int m, int32_t* idx,
               float* dist, float* scratch, int threads);
+// The same in two steps, for row-split callers: the known points to SoA in scratch once, then
+// any range [j0, j1) of unknown points.
+void three_nn_prepare(const float* known, int ks, int m, float* scratch);
+void three_nn_rows(const float* unknown, int us, int j0, int j1, int m, const float* scratch,
+                   int32_t* idx, float* dist);
 void three_nn_naive(const float* unknown, int us, int n, const float* known, int ks, int m,
                     int32_t* idx, float* dist);
 

@@ -3,23 +3,79 @@
 #include <algorithm>
 #include <stdexcept>
 
-#include "kernels/resize.h"
+#include "kernels/activation.h"
 #include "weights/load_layers.h"
+
+#ifdef _OPENMP
+#include <omp.h>
+#endif
 
 namespace mmism {
 namespace {
 
 constexpr int kDec[5] = {16, 32, 64, 128, 256};
 
-Conv2d::Spec reflect3x3(int in_c, int out_c, Act act) {
+Conv2d::Spec spec(int in_c, int out_c, int k, int pad, PadMode mode, Act act) {
   Conv2d::Spec s;
   s.in_c = in_c;
   s.out_c = out_c;
-  s.kh = s.kw = 3;
-  s.pad = 1;
-  s.pad_mode = PadMode::Reflect;
+  s.kh = s.kw = k;
+  s.pad = pad;
+  s.pad_mode = mode;
   s.act = act;
   return s;
+}
+
+// Kernel rows (cols) of the 3x3 that land on tap r of phase a: output row 2y+a reads upsampled
+// rows 2y+a-1 .. 2y+a+1, i.e. source rows y-1+a+r for r in {0, 1}.
+constexpr int kTapBegin[2][2] = {{0, 1}, {0, 2}};  // [a][r] first kernel row
+constexpr int kTapEnd[2][2] = {{1, 3}, {2, 3}};    // [a][r] one past the last
+
+// src (c x h x w) -> dst (c x (h+2) x (w+2)) with a 1-pixel edge-replicated border.
+void pad_replicate(ConstCHW src, CHW dst) {
+  const int h = src.h, w = src.w, W = w + 2;
+  for (int c = 0; c < src.c; ++c) {
+    const float* s = src.channel(c);
+    float* d = dst.channel(c);
+    for (int u = 0; u < h + 2; ++u) {
+      const float* row = s + int64_t(std::min(std::max(u - 1, 0), h - 1)) * w;
+      float* o = d + int64_t(u) * W;
+      o[0] = row[0];
+      std::copy(row, row + w, o + 1);
+      o[w + 1] = row[w - 1];
+    }
+  }
+}
+
+// out[o][2y+a][2x+b] (+)= q[(2a+b)*d + o][y+a][x+b] for o < d (q is 4d x (h+1) x (w+1)).
+void interleave_phases(ConstCHW q, CHW out, int d, bool accumulate, int threads) {
+  const int h = out.h / 2, w = out.w / 2, qw = q.w;
+  auto one = [&](int o) {
+    float* oc = out.channel(o);
+    for (int y = 0; y < h; ++y)
+      for (int a = 0; a < 2; ++a) {
+        float* orow = oc + int64_t(2 * y + a) * out.w;
+        const float* q0 = q.channel((2 * a) * d + o) + int64_t(y + a) * qw;
+        const float* q1 = q.channel((2 * a + 1) * d + o) + int64_t(y + a) * qw + 1;
+        if (accumulate) {
+          for (int x = 0; x < w; ++x) {
+            orow[2 * x] += q0[x];
+            orow[2 * x + 1] += q1[x];
+          }
+        } else {
+          for (int x = 0; x < w; ++x) {
+            orow[2 * x] = q0[x];
+            orow[2 * x + 1] = q1[x];
+          }
+        }
+      }
+  };
+  if (threads > 1 && out.numel() >= (int64_t(1) << 15)) {
+#pragma omp parallel for num_threads(threads) schedule(static)
+    for (int o = 0; o < d; ++o) one(o);
+  } else {
+    for (int o = 0; o < d; ++o) one(o);
+  }
 }
 
 }  // namespace
@@ -32,64 +88,97 @@ DepthHead::DepthHead(const WeightsFile& w, const std::string& prefix,
   for (int i = 1; i < kLevels; ++i)
     if (enc_h[i - 1] != 2 * enc_h[i] || enc_w[i - 1] != 2 * enc_w[i])
       throw std::invalid_argument("DepthHead: each encoder level must halve the previous one");
+  if (enc_h[4] < 2 || enc_w[4] < 2) throw std::invalid_argument("DepthHead: E4 must be at least 2x2");
   if (!(min_depth > 0.f) || !(max_depth > min_depth))
     throw std::invalid_argument("DepthHead: need 0 < min_depth < max_depth");
   // Monodepth2 disp_to_depth in float: min_disp + (max_disp - min_disp) * disp.
   min_disp_ = float(1.0 / double(max_depth));
   disp_range_ = float(1.0 / double(min_depth) - 1.0 / double(max_depth));
   for (int i = kLevels - 1; i >= 0; --i) {
+    Level& L = lv_[i];
     const std::string p = prefix + "upconv" + std::to_string(i);
+    L.d = dec_c_[i];
+    L.skip_c = i > 0 ? enc_c[i - 1] : 0;
+    L.h = enc_h[i];
+    L.w = enc_w[i];
     const int cin0 = i == 4 ? enc_c[4] : dec_c_[i + 1];
-    // upconv{i}_0 runs at the size of its input: E4 for i = 4, else level i+1's output size.
-    const int h_in = i == 4 ? enc_h[4] : enc_h[i];
-    const int w_in = i == 4 ? enc_w[4] : enc_w[i];
-    up0_[i] = load_conv(w, p + "_0.conv", "", reflect3x3(cin0, dec_c_[i], Act::ELU));
-    const int cin1 = dec_c_[i] + (i > 0 ? enc_c[i - 1] : 0);
-    up1_[i] = load_conv(w, p + "_1.conv", "", reflect3x3(cin1, dec_c_[i], Act::ELU));
-    const int h_out = 2 * h_in, w_out = 2 * w_in;
-    flops_ += up0_[i].flops(h_in, w_in) + up1_[i].flops(h_out, w_out);
-    scratch_ = std::max({scratch_, up0_[i].scratch_floats(h_in, w_in), up1_[i].scratch_floats(h_out, w_out)});
-    x0_floats_ = std::max(x0_floats_, size_t(dec_c_[i]) * h_in * w_in);
-    x1_floats_ = std::max(x1_floats_, size_t(dec_c_[i]) * h_out * w_out);
+    L.up0 = load_conv(w, p + "_0.conv", "", spec(cin0, L.d, 3, 1, PadMode::Reflect, Act::ELU));
+
+    // upconv{i}_1: [d, d + skip_c, 3, 3] -> phases of the upsampled part, and the skip part.
+    const int d = L.d, cin1 = d + L.skip_c;
+    const std::vector<float> wt = w.floats(p + "_1.conv.weight", {d, cin1, 3, 3});
+    const std::vector<float> bias = w.floats(p + "_1.conv.bias", {d});
+    std::vector<float> wp(size_t(4) * d * d * 4), bp(size_t(4) * d);
+    for (int a = 0; a < 2; ++a)
+      for (int b = 0; b < 2; ++b)
+        for (int o = 0; o < d; ++o) {
+          const int po = (2 * a + b) * d + o;
+          bp[po] = bias[o];
+          for (int c = 0; c < d; ++c)
+            for (int r = 0; r < 2; ++r)
+              for (int s = 0; s < 2; ++s) {
+                double acc = 0;
+                for (int kr = kTapBegin[a][r]; kr < kTapEnd[a][r]; ++kr)
+                  for (int kc = kTapBegin[b][s]; kc < kTapEnd[b][s]; ++kc)
+                    acc += wt[((size_t(o) * cin1 + c) * 3 + kr) * 3 + kc];
+                wp[((size_t(po) * d + c) * 2 + r) * 2 + s] = float(acc);
+              }
+        }
+    L.phase = Conv2d(spec(d, 4 * d, 2, 0, PadMode::Zero, Act::None), wp, bp);
+    if (L.skip_c > 0) {
+      std::vector<float> ws(size_t(d) * L.skip_c * 9);
+      for (int o = 0; o < d; ++o)
+        std::copy(wt.begin() + (size_t(o) * cin1 + d) * 9, wt.begin() + (size_t(o) + 1) * cin1 * 9,
+                  ws.begin() + size_t(o) * L.skip_c * 9);
+      L.skip = Conv2d(spec(L.skip_c, d, 3, 1, PadMode::Reflect, Act::None), ws, {});
+    }
+    const int H = 2 * L.h, W = 2 * L.w;
+    flops_ += L.up0.flops(L.h, L.w) + L.phase.flops(L.h + 2, L.w + 2) +
+              (L.skip_c > 0 ? L.skip.flops(H, W) : 0.0);
+    scratch_ = std::max({scratch_, L.up0.scratch_floats(L.h, L.w), L.phase.scratch_floats(L.h + 2, L.w + 2),
+                         L.skip_c > 0 ? L.skip.scratch_floats(H, W) : size_t(0)});
+    x0_floats_ = std::max(x0_floats_, size_t(d) * L.h * L.w);
+    pad_floats_ = std::max(pad_floats_, size_t(d) * (L.h + 2) * (L.w + 2));
+    q_floats_ = std::max(q_floats_, size_t(4) * d * (L.h + 1) * (L.w + 1));
+    x1_floats_ = std::max(x1_floats_, size_t(d) * H * W);
   }
-  disp_ = load_conv(w, prefix + "dispconv0.conv", "", reflect3x3(dec_c_[0], 1, Act::Sigmoid));
+  disp_ = load_conv(w, prefix + "dispconv0.conv", "", spec(dec_c_[0], 1, 3, 1, PadMode::Reflect, Act::Sigmoid));
   flops_ += disp_.flops(out_height(), out_width());
   scratch_ = std::max(scratch_, disp_.scratch_floats(out_height(), out_width()));
 }
 
 void DepthHead::plan(Work& work) const {
   work.x0.resize({int64_t(x0_floats_)});
+  work.pad.resize({int64_t(pad_floats_)});
+  work.q.resize({int64_t(q_floats_)});
   work.x1.resize({int64_t(x1_floats_)});
-  work.up0.resize({1, dec_c_[0], out_height(), out_width()});
-  for (Tensor* t : {&work.x0, &work.x1, &work.up0}) t->fill(0.f);
+  for (Tensor* t : {&work.x0, &work.pad, &work.q, &work.x1}) t->fill(0.f);
 }
 
-void DepthHead::run(ConstCHW e4, const std::array<CHW, 4>& cat, Work& work, CHW disp0, CHW depth,
+void DepthHead::run(const std::array<ConstCHW, kLevels>& e, Work& work, CHW disp0, CHW depth,
                     float* scratch, int threads) const {
-  if (e4.c != enc_c_[4] || e4.h != enc_h_[4] || e4.w != enc_w_[4])
-    throw std::invalid_argument("DepthHead::run: E4 has the wrong size");
-  for (int i = 1; i < kLevels; ++i) {
-    const CHW& c = cat[i - 1];
-    if (c.c != cat_channels(i) || c.h != enc_h_[i - 1] || c.w != enc_w_[i - 1])
-      throw std::invalid_argument("DepthHead::run: concat buffer of level " + std::to_string(i) +
-                                  " has the wrong size");
-  }
+  for (int i = 0; i < kLevels; ++i)
+    if (!e[i].data || e[i].c != enc_c_[i] || e[i].h != enc_h_[i] || e[i].w != enc_w_[i])
+      throw std::invalid_argument("DepthHead::run: E" + std::to_string(i) + " has the wrong size");
   const int oh = out_height(), ow = out_width();
   if (disp0.c != 1 || disp0.h != oh || disp0.w != ow || depth.c != 1 || depth.h != oh || depth.w != ow)
     throw std::invalid_argument("DepthHead::run: disp0 / depth must be 1x" + std::to_string(oh) + "x" +
                                 std::to_string(ow));
-  if (work.up0.numel() < int64_t(dec_c_[0]) * oh * ow) throw std::logic_error("DepthHead: work not planned");
+  if (work.x1.numel() < int64_t(x1_floats_)) throw std::logic_error("DepthHead: work not planned");
 
-  ConstCHW x = e4;
+  ConstCHW x = e[4];
   for (int i = kLevels - 1; i >= 0; --i) {
-    CHW x0{work.x0.data(), dec_c_[i], x.h, x.w};
-    up0_[i].run(x, x0, scratch, threads);
-    CHW up = i > 0 ? CHW{cat[i - 1].data, dec_c_[i], 2 * x.h, 2 * x.w}
-                   : CHW{work.up0.data(), dec_c_[0], 2 * x.h, 2 * x.w};
-    resize_nearest(x0, up, threads);
-    ConstCHW in1 = i > 0 ? ConstCHW(cat[i - 1]) : ConstCHW(up);
-    CHW x1{work.x1.data(), dec_c_[i], up.h, up.w};
-    up1_[i].run(in1, x1, scratch, threads);
+    const Level& L = lv_[i];
+    CHW x0{work.x0.data(), L.d, L.h, L.w};
+    L.up0.run(x, x0, scratch, threads);
+    CHW pad{work.pad.data(), L.d, L.h + 2, L.w + 2};
+    pad_replicate(x0, pad);
+    CHW q{work.q.data(), 4 * L.d, L.h + 1, L.w + 1};
+    L.phase.run(pad, q, scratch, threads);
+    CHW x1{work.x1.data(), L.d, 2 * L.h, 2 * L.w};
+    if (L.skip_c > 0) L.skip.run(e[i - 1], x1, scratch, threads);
+    interleave_phases(q, x1, L.d, L.skip_c > 0, threads);
+    apply_act(Act::ELU, x1.data, x1.numel(), threads);
     x = x1;
   }
   disp_.run(x, disp0, scratch, threads);

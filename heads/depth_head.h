@@ -3,9 +3,13 @@
 //   x = upconv{i}_0(x); x = nearest_x2(x); if i > 0: x = cat(x, E{i-1}); x = upconv{i}_1(x)
 // then disp0 = sigmoid(dispconv0(x)) and depth = 1 / (1/max + (1/min - 1/max) * disp0).
 //
-// The concat of level i >= 1 costs no copy: the caller owns a buffer of cat_channels(i) channels
-// at E{i-1}'s size whose tail (from channel dec_channels(i)) already holds E{i-1} — the backbones
-// write their features straight there — and the head writes the upsampled x into its head.
+// upconv{i}_1 is computed without the upsample or the concat. Its weights split into the part
+// reading the upsampled x and the part reading E{i-1}. On a nearest-x2 upsample U of x, a
+// reflection-padded 3x3 conv sees only 2x2 distinct source pixels per output pixel, and U's
+// reflected border row is x's edge row: so the output at (2y+a, 2x+b) is a 2x2 conv of x padded by
+// edge replication, with weights summed per phase (a, b) — the four phases run as one conv of
+// 4x the output channels on the padded x (4/9 of the FLOPs). The E part is an ordinary
+// reflection-padded 3x3 conv at full size; the phases are interleaved onto it, then ELU.
 #pragma once
 #include <array>
 #include <cstddef>
@@ -21,9 +25,10 @@ class DepthHead {
  public:
   static constexpr int kLevels = 5;
   struct Work {
-    Tensor x0;   // upconv{i}_0 output (before upsampling)
-    Tensor x1;   // upconv{i}_1 output
-    Tensor up0;  // level 0 upsampled input (no skip at level 0)
+    Tensor x0;   // upconv{i}_0 output (low resolution)
+    Tensor pad;  // x0 with a 1-pixel edge-replicated border
+    Tensor q;    // the four phase outputs, 4*D x (h+1) x (w+1)
+    Tensor x1;   // upconv{i}_1 output (full resolution)
   };
 
   DepthHead() = default;
@@ -33,26 +38,30 @@ class DepthHead {
             float min_depth, float max_depth);
 
   int dec_channels(int i) const { return dec_c_.at(i); }
-  // Level i in 1..4: the concat buffer [D[i] upsampled ‖ E{i-1}], enc size of level i-1.
-  int cat_channels(int i) const { return dec_c_.at(i) + enc_c_.at(i - 1); }
   int out_height() const { return 2 * enc_h_[0]; }
   int out_width() const { return 2 * enc_w_[0]; }
 
   void plan(Work& work) const;
   size_t scratch_floats() const { return scratch_; }
-  double gflop() const { return flops_ * 1e-9; }
+  double gflop() const { return flops_ * 1e-9; }  // as computed (phase form)
 
-  // e4: E4. cat[i-1] for i = 1..4: the concat buffers described above. disp0, depth:
-  // 1 x out_height x out_width.
-  void run(ConstCHW e4, const std::array<CHW, 4>& cat, Work& work, CHW disp0, CHW depth,
-           float* scratch, int threads) const;
+  // e[0..4] = E0..E4; disp0, depth: 1 x out_height x out_width.
+  void run(const std::array<ConstCHW, kLevels>& e, Work& work, CHW disp0, CHW depth, float* scratch,
+           int threads) const;
 
  private:
+  struct Level {
+    int d = 0, skip_c = 0;  // decoder channels, E{i-1} channels (0 at level 0)
+    int h = 0, w = 0;       // size of upconv{i}_0's input / output (before the upsample)
+    Conv2d up0;             // upconv{i}_0
+    Conv2d phase;           // 2x2 conv on the padded x0, 4*d outputs, carries the bias
+    Conv2d skip;            // 3x3 reflection-padded conv on E{i-1}, no bias (i > 0)
+  };
   std::array<int, kLevels> enc_c_{}, enc_h_{}, enc_w_{}, dec_c_{};
-  std::array<Conv2d, kLevels> up0_, up1_;  // upconv{i}_0, upconv{i}_1
+  std::array<Level, kLevels> lv_;
   Conv2d disp_;
   float min_disp_ = 0, disp_range_ = 0;
-  size_t scratch_ = 0, x0_floats_ = 0, x1_floats_ = 0;
+  size_t scratch_ = 0, x0_floats_ = 0, pad_floats_ = 0, q_floats_ = 0, x1_floats_ = 0;
   double flops_ = 0;
 };
 

@@ -1,6 +1,7 @@
 #include "heads/fusion_semantic.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstring>
 
@@ -20,23 +21,34 @@ void sample_semantics(const float* xyz, int n, ConstCHW prob, const PinholeK& K,
                       const UprightFrame& frame, float* out, int64_t ldo) {
   const int C = prob.c, H = prob.h, W = prob.w;
   const double fx = K.fx, fy = K.fy, cx = K.cx, cy = K.cy;
-  for (int i = 0; i < n; ++i) {
-    const double pu[3] = {xyz[i * 3 + 0], xyz[i * 3 + 1], xyz[i * 3 + 2]};
-    double pc[3];
-    frame.upright_to_camera(pu, pc);
-    const double u = (fx * pc[0]) / pc[2] + cx, v = (fy * pc[1]) / pc[2] + cy;
-    const double gx = clamp_coord((u + 0.5) / 4.0 - 0.5, W), gy = clamp_coord((v + 0.5) / 4.0 - 0.5, H);
-    const int x0 = int(std::floor(gx)), y0 = int(std::floor(gy));
-    const int x1 = std::min(x0 + 1, W - 1), y1 = std::min(y0 + 1, H - 1);
-    const double ax = gx - x0, ay = gy - y0;
-    const int64_t o00 = int64_t(y0) * W + x0, o01 = int64_t(y0) * W + x1;
-    const int64_t o10 = int64_t(y1) * W + x0, o11 = int64_t(y1) * W + x1;
-    float* o = out + i * ldo;
+  // Blocks of points, channel-outer inside a block: each class plane is read while it is in
+  // cache instead of 150 planes per point.
+  constexpr int kBlock = 64;
+  int32_t off[kBlock][4];
+  double wgt[kBlock][4];
+  for (int i0 = 0; i0 < n; i0 += kBlock) {
+    const int nb = std::min(kBlock, n - i0);
+    for (int b = 0; b < nb; ++b) {
+      const int i = i0 + b;
+      const double pu[3] = {xyz[i * 3 + 0], xyz[i * 3 + 1], xyz[i * 3 + 2]};
+      double pc[3];
+      frame.upright_to_camera(pu, pc);
+      const double u = (fx * pc[0]) / pc[2] + cx, v = (fy * pc[1]) / pc[2] + cy;
+      const double gx = clamp_coord((u + 0.5) / 4.0 - 0.5, W), gy = clamp_coord((v + 0.5) / 4.0 - 0.5, H);
+      const int x0 = int(std::floor(gx)), y0 = int(std::floor(gy));
+      const int x1 = std::min(x0 + 1, W - 1), y1 = std::min(y0 + 1, H - 1);
+      const double ax = gx - x0, ay = gy - y0;
+      off[b][0] = y0 * W + x0, off[b][1] = y0 * W + x1, off[b][2] = y1 * W + x0, off[b][3] = y1 * W + x1;
+      wgt[b][0] = 1.0 - ax, wgt[b][1] = ax, wgt[b][2] = 1.0 - ay, wgt[b][3] = ay;
+    }
     for (int c = 0; c < C; ++c) {
       const float* p = prob.channel(c);
-      const double top = (1.0 - ax) * double(p[o00]) + ax * double(p[o01]);
-      const double bot = (1.0 - ax) * double(p[o10]) + ax * double(p[o11]);
-      o[c] = float((1.0 - ay) * top + ay * bot);
+      for (int b = 0; b < nb; ++b) {
+        // (1-ay)*((1-ax)*P00 + ax*P01) + ay*((1-ax)*P10 + ax*P11) in float64, as det3d.py.
+        const double top = wgt[b][0] * double(p[off[b][0]]) + wgt[b][1] * double(p[off[b][1]]);
+        const double bot = wgt[b][0] * double(p[off[b][2]]) + wgt[b][1] * double(p[off[b][3]]);
+        out[int64_t(i0 + b) * ldo + c] = float(wgt[b][2] * top + wgt[b][3] * bot);
+      }
     }
   }
 }
@@ -54,18 +66,35 @@ void SemanticFusion::plan(FusionWork& wk, int n) const {
   wk.out.fill(0.f);
 }
 
+void SemanticFusion::run_rows(const float* seed_xyz, const float* seed_feat, int64_t ld, ConstCHW prob,
+                              const PinholeK& K, const UprightFrame& frame, FusionWork& wk, int r0, int r1,
+                              double* ms) const {
+  if (r1 <= r0) return;
+  const auto t0 = std::chrono::steady_clock::now();
+  float* X = wk.x.data() + int64_t(r0) * in_pad_;
+  for (int i = r0; i < r1; ++i)
+    std::memcpy(wk.x.data() + int64_t(i) * in_pad_, seed_feat + i * ld, sizeof(float) * seed_c_);
+  sample_semantics(seed_xyz + 3 * r0, r1 - r0, prob, K, frame, X + seed_c_, in_pad_);
+  const auto t1 = std::chrono::steady_clock::now();
+  conv_.run(X, in_pad_, r1 - r0, wk.out.data() + int64_t(r0) * conv_.out_padded(), conv_.out_padded());
+  if (ms) {
+    ms[0] += std::chrono::duration<double, std::milli>(t1 - t0).count();
+    ms[1] += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t1).count();
+  }
+}
+
 void SemanticFusion::run(const float* seed_xyz, int n, const float* seed_feat, int64_t ld,
                          ConstCHW prob, const PinholeK& K, const UprightFrame& frame, FusionWork& wk,
                          int threads, std::vector<StageTime>* timings) const {
   StageTimer timer(timings);
-  {
-    auto t = timer.scope("fusion.sample");
-    float* X = wk.x.data();
-    for (int i = 0; i < n; ++i) std::memcpy(X + int64_t(i) * in_pad_, seed_feat + i * ld, sizeof(float) * seed_c_);
-    sample_semantics(seed_xyz, n, prob, K, frame, X + seed_c_, in_pad_);
+  auto t = timer.scope("fusion", conv_.flops(n) * 1e-9);
+  const int nt = std::max(1, std::min(threads, n / 64));
+#pragma omp parallel for num_threads(nt) schedule(static) if (nt > 1)
+  for (int i = 0; i < nt; ++i) {
+    const int per = (n / 8 + nt - 1) / nt * 8;
+    run_rows(seed_xyz, seed_feat, ld, prob, K, frame, wk, std::min(n, i * per), std::min(n, (i + 1) * per),
+             nullptr);
   }
-  auto t = timer.scope("fusion.mlp", conv_.flops(n) * 1e-9);
-  conv_.run_parallel(wk.x.data(), in_pad_, n, wk.out.data(), conv_.out_padded(), threads);
 }
 
 }  // namespace mmism

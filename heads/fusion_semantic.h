@@ -32,6 +32,11 @@ class SemanticFusion {
   int sem_c() const { return sem_c_; }
   int out_ld() const { return conv_.out_padded(); }
   void plan(FusionWork& work, int n) const;
+  double flops(int rows) const { return conv_.flops(rows); }
+  // Rows [r0, r1) only (disjoint ranges may run concurrently); ms (optional) += sample, mlp.
+  void run_rows(const float* seed_xyz, const float* seed_feat, int64_t ld, ConstCHW prob,
+                const PinholeK& K, const UprightFrame& frame, FusionWork& work, int r0, int r1,
+                double* ms) const;
   void run(const float* seed_xyz, int n, const float* seed_feat, int64_t ld, ConstCHW prob,
            const PinholeK& K, const UprightFrame& frame, FusionWork& work, int threads,
            std::vector<StageTime>* timings) const;

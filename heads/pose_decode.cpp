@@ -5,32 +5,11 @@
 #include <stdexcept>
 #include <string>
 
+#include "kernels/activation.h"
 #include "kernels/topk.h"
 
 namespace mmism {
 namespace {
-
-inline float sigmoid(float x) { return 1.f / (1.f + std::exp(-x)); }
-
-// heat = sigmoid(raw) * (maxpool3x3(sigmoid(raw)) == sigmoid(raw)), padding never wins.
-void sigmoid_nms(const float* raw, int H, int W, float* sig, float* out) {
-  const int n = H * W;
-  for (int i = 0; i < n; ++i) sig[i] = sigmoid(raw[i]);
-  for (int y = 0; y < H; ++y) {
-    const int y0 = std::max(y - 1, 0), y1 = std::min(y + 1, H - 1);
-    for (int x = 0; x < W; ++x) {
-      const int x0 = std::max(x - 1, 0), x1 = std::min(x + 1, W - 1);
-      float m = -INFINITY;
-      for (int yy = y0; yy <= y1; ++yy)
-        for (int xx = x0; xx <= x1; ++xx) {
-          const float v = sig[yy * W + xx];
-          if (v > m || std::isnan(v)) m = v;
-        }
-      const float v = sig[y * W + x];
-      out[y * W + x] = v * (m == v ? 1.f : 0.f);
-    }
-  }
-}
 
 void check_map(ConstCHW m, int c, int h, int w, const char* name) {
   if (!m.data || m.c != c || m.h != h || m.w != w)
@@ -48,17 +27,76 @@ PoseDecoder::PoseDecoder(int h, int w, const PoseDecodeParams& params) : h_(h), 
 
 void PoseDecoder::plan(Work& wk) const {
   const size_t hw = size_t(h_) * w_, J = kJoints, K = size_t(k_);
-  wk.heat.assign(2 * hw, 0.f);  // second half: sigmoid before NMS
-  wk.heat_hp.assign((J + 1) * hw, 0.f);
+  for (auto* v : {&wk.sig, &wk.rowmax, &wk.heat, &wk.peak_val}) v->assign(hw, 0.f);
+  wk.peak_idx.assign(hw, 0);
   wk.sort_scratch.assign(hw, 0);
+  wk.sel.assign(K, 0);
+  wk.sel_val.assign(K, 0.f);
   wk.inds.assign(K, 0);
   wk.scores.assign(K, 0.f);
   wk.hp_inds.assign(J * K, 0);
   wk.hp_score.assign(J * K, 0.f);
   wk.hp_x.assign(J * K, 0.f);
   wk.hp_y.assign(J * K, 0.f);
+  wk.hp_live.assign(J * K, 0);
+  wk.hp_nlive.assign(J, 0);
   wk.boxes.assign(K * 4, 0.f);
   wk.kps.assign(K * 2 * J, 0.f);
+}
+
+void PoseDecoder::peaks_topk(const float* raw, Work& wk, int* inds, float* scores) const {
+  const int H = h_, W = w_, hw = H * W, K = k_;
+  float* sig = wk.sig.data();
+  float* rm = wk.rowmax.data();
+  float* heat = wk.heat.data();
+  std::copy(raw, raw + hw, sig);
+  apply_act(Act::Sigmoid, sig, hw, 1);
+  // 3x3 max pool, stride 1, padding never wins: separable (max is exact in any order).
+  for (int y = 0; y < H; ++y) {
+    const float* r = sig + y * W;
+    float* o = rm + y * W;
+    if (W == 1) {
+      o[0] = r[0];
+      continue;
+    }
+    o[0] = std::max(r[0], r[1]);
+    for (int x = 1; x + 1 < W; ++x) o[x] = std::max(std::max(r[x - 1], r[x]), r[x + 1]);
+    o[W - 1] = std::max(r[W - 2], r[W - 1]);
+  }
+  for (int y = 0; y < H; ++y) {
+    const float* up = rm + std::max(y - 1, 0) * W;
+    const float* mid = rm + y * W;
+    const float* dn = rm + std::min(y + 1, H - 1) * W;
+    const float* v = sig + y * W;
+    float* o = heat + y * W;
+    for (int x = 0; x < W; ++x) {
+      const float m = std::max(std::max(up[x], mid[x]), dn[x]);
+      o[x] = v[x] * (m == v[x] ? 1.f : 0.f);  // as heat * (hmax == heat)
+    }
+  }
+  // Top-K over the non-zero cells only: zeros are indistinguishable and, as ties, come in
+  // ascending index order after every non-zero value, so they fill any remaining slots.
+  int n = 0;
+  for (int i = 0; i < hw; ++i) {
+    if (heat[i] != 0.f) {  // NaN is kept too
+      wk.peak_val[n] = heat[i];
+      wk.peak_idx[n] = i;
+      ++n;
+    }
+  }
+  const int take = std::min(n, K);
+  topk(wk.peak_val.data(), n, take, wk.sel.data(), wk.sel_val.data(), wk.sort_scratch.data());
+  for (int k = 0; k < take; ++k) {
+    inds[k] = wk.peak_idx[wk.sel[k]];
+    scores[k] = wk.sel_val[k];
+  }
+  for (int i = 0, k = take; k < K; ++i) {
+    if (heat[i] == 0.f) {
+      inds[k] = i;
+      scores[k] = heat[i];
+      ++k;
+    }
+  }
 }
 
 void PoseDecoder::decode(const PoseHeadMaps& m, Work& wk, PoseDetection* out, float* det,
@@ -70,13 +108,11 @@ void PoseDecoder::decode(const PoseHeadMaps& m, Work& wk, PoseDetection* out, fl
   check_map(m.hps, 2 * J, H, W, "hps");
   check_map(m.hm_hp, J, H, W, "hm_hp");
   check_map(m.hp_offset, 2, H, W, "hp_offset");
-  if (wk.inds.size() != size_t(K) || wk.heat.size() < 2 * size_t(hw))
+  if (wk.inds.size() != size_t(K) || wk.heat.size() != size_t(hw) || wk.hp_nlive.size() != size_t(J))
     throw std::logic_error("PoseDecoder: work not planned");
 
   // Centres.
-  float* sig = wk.heat.data() + hw;
-  sigmoid_nms(m.hm.data, H, W, sig, wk.heat.data());
-  topk(wk.heat.data(), hw, K, wk.inds.data(), wk.scores.data(), wk.sort_scratch.data());
+  peaks_topk(m.hm.data, wk, wk.inds.data(), wk.scores.data());
   for (int k = 0; k < K; ++k) {
     const int ind = wk.inds[k];
     const float xs = float(ind % W), ys = float(ind / W);
@@ -95,15 +131,18 @@ void PoseDecoder::decode(const PoseHeadMaps& m, Work& wk, PoseDetection* out, fl
   }
 
   // Joint peaks: top-K per joint; peaks not above the threshold are pushed far away.
-  float* sig_hp = wk.heat_hp.data() + size_t(J) * hw;
   for (int j = 0; j < J; ++j) {
-    float* heat = wk.heat_hp.data() + size_t(j) * hw;
-    sigmoid_nms(m.hm_hp.channel(j), H, W, sig_hp, heat);
     int* inds = &wk.hp_inds[size_t(j) * K];
     float* sc = &wk.hp_score[size_t(j) * K];
-    topk(heat, hw, K, inds, sc, wk.sort_scratch.data());
+    peaks_topk(m.hm_hp.channel(j), wk, inds, sc);
     float* hx = &wk.hp_x[size_t(j) * K];
     float* hy = &wk.hp_y[size_t(j) * K];
+    // Masked peaks all sit at (-10000, -10000), so only the first of them can be the nearest
+    // (first minimum): the live list holds every unmasked peak and the first masked one, in
+    // top-K order, which gives the reference's argmin over all K.
+    int* live = &wk.hp_live[size_t(j) * K];
+    int n_live = 0;
+    bool masked_seen = false;
     for (int k = 0; k < K; ++k) {
       const int ind = inds[k];
       const float x = float(ind % W) + m.hp_offset.channel(0)[ind];
@@ -112,7 +151,10 @@ void PoseDecoder::decode(const PoseHeadMaps& m, Work& wk, PoseDetection* out, fl
       sc[k] = ok ? sc[k] : -1.f;
       hx[k] = ok ? x : -10000.f;
       hy[k] = ok ? y : -10000.f;
+      if (ok || !masked_seen) live[n_live++] = k;
+      masked_seen = masked_seen || !ok;
     }
+    wk.hp_nlive[j] = n_live;
   }
 
   const float s = float(p_.output_stride);
@@ -132,13 +174,16 @@ void PoseDecoder::decode(const PoseHeadMaps& m, Work& wk, PoseDetection* out, fl
       const float* hx = &wk.hp_x[size_t(j) * K];
       const float* hy = &wk.hp_y[size_t(j) * K];
       // Nearest peak, first minimum on ties (torch min over dim).
+      const int* live = &wk.hp_live[size_t(j) * K];
+      const int n_live = wk.hp_nlive[j];
       auto dist_to = [&](int q) {
         const float dx = rx - hx[q], dy = ry - hy[q];
         return std::sqrt(dx * dx + dy * dy);
       };
-      int best = 0;
-      float best_d = dist_to(0);
-      for (int q = 1; q < K; ++q) {
+      int best = live[0];
+      float best_d = dist_to(best);
+      for (int i = 1; i < n_live; ++i) {
+        const int q = live[i];
         const float dq = dist_to(q);
         if (dq < best_d) {
           best_d = dq;

@@ -31,12 +31,15 @@ class PoseDecoder {
   static constexpr int kDetCols = 4 + 1 + 2 * kJoints + 1;  // CenterNet's 40 columns
 
   struct Work {
-    std::vector<float> heat, heat_hp;       // NMS'ed sigmoid maps
-    std::vector<int> sort_scratch, inds;    // top-K scratch (h*w), centre indices (K)
-    std::vector<float> scores;              // K
-    std::vector<int> hp_inds;               // J x K
+    std::vector<float> sig, rowmax, heat;     // one map: sigmoid, 3-wide row max, NMS'ed
+    std::vector<float> peak_val;              // non-zero NMS'ed values, ascending index
+    std::vector<int> peak_idx, sort_scratch;  // their indices; top-K scratch
+    std::vector<int> sel, inds;               // top-K positions in the peak list; centres (K)
+    std::vector<float> sel_val, scores;       // K
+    std::vector<int> hp_inds;                 // J x K
     std::vector<float> hp_score, hp_x, hp_y;  // J x K
-    std::vector<float> boxes, kps;          // K x 4 (output scale), K x 2J
+    std::vector<int> hp_live, hp_nlive;       // per joint: peaks that can be nearest (J x K), count
+    std::vector<float> boxes, kps;            // K x 4 (output scale), K x 2J
   };
 
   PoseDecoder() = default;
@@ -51,6 +54,9 @@ class PoseDecoder {
               float* joint_scores) const;
 
  private:
+  // NMS'ed sigmoid of one raw map, then its top-K (ties: lower index first) into inds / scores.
+  void peaks_topk(const float* raw, Work& wk, int* inds, float* scores) const;
+
   int h_ = 0, w_ = 0, k_ = 0;
   PoseDecodeParams p_;
 };

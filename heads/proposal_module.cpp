@@ -6,7 +6,8 @@ namespace mmism {
 
 ProposalModule::ProposalModule(const WeightsFile& w, const std::string& p, int seed_c,
                                int num_proposal, int num_channels) {
-  agg_ = SetAbstraction(w, p + ".vote_aggregation", SASpec{num_proposal, 0.3f, 16, seed_c, 128, 128, 128});
+  agg_ = SetAbstraction(w, p + ".vote_aggregation", SASpec{num_proposal, 0.3f, 16, seed_c, 128, 128, 128},
+                        "pnet.agg");
   l1_ = load_point_linear(w, p + ".conv1", p + ".bn1", 128, 128, true);
   l2_ = load_point_linear(w, p + ".conv2", p + ".bn2", 128, 128, true);
   l3_ = load_point_linear(w, p + ".conv3", "", 128, num_channels, false);
@@ -23,14 +24,15 @@ void ProposalModule::plan(ProposalWork& wk, int num_votes, int threads) const {
 
 void ProposalModule::run(const float* vote_xyz, int n, const float* vote_feat, int64_t ld,
                          ProposalWork& wk, int threads, std::vector<StageTime>* timings) const {
-  agg_.run(vote_xyz, 3, n, vote_feat, ld, wk.agg, threads, "pnet.agg", timings);
+  agg_.run(vote_xyz, 3, n, vote_feat, ld, wk.agg, threads, timings);
   StageTimer timer(timings);
   const int P = num_proposal();
   auto t = timer.scope("pnet.mlp", (l1_.flops(P) + l2_.flops(P) + l3_.flops(P)) * 1e-9);
+  // ~25 MFLOP: one thread beats a thread team here.
   const int64_t ld0 = agg_.out_ld(), ld1 = l1_.out_padded(), ld2 = l2_.out_padded();
-  l1_.run_parallel(wk.agg.pooled.data(), ld0, P, wk.h1.data(), ld1, threads);
-  l2_.run_parallel(wk.h1.data(), ld1, P, wk.h2.data(), ld2, threads);
-  l3_.run_parallel(wk.h2.data(), ld2, P, wk.scores.data(), l3_.out_padded(), threads);
+  l1_.run(wk.agg.pooled.data(), ld0, P, wk.h1.data(), ld1);
+  l2_.run(wk.h1.data(), ld1, P, wk.h2.data(), ld2);
+  l3_.run(wk.h2.data(), ld2, P, wk.scores.data(), l3_.out_padded());
 }
 
 }  // namespace mmism

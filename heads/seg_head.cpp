@@ -29,6 +29,34 @@ Conv2d::Spec spec(int in_c, int out_c, int k, Act act) {
 
 constexpr int C = 64;
 
+// Quads of one row pair (source rows A, B; columns j, j+1, the last column paired with itself):
+// running best smallest corner and largest magnitude. Split so both loops vectorise.
+void quad_lo(const float* __restrict A, const float* __restrict B, int n, float* __restrict best_lo,
+             float* __restrict mag) {
+  for (int j = 0; j + 1 < n; ++j) {
+    const float lo = std::min(std::min(A[j], A[j + 1]), std::min(B[j], B[j + 1]));
+    const float hi = std::max(std::max(A[j], A[j + 1]), std::max(B[j], B[j + 1]));
+    best_lo[j] = std::max(best_lo[j], lo);
+    mag[j] = std::max(mag[j], std::max(std::fabs(lo), std::fabs(hi)));
+  }
+  const int j = n - 1;
+  const float lo = std::min(A[j], B[j]), hi = std::max(A[j], B[j]);
+  best_lo[j] = std::max(best_lo[j], lo);
+  mag[j] = std::max(mag[j], std::max(std::fabs(lo), std::fabs(hi)));
+}
+// Largest corner of each quad of the row pair.
+void quad_hi(const float* __restrict A, const float* __restrict B, int n, float* __restrict hi) {
+  for (int j = 0; j + 1 < n; ++j) hi[j] = std::max(std::max(A[j], A[j + 1]), std::max(B[j], B[j + 1]));
+  hi[n - 1] = std::max(A[n - 1], B[n - 1]);
+}
+
+// Whether any hi[j] reaches floor[j] (NaN counts as reaching); a vectorisable OR reduction.
+bool any_reaches(const float* __restrict hi, const float* __restrict floor_v, int n) {
+  int any = 0;
+  for (int j = 0; j < n; ++j) any |= !(hi[j] < floor_v[j]);
+  return any != 0;
+}
+
 }  // namespace
 
 SegHead::SegHead(const WeightsFile& w, const std::string& prefix, int h2, int w2, int out_h,
@@ -70,87 +98,121 @@ SegHead::SegHead(const WeightsFile& w, const std::string& prefix, int h2, int w2
   };
   xtap_ = taps(w2, out_w);
   ytap_ = taps(h2, out_h);
+  // Source indices are non-decreasing in the output index: group outputs by their first tap.
+  auto ranges = [](const std::vector<Tap>& t, int in) {
+    std::vector<int> lo(in + 1, int(t.size()));
+    for (int d = int(t.size()) - 1; d >= 0; --d) lo[t[d].i0] = d;
+    for (int i = in - 1; i >= 0; --i) lo[i] = std::min(lo[i], lo[i + 1]);
+    return lo;
+  };
+  ylo_ = ranges(ytap_, h2);
+  xlo_ = ranges(xtap_, w2);
+  // labels_from_logits pairs source column j with min(j + 1, w2 - 1) (true when upsampling).
+  for (const Tap& t : xtap_)
+    if (t.i1 != std::min(t.i0 + 1, w2 - 1)) throw std::invalid_argument("SegHead: labels must upsample");
+  for (const Tap& t : ytap_)
+    if (t.i1 != std::min(t.i0 + 1, h2 - 1)) throw std::invalid_argument("SegHead: labels must upsample");
 }
 
 void SegHead::plan(Work& work) const {
   work.s.resize({1, C, h2_, w2_});
   work.t.resize({1, C, h2_, w2_});
   work.conv1.resize({1, C, h2_, w2_});
-  work.slots = int(std::min(8u, std::max(1u, std::thread::hardware_concurrency())));
-  work.rows.resize({work.slots, (2 * classes_ + 2) * int64_t(out_w_)});
-  for (Tensor* t : {&work.s, &work.t, &work.conv1, &work.rows}) t->fill(0.f);
+  work.slots = int(std::min(16u, std::max(1u, std::thread::hardware_concurrency())));
+  work.rows.assign(size_t(work.slots) * 4 * w2_, 0.f);
+  work.cand.assign(size_t(work.slots) * w2_ * (classes_ + 1), 0);
+  for (Tensor* t : {&work.s, &work.t, &work.conv1}) t->fill(0.f);
 }
 
 void SegHead::labels_from_logits(ConstCHW L, Work& work, uint8_t* labels, int threads) const {
   if (L.c != classes_ || L.h != h2_ || L.w != w2_)
     throw std::invalid_argument("SegHead::labels_from_logits: logits have the wrong size");
-  if (work.slots < 1 || work.rows.empty()) throw std::logic_error("SegHead: work not planned");
+  if (work.slots < 1 || work.cand.size() != size_t(work.slots) * w2_ * (classes_ + 1))
+    throw std::logic_error("SegHead: work not planned");
   const int nt = std::max(1, std::min(threads, work.slots));
-  const int OW = out_w_, OH = out_h_, NC = classes_;
-  const int64_t slot_floats = (2 * int64_t(NC) + 2) * OW;
-  auto rows_of_thread = [&](int tid, int team) {
-    float* slot = work.rows.data() + tid * slot_floats;
-    float* rowbuf[2] = {slot, slot + int64_t(NC) * OW};
-    int rowsrc[2] = {-1, -1};
-    float* best = slot + 2 * int64_t(NC) * OW;
-    float* arg = best + OW;
-    const int y_lo = int(int64_t(OH) * tid / team), y_hi = int(int64_t(OH) * (tid + 1) / team);
-    // Horizontally interpolated source row r for every class, into buffer b.
-    auto make_row = [&](int b, int r) {
-      float* dst = rowbuf[b];
+  const int NC = classes_, OW = out_w_, W2 = w2_;
+
+  // All output pixels whose first source row lies in [r0, r1); quads (i0, j) pair source rows
+  // i0, i1 and columns j, min(j + 1, W2 - 1).
+  auto label_rows = [&](int slot, int r0, int r1) {
+    float* best_lo = work.rows.data() + size_t(slot) * 4 * W2;
+    float* mag = best_lo + W2;
+    float* floor_v = mag + W2;
+    float* hi = floor_v + W2;
+    int* count = work.cand.data() + size_t(slot) * W2 * (NC + 1);
+    int* cand = count + W2;  // W2 x NC
+    for (int i0 = r0; i0 < r1; ++i0) {
+      const int y0 = ylo_[i0], y1 = ylo_[i0 + 1];
+      if (y0 == y1) continue;
+      const int i1 = ytap_[y0].i1;
+      // Pass 1, vectorised over the quads of the row: best smallest corner and magnitude.
+      for (int j = 0; j < W2; ++j) {
+        best_lo[j] = -INFINITY;
+        mag[j] = 0.f;
+      }
       for (int c = 0; c < NC; ++c) {
-        const float* src = L.channel(c) + int64_t(r) * L.w;
-        float* d = dst + int64_t(c) * OW;
-        for (int x = 0; x < OW; ++x) {
-          const Tap& t = xtap_[x];
-          d[x] = src[t.i0] * t.w0 + src[t.i1] * t.w1;
+        const float* A = L.channel(c) + int64_t(i0) * W2;
+        const float* B = L.channel(c) + int64_t(i1) * W2;
+        quad_lo(A, B, W2, best_lo, mag);
+      }
+      // A blend of four values rounds by a few ulp of their magnitude; 1e-5 relative is ample.
+      for (int j = 0; j < W2; ++j) {
+        floor_v[j] = best_lo[j] - (1e-5f * mag[j] + 1e-30f);
+        count[j] = 0;
+      }
+      // Pass 2: the classes whose largest corner reaches the floor, in ascending order.
+      for (int c = 0; c < NC; ++c) {
+        const float* A = L.channel(c) + int64_t(i0) * W2;
+        const float* B = L.channel(c) + int64_t(i1) * W2;
+        quad_hi(A, B, W2, hi);
+        if (!any_reaches(hi, floor_v, W2)) continue;  // most classes, most rows
+        for (int j = 0; j < W2; ++j)
+          if (!(hi[j] < floor_v[j])) cand[j * NC + count[j]++] = c;  // NaN stays a candidate
+      }
+      // Exact blends of the candidates for every output pixel of the row of quads.
+      for (int j0 = 0; j0 < W2; ++j0) {
+        const int x0 = xlo_[j0], x1 = xlo_[j0 + 1];
+        if (x0 == x1) continue;
+        const int j1 = xtap_[x0].i1, n = count[j0];
+        const int* cj = cand + j0 * NC;
+        const int64_t o00 = int64_t(i0) * W2 + j0, o01 = int64_t(i0) * W2 + j1;
+        const int64_t o10 = int64_t(i1) * W2 + j0, o11 = int64_t(i1) * W2 + j1;
+        for (int y = y0; y < y1; ++y) {
+          const float h0 = ytap_[y].w0, h1 = ytap_[y].w1;
+          uint8_t* lrow = labels + int64_t(y) * OW;
+          for (int x = x0; x < x1; ++x) {
+            const float w0 = xtap_[x].w0, w1 = xtap_[x].w1;
+            float best = 0.f;
+            int arg = 0;
+            for (int k = 0; k < n; ++k) {
+              const float* Lc = L.channel(cj[k]);
+              const float t0 = Lc[o00] * w0 + Lc[o01] * w1;
+              const float t1 = Lc[o10] * w0 + Lc[o11] * w1;
+              const float v = t0 * h0 + t1 * h1;
+              if (k == 0 || v > best) {  // strict: ties keep the lower class
+                best = v;
+                arg = cj[k];
+              }
+            }
+            lrow[x] = uint8_t(arg);
+          }
         }
       }
-      rowsrc[b] = r;
-    };
-    auto row_for = [&](int r, int avoid) -> const float* {
-      for (int b = 0; b < 2; ++b)
-        if (rowsrc[b] == r) return rowbuf[b];
-      const int b = (avoid >= 0 && rowsrc[0] == avoid) ? 1 : 0;
-      make_row(b, r);
-      return rowbuf[b];
-    };
-    for (int y = y_lo; y < y_hi; ++y) {
-      const Tap& ty = ytap_[y];
-      const float* r0 = row_for(ty.i0, -1);
-      const float* r1 = row_for(ty.i1, ty.i0);
-      const float h0 = ty.w0, h1 = ty.w1;
-      for (int x = 0; x < OW; ++x) {
-        best[x] = r0[x] * h0 + r1[x] * h1;
-        arg[x] = 0.f;
-      }
-      for (int c = 1; c < NC; ++c) {
-        const float* a = r0 + int64_t(c) * OW;
-        const float* b = r1 + int64_t(c) * OW;
-        const float cf = float(c);
-        for (int x = 0; x < OW; ++x) {
-          const float v = a[x] * h0 + b[x] * h1;
-          const bool gt = v > best[x];  // strict: ties keep the lower class
-          best[x] = gt ? v : best[x];
-          arg[x] = gt ? cf : arg[x];
-        }
-      }
-      uint8_t* lrow = labels + int64_t(y) * OW;
-      for (int x = 0; x < OW; ++x) lrow[x] = uint8_t(arg[x]);
     }
   };
   // No OpenMP region with one thread (libgomp would allocate a team for it).
   if (nt > 1) {
 #pragma omp parallel num_threads(nt)
     {
+      int tid = 0, team = 1;
 #ifdef _OPENMP
-      rows_of_thread(omp_get_thread_num(), omp_get_num_threads());
-#else
-      rows_of_thread(0, 1);
+      tid = omp_get_thread_num();
+      team = omp_get_num_threads();
 #endif
+      label_rows(tid, int(int64_t(h2_) * tid / team), int(int64_t(h2_) * (tid + 1) / team));
     }
   } else {
-    rows_of_thread(0, 1);
+    label_rows(0, 0, h2_);
   }
 }
 

@@ -3,11 +3,14 @@
 // the 3D branch's semantic fusion); labels = argmax of the bilinear upsample of the logits to the
 // input size (align_corners false).
 //
-// Labels never materialise the num_classes x 192 x 256 upsample: for each pair of source rows
-// the horizontally interpolated rows are made once (per class, 2 x out_w floats), then every
-// output row between them blends the two and keeps a running argmax. The arithmetic is torch's
-// (upsample_bilinear2d CPU: t = x0*w0 + x1*w1 along W, then t0*h0 + t1*h1 along H), and ties keep
-// the lower class as torch.argmax.
+// Labels never materialise the num_classes x 192 x 256 upsample. Every output pixel blends the
+// same four source pixels (a "quad") as its neighbours; a blend with non-negative weights lies
+// between the smallest and largest of its four corner values (up to rounding), so per quad only
+// the classes whose largest corner reaches the best smallest corner (less a rounding margin) can
+// win. Those few candidates are evaluated with torch's arithmetic (upsample_bilinear2d CPU:
+// t = x0*w0 + x1*w1 along W, then t0*h0 + t1*h1 along H) in ascending class order with a strict
+// comparison, so ties keep the lower class as torch.argmax and the result equals argmax of the
+// materialised upsample.
 #pragma once
 #include <array>
 #include <cstddef>
@@ -26,7 +29,10 @@ class SegHead {
   struct Work {
     Tensor s, t;   // summed pyramid, conv.0 output (64 x 48 x 64)
     Tensor conv1;  // conv.1 output
-    Tensor rows;   // per thread slot: 2 horizontally interpolated rows x classes + best value
+    // Per thread slot: 4 rows of w2 floats (best smallest corner, magnitude, floor, largest
+    // corner) and the candidate classes of a row of quads (w2 counts + w2 x classes).
+    std::vector<float> rows;
+    std::vector<int> cand;
     int slots = 0;
   };
 
@@ -55,6 +61,8 @@ class SegHead {
   int h2_ = 0, w2_ = 0, out_h_ = 0, out_w_ = 0, classes_ = 0;
   Conv2d conv0_, conv1_, cls_;
   std::vector<Tap> xtap_, ytap_;
+  // Output rows (cols) whose first source row (col) is i: [ylo_[i], ylo_[i+1]).
+  std::vector<int> ylo_, xlo_;
   size_t scratch_ = 0;
   double flops_ = 0;
 };

@@ -1,5 +1,7 @@
 #include "heads/vote_module.h"
 
+#include <algorithm>
+#include <chrono>
 #include <cmath>
 
 #include "runtime/stage_timer.h"
@@ -21,15 +23,19 @@ void VotingModule::plan(VoteWork& wk, int n) const {
   for (Tensor* t : {&wk.h1, &wk.h2, &wk.net, &wk.xyz, &wk.feat}) t->fill(0.f);
 }
 
-void VotingModule::run(const float* seed_xyz, int n, const float* seed_feat, int64_t ld,
-                       VoteWork& wk, int threads, std::vector<StageTime>* timings) const {
-  StageTimer timer(timings);
-  auto t = timer.scope("vgen", (l1_.flops(n) + l2_.flops(n) + l3_.flops(n)) * 1e-9);
+void VotingModule::run_rows(const float* seed_xyz, const float* seed_feat, int64_t ld, VoteWork& wk,
+                            int r0, int r1, double* ms) const {
+  if (r1 <= r0) return;
+  const auto t0 = std::chrono::steady_clock::now();
+  const int n = r1 - r0;
   const int64_t ld1 = l1_.out_padded(), ld2 = l2_.out_padded(), ld3 = l3_.out_padded();
-  l1_.run_parallel(seed_feat, ld, n, wk.h1.data(), ld1, threads);
-  l2_.run_parallel(wk.h1.data(), ld1, n, wk.h2.data(), ld2, threads);
-  l3_.run_parallel(wk.h2.data(), ld2, n, wk.net.data(), ld3, threads);
-  for (int i = 0; i < n; ++i) {
+  float* h1 = wk.h1.data() + r0 * ld1;
+  float* h2 = wk.h2.data() + r0 * ld2;
+  float* net = wk.net.data() + r0 * ld3;
+  l1_.run(seed_feat + r0 * ld, ld, n, h1, ld1);
+  l2_.run(h1, ld1, n, h2, ld2);
+  l3_.run(h2, ld2, n, net, ld3);
+  for (int i = r0; i < r1; ++i) {
     const float* r = wk.net.data() + i * ld3;
     for (int k = 0; k < 3; ++k) wk.xyz[i * 3 + k] = seed_xyz[i * 3 + k] + r[k];
     const float* s = seed_feat + i * ld;
@@ -39,8 +45,21 @@ void VotingModule::run(const float* seed_xyz, int n, const float* seed_feat, int
       f[c] = s[c] + r[3 + c];
       ss += f[c] * f[c];
     }
-    const float norm = std::sqrt(ss);
+    const float norm = std::sqrt(ss);  // no epsilon, as VoteNet
     for (int c = 0; c < c_; ++c) f[c] = f[c] / norm;
+  }
+  if (ms) ms[0] += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+
+void VotingModule::run(const float* seed_xyz, int n, const float* seed_feat, int64_t ld,
+                       VoteWork& wk, int threads, std::vector<StageTime>* timings) const {
+  StageTimer timer(timings);
+  auto t = timer.scope("vgen", flops(n) * 1e-9);
+  const int nt = std::max(1, std::min(threads, n / 64));
+#pragma omp parallel for num_threads(nt) schedule(static) if (nt > 1)
+  for (int i = 0; i < nt; ++i) {
+    const int per = (n / 8 + nt - 1) / nt * 8;
+    run_rows(seed_xyz, seed_feat, ld, wk, std::min(n, i * per), std::min(n, (i + 1) * per), nullptr);
   }
 }
 

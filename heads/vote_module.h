@@ -25,6 +25,10 @@ class VotingModule {
   int c() const { return c_; }
   int feat_ld() const { return c_; }
   void plan(VoteWork& work, int n) const;
+  double flops(int rows) const { return l1_.flops(rows) + l2_.flops(rows) + l3_.flops(rows); }
+  // Rows [r0, r1) only (disjoint ranges may run concurrently); ms (optional) += time.
+  void run_rows(const float* seed_xyz, const float* seed_feat, int64_t ld, VoteWork& work, int r0,
+                int r1, double* ms) const;
   void run(const float* seed_xyz, int n, const float* seed_feat, int64_t ld, VoteWork& work,
            int threads, std::vector<StageTime>* timings) const;
 

@@ -98,8 +98,10 @@ bool parse_rgb_name(const std::string& name, Candidate* c) {
 
 // Scene at `dir` if it has a lowres_wide folder in either layout; false otherwise.
 bool try_scene(const fs::path& dir, Scene* out) {
-  std::string folder = dir.filename().string();
-  if (folder.empty() || folder == ".") folder = fs::absolute(dir).lexically_normal().filename().string();
+  // "scene/", "." and "..": the name of the folder itself
+  fs::path norm = fs::absolute(dir).lexically_normal();
+  if (norm.filename().empty()) norm = norm.parent_path();
+  const std::string folder = norm.filename().string();
   fs::path frames_dir;
   std::string id_hint;
   if (is_dir(dir / (folder + "_frames") / "lowres_wide")) {

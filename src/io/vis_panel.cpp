@@ -23,12 +23,22 @@ const int kEdges[][2] = {{0, 1},  {0, 2},   {1, 3},   {2, 4},   {3, 5},   {4, 6}
                          {5, 6},  {5, 7},   {7, 9},   {6, 8},   {8, 10},  {5, 11},
                          {6, 12}, {11, 12}, {11, 13}, {13, 15}, {12, 14}, {14, 16}};
 
+// A fixed, well-spread palette: golden-ratio hue steps, full value (BGR), made once.
+const std::array<cv::Vec3b, 256>& palette() {
+  static const std::array<cv::Vec3b, 256> p = [] {
+    std::array<cv::Vec3b, 256> out{};
+    cv::Mat hsv(1, 256, CV_8UC3), bgr;
+    for (int k = 0; k < 256; ++k)
+      hsv.at<cv::Vec3b>(0, k) = cv::Vec3b(uchar(std::fmod(k * 0.618033988749895, 1.0) * 180.0), 200, 255);
+    cv::cvtColor(hsv, bgr, cv::COLOR_HSV2BGR);
+    for (int k = 0; k < 256; ++k) out[k] = bgr.at<cv::Vec3b>(0, k);
+    return out;
+  }();
+  return p;
+}
+
 cv::Scalar class_colour(int k) {
-  // A fixed, well-spread palette: golden-ratio hue steps, full saturation (BGR).
-  double h = std::fmod(k * 0.618033988749895, 1.0) * 180.0;
-  cv::Mat hsv(1, 1, CV_8UC3, cv::Scalar(h, 200, 255)), bgr;
-  cv::cvtColor(hsv, bgr, cv::COLOR_HSV2BGR);
-  cv::Vec3b c = bgr.at<cv::Vec3b>(0, 0);
+  const cv::Vec3b c = palette()[static_cast<size_t>(k) & 255];
   return cv::Scalar(c[0], c[1], c[2]);
 }
 
@@ -148,8 +158,7 @@ cv::Mat label_tile(const PanelInput& in, const cv::Mat& rgb_big) {
   cv::Mat lab(in.height, in.width, CV_8UC3);
   for (int y = 0; y < in.height; ++y)
     for (int x = 0; x < in.width; ++x) {
-      cv::Scalar c = class_colour(in.labels[int64_t(y) * in.width + x]);
-      lab.at<cv::Vec3b>(y, x) = cv::Vec3b(uchar(c[0]), uchar(c[1]), uchar(c[2]));
+      lab.at<cv::Vec3b>(y, x) = palette()[in.labels[int64_t(y) * in.width + x]];
     }
   cv::Mat big, out;
   cv::resize(lab, big, {in.width * kScale, in.height * kScale}, 0, 0, cv::INTER_NEAREST);

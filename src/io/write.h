@@ -12,6 +12,11 @@
 
 namespace mmism::io {
 
+// OpenCV's own worker pool (TBB on Debian) for decoding, resizing and drawing: 1 keeps its
+// idle-spinning workers from competing with the model's OpenMP threads (`mmism run` does
+// this; these images are small, the pool buys nothing).
+void set_image_threads(int threads);
+
 // Writes `bytes` to `path` via `<dir>/.<name>.tmp<pid>` + rename.
 void write_file_atomic(const std::string& path, const std::string& bytes);
 // Creates the directory and its parents; throws naming it.

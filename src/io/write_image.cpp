@@ -3,6 +3,7 @@
 #include <stdexcept>
 #include <vector>
 
+#include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
 #include "io/write.h"
@@ -18,6 +19,8 @@ void write_png(const std::string& path, const cv::Mat& m) {
   write_file_atomic(path, std::string(buf.begin(), buf.end()));
 }
 }  // namespace
+
+void set_image_threads(int threads) { cv::setNumThreads(threads); }
 
 void write_depth_png(const std::string& path, const float* metres, int width, int height) {
   cv::Mat m(height, width, CV_16UC1);

@@ -47,5 +47,24 @@ inline void bias_act_span(Act act, float b, float* x, int64_t n) {
   }
 }
 
+// Copies n floats (n < 0 copies nothing). For the short rows of small maps (n ~ 8-64) this
+// beats a libc memcpy call: fixed-size chunks, the last one overlapping.
+inline void copy_floats(float* dst, const float* src, int n) {
+  if (n >= 8) {
+    int i = 0;
+    for (; i + 8 <= n; i += 8) std::memcpy(dst + i, src + i, 32);
+    if (i < n) std::memcpy(dst + n - 8, src + n - 8, 32);
+    return;
+  }
+  if (n >= 4) {
+    std::memcpy(dst, src, 16);
+    std::memcpy(dst + n - 4, src + n - 4, 16);
+    return;
+  }
+  if (n > 0) dst[0] = src[0];
+  if (n > 1) dst[1] = src[1];
+  if (n > 2) dst[2] = src[2];
+}
+
 }  // namespace kern
 }  // namespace mmism

@@ -5,6 +5,7 @@
 #include <algorithm>
 
 #include "kernels/act_packet.h"
+#include "kernels/parallel.h"
 
 namespace mmism {
 
@@ -17,7 +18,7 @@ void apply_act(Act act, float* x, int64_t n, int threads) {
     kern::bias_act_span(act, 0.f, x, n);
     return;
   }
-#pragma omp parallel for num_threads(threads) schedule(static)
+#pragma omp parallel for num_threads(kern::team(threads)) schedule(static)
   for (int64_t c = 0; c < chunks; ++c)
     kern::bias_act_span(act, 0.f, x + c * kChunk, std::min(kChunk, n - c * kChunk));
 }

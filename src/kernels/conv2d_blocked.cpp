@@ -1,6 +1,7 @@
-// Blocked direct convolution for grouped convs with many small groups (RegNet's 3x3, group
-// width 16) and dense convs with a tiny reduction (the 3-channel stem), where im2col + GEMM
-// would spend its time on packing tiny matrices.
+// Blocked direct convolution: the path of every non-1x1 conv with stride <= 2 (RegNet's grouped
+// 3x3 with group width 16, the 3-channel stem, the dense 3x3 convs of the heads) and, in a
+// per-channel form, of depthwise convs. Compared with im2col + GEMM it never builds the 9x
+// larger column matrix and never packs tiny per-group matrices.
 //
 // The input is first copied into scratch as zero/reflect-padded planes, split into stride x
 // stride phases (plane[py][px][i][j] = padded[i*s + py][j*s + px]). In that layout every tap of
@@ -13,10 +14,7 @@
 
 #include "kernels/act_packet.h"
 #include "kernels/conv2d_impl.h"
-
-#ifdef _OPENMP
-#include <omp.h>
-#endif
+#include "kernels/parallel.h"
 
 namespace mmism {
 namespace conv_impl {
@@ -145,13 +143,22 @@ void build_planes_zero_pad(const Conv2d::Spec& s, const Geometry& g, ConstCHW in
     for (int y = 0; y < H; ++y) {
       const int yp = y + pad, py = yp % S, i = yp / S;
       const float* row = ip + int64_t(y) * W;
-      for (int px = 0; px < S; ++px) {
-        float* d = ch + int64_t(py * S + px) * g.plane + int64_t(i) * g.Wq;
-        const float* r = row + px - pad;
-        if (S == 1) {
-          std::memcpy(d + lo[0], r + lo[0], sizeof(float) * size_t(hi[0] - lo[0]));
-        } else {
+      if (S == 1) {
+        kern::copy_floats(ch + int64_t(i) * g.Wq + lo[0], row + lo[0] - pad, hi[0] - lo[0]);
+      } else if (W >= 64) {  // long rows: one vectorised stride-2 gather per phase
+        for (int px = 0; px < 2; ++px) {
+          float* d = ch + int64_t(py * 2 + px) * g.plane + int64_t(i) * g.Wq;
+          const float* r = row + px - pad;
           for (int j = lo[px]; j < hi[px]; ++j) d[j] = r[2 * j];
+        }
+      } else {
+        // Short rows: one scalar pass, even padded columns to phase 0 and odd ones to phase 1
+        // (the two strided loops would spend their time in prologues and epilogues).
+        float* d[2] = {ch + int64_t(py * 2) * g.plane + int64_t(i) * g.Wq,
+                       ch + int64_t(py * 2 + 1) * g.plane + int64_t(i) * g.Wq};
+        for (int x = 0; x < W; ++x) {
+          const int xp = x + pad;
+          d[xp & 1][xp >> 1] = row[x];  // xp < Wp, so xp / 2 < Wq
         }
       }
     }
@@ -225,13 +232,9 @@ void blocked_conv(const Conv2d::Spec& s, const float* packed, const float* bias,
   const int64_t wblock = int64_t(cin_g) * taps * kOcb;
   const int64_t ch_stride = int64_t(g.s) * g.s * g.plane;
   const bool par = threads > 1 && items > 1;
-#pragma omp parallel num_threads(threads) if (par)
+#pragma omp parallel num_threads(kern::team(threads)) if (par)
   {
-#ifdef _OPENMP
-    const int nt = omp_get_num_threads(), t = omp_get_thread_num();
-#else
-    const int nt = 1, t = 0;
-#endif
+    const int nt = kern::team_size(), t = kern::thread_index();
     build_planes(s, g, in, scratch, int(int64_t(s.in_c) * t / nt), int(int64_t(s.in_c) * (t + 1) / nt));
 #pragma omp barrier
     // Tap offsets relative to a group's first plane (same for every group).
@@ -280,7 +283,7 @@ void blocked_conv(const Conv2d::Spec& s, const float* packed, const float* bias,
           const int row_left = g.Wq - ox;                 // flat cells left in this phase row
           const int n = std::min(std::min(p1 - p, row_left), ow - ox);  // valid ones
           if (n > 0)
-            std::memcpy(op + int64_t(oy) * ow + ox, sp + (p - p0), sizeof(float) * size_t(n));
+            kern::copy_floats(op + int64_t(oy) * ow + ox, sp + (p - p0), n);
           p += row_left;
         }
       }
@@ -311,7 +314,7 @@ void depthwise_channel(const Conv2d::Spec& s, const Geometry& g, const float* pl
     for (int p = p0; p < p1; ++oy, ox = 0) {
       const int row_left = g.Wq - ox;
       const int n = std::min(std::min(p1 - p, row_left), ow - ox);
-      if (n > 0) std::memcpy(op + int64_t(oy) * ow + ox, buf + (p - p0), sizeof(float) * size_t(n));
+      if (n > 0) kern::copy_floats(op + int64_t(oy) * ow + ox, buf + (p - p0), n);
       p += row_left;
     }
   }
@@ -329,7 +332,7 @@ void depthwise_conv(const Conv2d::Spec& s, const float* weight, const float* bia
     }
   const int64_t ch_stride = int64_t(g.s) * g.s * g.plane;
   const bool par = threads > 1 && in.numel() >= (1 << 13);
-#pragma omp parallel for num_threads(threads) schedule(static) if (par)
+#pragma omp parallel for num_threads(kern::team(threads)) schedule(static) if (par)
   for (int c = 0; c < s.in_c; ++c) {
     build_planes(s, g, in, scratch, c, c + 1);
     const float* planes = scratch + c * ch_stride;

@@ -1,5 +1,6 @@
-// Conv2d kernels: pointwise GEMM, im2col + GEMM, direct (depthwise). Bias and activation are
-// applied to each block right after it is computed, while it is still in cache.
+// Conv2d path choice and dispatch, weight packing, the im2col paths and the plain direct
+// kernel (the test oracle). Bias and activation are applied to each block right after it is
+// computed, while it is still in cache.
 #include "kernels/conv2d_impl.h"
 
 #include <algorithm>
@@ -8,10 +9,7 @@
 #include "kernels/act_packet.h"
 #include "kernels/gemm.h"
 #include "kernels/pointwise_kernel.h"
-
-#ifdef _OPENMP
-#include <omp.h>
-#endif
+#include "kernels/parallel.h"
 
 namespace mmism {
 namespace conv_impl {
@@ -60,28 +58,12 @@ void axpy_row(float* acc, const float* row, float w, int off, int s, int W, int 
   }
 }
 
-
 inline void bias_act(float* x, int n, float b, Act act) { kern::bias_act_span(act, b, x, n); }
-
-int thread_id() {
-#ifdef _OPENMP
-  return omp_get_thread_num();
-#else
-  return 0;
-#endif
-}
-int team_size() {
-#ifdef _OPENMP
-  return omp_get_num_threads();
-#else
-  return 1;
-#endif
-}
 
 }  // namespace
 
 // The im2col path of a strided 1x1 conv multiplies with the pointwise register kernel.
-bool uses_pointwise_gemm(const Conv2d::Spec& s) {
+static bool uses_pointwise_gemm(const Conv2d::Spec& s) {
   return choose_path(s) == Path::Im2col && s.kh == 1 && s.kw == 1;
 }
 
@@ -117,7 +99,7 @@ size_t scratch_floats(const Conv2d::Spec& s, int in_h, int in_w, int out_h, int 
   if (path == Path::Blocked || path == Path::Depthwise)
     return blocked_scratch_floats(s, in_h, in_w, out_h, out_w);
   if (path != Path::Im2col) return 0;
-  return size_t(s.in_c) * s.kh * s.kw * size_t(std::max(out_h, 0)) * std::max(out_w, 0);
+  return im2col_scratch_floats(s, out_h, out_w);
 }
 
 void direct_conv(const Conv2d::Spec& s, const float* weight, const float* bias, ConstCHW in,
@@ -125,7 +107,7 @@ void direct_conv(const Conv2d::Spec& s, const float* weight, const float* bias, 
   const int cin_g = s.in_c / s.groups, cout_g = s.out_c / s.groups;
   const int oh = out.h, ow = out.w, H = in.h, W = in.w;
   const bool reflect = s.pad_mode == PadMode::Reflect;
-#pragma omp parallel for num_threads(threads) schedule(static) if (threads > 1)
+#pragma omp parallel for num_threads(kern::team(threads)) schedule(static) if (threads > 1)
   for (int oc = 0; oc < s.out_c; ++oc) {
     const int g = oc / cout_g;
     const float* wo = weight + size_t(oc) * cin_g * s.kh * s.kw;
@@ -152,63 +134,69 @@ void direct_conv(const Conv2d::Spec& s, const float* weight, const float* bias, 
   }
 }
 
-void run(const Conv2d::Spec& s, const float* weight, const float* bias, ConstCHW in, CHW out,
-         float* scratch, int threads) {
-  const Path path = choose_path(s);
-  if (path == Path::Depthwise) {
-    depthwise_conv(s, weight, bias, in, out, scratch, threads);
-    return;
-  }
-  if (path == Path::Blocked) {
-    blocked_conv(s, weight, bias, in, out, scratch, threads);
-    return;
-  }
-  if (path == Path::Pointwise) {  // register kernel: no packing of the activations
-    const int G = s.groups, cin_g = s.in_c / G, cout_g = s.out_c / G;
-    const size_t per = pointwise::packed_floats(cout_g, cin_g);
-    const int64_t n = in.plane();
-    for (int g = 0; g < G; ++g)
-      pointwise::run(weight + per * g, bias + g * cout_g, cout_g, cin_g, in.channel(g * cin_g), n,
-                     out.channel(g * cout_g), n, n, s.act, threads);
-    return;
-  }
-  const int G = s.groups, cin_g = s.in_c / G, cout_g = s.out_c / G;
-  const int oh = out.h, ow = out.w, H = in.h, W = in.w;
-  const int N = oh * ow, Kg = cin_g * s.kh * s.kw;
-  const bool reflect = s.pad_mode == PadMode::Reflect;
+namespace {
 
-  // im2col of output rows [r0, r1) of group g into scratch (full K_total x N layout).
-  auto im2col = [&](int g, int r0, int r1) {
-    for (int ci = 0; ci < cin_g; ++ci) {
-      const float* ip = in.channel(g * cin_g + ci);
-      for (int ky = 0; ky < s.kh; ++ky)
-        for (int kx = 0; kx < s.kw; ++kx) {
-          const int k = g * Kg + (ci * s.kh + ky) * s.kw + kx;
-          float* dst = scratch + size_t(k) * N;
-          for (int oy = r0; oy < r1; ++oy) {
-            float* d = dst + size_t(oy) * ow;
-            int iy = oy * s.stride - s.pad + ky * s.dilation;
-            if (iy < 0 || iy >= H) {
-              if (!reflect) {
-                std::fill(d, d + ow, 0.f);
-                continue;
-              }
-              iy = reflect_index(iy, H);
+// im2col of output rows [r0, r1) of group g into col (the full (in_c*kh*kw) x N matrix).
+void im2col_rows(const Conv2d::Spec& s, ConstCHW in, int oh, int ow, float* col, int g, int r0, int r1) {
+  const int cin_g = s.in_c / s.groups, Kg = cin_g * s.kh * s.kw, N = oh * ow;
+  const int H = in.h, W = in.w;
+  const bool reflect = s.pad_mode == PadMode::Reflect;
+  for (int ci = 0; ci < cin_g; ++ci) {
+    const float* ip = in.channel(g * cin_g + ci);
+    for (int ky = 0; ky < s.kh; ++ky)
+      for (int kx = 0; kx < s.kw; ++kx) {
+        const int k = g * Kg + (ci * s.kh + ky) * s.kw + kx;
+        float* dst = col + size_t(k) * N;
+        for (int oy = r0; oy < r1; ++oy) {
+          float* d = dst + size_t(oy) * ow;
+          int iy = oy * s.stride - s.pad + ky * s.dilation;
+          if (iy < 0 || iy >= H) {
+            if (!reflect) {
+              std::fill(d, d + ow, 0.f);
+              continue;
             }
-            gather_row(d, ip + size_t(iy) * W, kx * s.dilation - s.pad, s.stride, W, ow, reflect);
+            iy = reflect_index(iy, H);
           }
+          gather_row(d, ip + size_t(iy) * W, kx * s.dilation - s.pad, s.stride, W, ow, reflect);
         }
-    }
-  };
-  const float* Bfull = scratch;
+      }
+  }
+}
+
+// Strided 1x1: the im2col is a subsampling copy, then the pointwise kernel (packed weights).
+void strided_pointwise_conv(const Conv2d::Spec& s, const float* packed, const float* bias,
+                            ConstCHW in, CHW out, float* scratch, int threads) {
+  const int G = s.groups, cin_g = s.in_c / G, cout_g = s.out_c / G;
+  const int oh = out.h, ow = out.w, N = oh * ow;
+#pragma omp parallel num_threads(kern::team(threads)) if (threads > 1 && int64_t(s.in_c) * N >= kern::kParallelMinElems)
+  {
+    const int nt = kern::team_size(), t = kern::thread_index();
+    for (int g = 0; g < G; ++g) im2col_rows(s, in, oh, ow, scratch, g, oh * t / nt, oh * (t + 1) / nt);
+  }
+  const size_t per = pointwise::packed_floats(cout_g, cin_g);
+  for (int g = 0; g < G; ++g)
+    pointwise::run(packed + per * g, bias + g * cout_g, cout_g, cin_g, scratch + size_t(g) * cin_g * N,
+                   N, out.channel(g * cout_g), N, N, s.act, threads);
+}
+
+}  // namespace
+
+size_t im2col_scratch_floats(const Conv2d::Spec& s, int out_h, int out_w) {
+  return size_t(s.in_c) * s.kh * s.kw * size_t(std::max(out_h, 0)) * std::max(out_w, 0);
+}
+
+void im2col_gemm_conv(const Conv2d::Spec& s, const float* weight, const float* bias, ConstCHW in,
+                      CHW out, float* scratch, int threads) {
+  const int G = s.groups, cin_g = s.in_c / G, cout_g = s.out_c / G;
+  const int oh = out.h, ow = out.w;
+  const int N = oh * ow, Kg = cin_g * s.kh * s.kw;
   auto gemm_block = [&](int g, int r0, int r1, int gemm_threads) {
     const int n0 = r0 * ow, nb = (r1 - r0) * ow;
     float* C = out.data + size_t(g) * cout_g * N + n0;
-    gemm(cout_g, nb, Kg, weight + size_t(g) * cout_g * Kg, Kg, Bfull + size_t(g) * Kg * N + n0, N, C,
+    gemm(cout_g, nb, Kg, weight + size_t(g) * cout_g * Kg, Kg, scratch + size_t(g) * Kg * N + n0, N, C,
          N, false, gemm_threads);
-    for (int o = 0; o < cout_g; ++o) bias_act(C + size_t(o) * N, nb, bias[g * cout_g + o], s.act);
+    for (int o = 0; o < cout_g; ++o) bias_act(C + size_t(o) * N, nb, bias ? bias[g * cout_g + o] : 0.f, s.act);
   };
-
   // Work items: (group, block of output rows). Row blocks give the threads independent
   // columns when there are fewer groups than threads.
   int row_blocks = 1;
@@ -218,33 +206,48 @@ void run(const Conv2d::Spec& s, const float* weight, const float* bias, ConstCHW
     row_blocks = std::min(row_blocks, oh);
   }
   const int items = G * row_blocks;
-  if (uses_pointwise_gemm(s)) {
-#pragma omp parallel num_threads(threads) if (threads > 1)
-    {
-      const int nt = team_size(), t = thread_id();
-      for (int g = 0; g < G; ++g) im2col(g, oh * t / nt, oh * (t + 1) / nt);
-    }
-    const size_t per = pointwise::packed_floats(cout_g, Kg);
-    for (int g = 0; g < G; ++g)
-      pointwise::run(weight + per * g, bias + g * cout_g, cout_g, Kg, scratch + size_t(g) * Kg * N, N,
-                     out.channel(g * cout_g), N, N, s.act, threads);
-    return;
-  }
   if (items < threads && G == 1) {  // small map: one GEMM, threads split inside it
-    im2col(0, 0, oh);
+    im2col_rows(s, in, oh, ow, scratch, 0, 0, oh);
     gemm_block(0, 0, oh, threads);
     return;
   }
-#pragma omp parallel num_threads(threads) if (threads > 1)
+#pragma omp parallel num_threads(kern::team(threads)) if (threads > 1)
   {
-    const int nt = team_size(), t = thread_id();
+    const int nt = kern::team_size(), t = kern::thread_index();
     for (int it = t; it < items; it += nt) {
       const int g = it / row_blocks, b = it % row_blocks;
       const int r0 = int(int64_t(oh) * b / row_blocks), r1 = int(int64_t(oh) * (b + 1) / row_blocks);
       if (r1 <= r0) continue;
-      im2col(g, r0, r1);
+      im2col_rows(s, in, oh, ow, scratch, g, r0, r1);
       gemm_block(g, r0, r1, 1);
     }
+  }
+}
+
+void run(const Conv2d::Spec& s, const float* weight, const float* bias, ConstCHW in, CHW out,
+         float* scratch, int threads) {
+  switch (choose_path(s)) {
+    case Path::Pointwise: {  // register kernel straight on the input planes
+      const int G = s.groups, cin_g = s.in_c / G, cout_g = s.out_c / G;
+      const size_t per = pointwise::packed_floats(cout_g, cin_g);
+      const int64_t n = in.plane();
+      for (int g = 0; g < G; ++g)
+        pointwise::run(weight + per * g, bias + g * cout_g, cout_g, cin_g, in.channel(g * cin_g), n,
+                       out.channel(g * cout_g), n, n, s.act, threads);
+      return;
+    }
+    case Path::Depthwise:
+      depthwise_conv(s, weight, bias, in, out, scratch, threads);
+      return;
+    case Path::Blocked:
+      blocked_conv(s, weight, bias, in, out, scratch, threads);
+      return;
+    case Path::Im2col:
+      if (s.kh == 1 && s.kw == 1)
+        strided_pointwise_conv(s, weight, bias, in, out, scratch, threads);
+      else
+        im2col_gemm_conv(s, weight, bias, in, out, scratch, threads);
+      return;
   }
 }
 

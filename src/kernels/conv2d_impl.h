@@ -13,9 +13,9 @@ namespace conv_impl {
 enum class Path {
   Pointwise,  // 1x1, stride 1, no padding: GEMM straight on the input planes
   Depthwise,  // groups == in_c == out_c: per-channel kernel on padded planes
-  Blocked,    // small groups (RegNet's group width 16) or a tiny reduction (stem): direct
+  Blocked,    // other convs with stride <= 2 and (in_c/groups)*kh*kw <= 4096: direct
               // register-tiled kernel on padded, stride-phase-split input planes
-  Im2col,     // everything else: im2col + GEMM per group
+  Im2col,     // the rest: strided 1x1 (subsample + pointwise kernel), or im2col + Eigen GEMM
 };
 
 Path choose_path(const Conv2d::Spec& s);
@@ -29,6 +29,11 @@ void run(const Conv2d::Spec& s, const float* packed_weight, const float* bias, C
 // path and as a cross-check in tests.
 void direct_conv(const Conv2d::Spec& s, const float* weight, const float* bias, ConstCHW in,
                  CHW out, int threads);
+
+// im2col + Eigen GEMM for any spec, torch weight layout (the Im2col path of non-1x1 convs).
+size_t im2col_scratch_floats(const Conv2d::Spec& s, int out_h, int out_w);
+void im2col_gemm_conv(const Conv2d::Spec& s, const float* weight, const float* bias, ConstCHW in,
+                      CHW out, float* scratch, int threads);
 
 // Blocked direct kernel (conv2d_blocked.cpp).
 bool blocked_supports(const Conv2d::Spec& s);

@@ -1,6 +1,7 @@
 // Channel-wise and element-wise kernels. Per-pixel reductions over channels walk the planes in
 // blocks of pixels with a small stack buffer so every inner loop is contiguous.
 #include "kernels/elementwise.h"
+#include "kernels/parallel.h"
 
 #include <algorithm>
 #include <cmath>
@@ -12,7 +13,7 @@ namespace mmism {
 namespace {
 
 constexpr int kBlock = 256;  // pixels per block of the channel reductions
-constexpr int64_t kParMin = int64_t(1) << 15;
+constexpr int64_t kParMin = kern::kParallelMinElems;
 
 void check_same(ConstCHW a, ConstCHW b, const char* what) {
   if (a.c != b.c || a.h != b.h || a.w != b.w)
@@ -31,7 +32,7 @@ void batchnorm(const BatchNormParams& bn, ConstCHW in, CHW out, int threads) {
     throw std::invalid_argument("batchnorm: parameters must have " + std::to_string(in.c) +
                                 " channels");
   const int64_t P = in.plane();
-#pragma omp parallel for num_threads(threads) schedule(static) if (threads > 1 && in.numel() >= kParMin)
+#pragma omp parallel for num_threads(kern::team(threads)) schedule(static) if (threads > 1 && in.numel() >= kParMin)
   for (int c = 0; c < in.c; ++c) {
     // y = x * scale + shift, scale = gamma / sqrt(var + eps), shift = beta - mean * scale
     const float scale = bn.gamma[c] / std::sqrt(bn.var[c] + bn.eps);
@@ -49,7 +50,7 @@ void add(ConstCHW a, ConstCHW b, CHW out, int threads) {
   const float* x = a.data;
   const float* y = b.data;
   float* z = out.data;
-#pragma omp parallel for num_threads(threads) schedule(static) if (threads > 1 && n >= kParMin)
+#pragma omp parallel for num_threads(kern::team(threads)) schedule(static) if (threads > 1 && n >= kParMin)
   for (int64_t i = 0; i < n; ++i) z[i] = x[i] + y[i];
 }
 
@@ -78,7 +79,7 @@ void softmax_channels(ConstCHW in, CHW out, int threads) {
   const int64_t P = in.plane();
   const int C = in.c;
   const int64_t blocks = (P + kBlock - 1) / kBlock;
-#pragma omp parallel for num_threads(threads) schedule(static) if (threads > 1 && in.numel() >= kParMin)
+#pragma omp parallel for num_threads(kern::team(threads)) schedule(static) if (threads > 1 && in.numel() >= kParMin)
   for (int64_t b = 0; b < blocks; ++b) {
     const int64_t p0 = b * kBlock;
     const int n = int(std::min<int64_t>(kBlock, P - p0));
@@ -110,7 +111,7 @@ void l2_normalize_channels(ConstCHW in, CHW out, int threads) {
   const int64_t P = in.plane();
   const int C = in.c;
   const int64_t blocks = (P + kBlock - 1) / kBlock;
-#pragma omp parallel for num_threads(threads) schedule(static) if (threads > 1 && in.numel() >= kParMin)
+#pragma omp parallel for num_threads(kern::team(threads)) schedule(static) if (threads > 1 && in.numel() >= kParMin)
   for (int64_t b = 0; b < blocks; ++b) {
     const int64_t p0 = b * kBlock;
     const int n = int(std::min<int64_t>(kBlock, P - p0));

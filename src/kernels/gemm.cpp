@@ -7,9 +7,8 @@
 // GCC 12 flags uninitialised lanes inside Eigen's AVX-512 GEBP intrinsics (false positive).
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 #include <Eigen/Core>
-#ifdef _OPENMP
-#include <omp.h>
-#endif
+
+#include "kernels/parallel.h"
 
 namespace mmism {
 namespace {
@@ -47,13 +46,9 @@ void gemm(int M, int N, int K, const float* A, int lda, const float* B, int ldb,
   }
   // Split the larger of N (columns, kept a multiple of 16 for the packed panels) and M.
   const bool split_n = N >= M;
-#pragma omp parallel num_threads(threads)
+#pragma omp parallel num_threads(kern::team(threads))
   {
-#ifdef _OPENMP
-    const int nt = omp_get_num_threads(), t = omp_get_thread_num();
-#else
-    const int nt = 1, t = 0;
-#endif
+    const int nt = kern::team_size(), t = kern::thread_index();
     if (split_n) {
       int chunk = (N + nt - 1) / nt;
       chunk = (chunk + 15) / 16 * 16;

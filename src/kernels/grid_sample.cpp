@@ -1,6 +1,7 @@
 // Bilinear sampling with border clamp, as F.grid_sample(bilinear, border, align_corners=True)
 // when the grid is the normalised form of pixel coordinates.
 #include "kernels/grid_sample.h"
+#include "kernels/parallel.h"
 
 #include <algorithm>
 #include <cmath>
@@ -14,7 +15,7 @@ void grid_sample_bilinear_border(ConstCHW in, const float* x, const float* y, in
     throw std::invalid_argument("grid_sample_bilinear_border: empty input map");
   const int H = in.h, W = in.w, C = in.c;
   const int64_t P = in.plane();
-#pragma omp parallel for num_threads(threads) schedule(static) if (threads > 1 && int64_t(n) * C >= (1 << 14))
+#pragma omp parallel for num_threads(kern::team(threads)) schedule(static) if (threads > 1 && int64_t(n) * C >= (1 << 14))
   for (int i = 0; i < n; ++i) {
     // Clamp first (border padding), NaN goes to 0 like torch's clip_coordinates.
     float fx = std::isnan(x[i]) ? 0.f : std::min(std::max(x[i], 0.f), float(W - 1));

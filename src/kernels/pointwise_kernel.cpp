@@ -5,10 +5,7 @@
 #include <cstring>
 
 #include "kernels/act_packet.h"
-
-#ifdef _OPENMP
-#include <omp.h>
-#endif
+#include "kernels/parallel.h"
 
 namespace mmism {
 namespace pointwise {
@@ -57,10 +54,10 @@ void full_tiles(const float* packed, const float* bias8, int n_oc, int K, const 
   }
 }
 
-// Fewer columns than one packet: scalar (only tiny maps get here).
-void scalar_columns(const float* packed, const float* bias, int out_c, int K, const float* x,
+// Fewer columns than one packet: scalar (only tiny maps get here). Output channels [oc0, oc1).
+void scalar_columns(const float* packed, const float* bias, int oc0, int oc1, int K, const float* x,
                     int64_t ldx, float* out, int64_t ldo, int ncols, Act act) {
-  for (int oc = 0; oc < out_c; ++oc) {
+  for (int oc = oc0; oc < oc1; ++oc) {
     const float* w = packed + size_t(oc / kOcb) * K * kOcb + oc % kOcb;
     float* d = out + oc * ldo;
     for (int j = 0; j < ncols; ++j) {
@@ -69,6 +66,36 @@ void scalar_columns(const float* packed, const float* bias, int out_c, int K, co
       d[j] = sum;
     }
     kern::bias_act_span(act, bias[oc], d, ncols);
+  }
+}
+
+// Columns [c0, c1) and output-channel blocks [ob0, ob1).
+void run_block(const float* packed, const float* bias, int out_c, int in_c, const float* x,
+               int64_t ldx, float* out, int64_t ldo, int64_t c0, int64_t c1, int ob0, int ob1,
+               Act act) {
+  float bias8[kOcb];
+  auto block = [&](int ob, int64_t c, auto tiles) {
+    const int n_oc = std::min(kOcb, out_c - ob * kOcb);
+    for (int o = 0; o < kOcb; ++o) bias8[o] = o < n_oc ? bias[ob * kOcb + o] : 0.f;
+    tiles(packed + size_t(ob) * in_c * kOcb, bias8, n_oc, in_c, x + c, ldx,
+          out + int64_t(ob) * kOcb * ldo + c, ldo, act);
+  };
+  // Column tiles outermost, output-channel blocks inside: a tile's input rows stay in L1
+  // while every block of weights passes over them.
+  int64_t c = c0;
+  for (; c + kCols <= c1; c += kCols)
+    for (int ob = ob0; ob < ob1; ++ob) block(ob, c, full_tiles<kV>);
+  for (; c + kP <= c1; c += kP)
+    for (int ob = ob0; ob < ob1; ++ob) block(ob, c, full_tiles<1>);
+  if (c < c1) {
+    if (c1 - c0 >= kP) {
+      // Ragged end: one more packet tile ending at c1, overlapping columns already done
+      // (recomputed to the same values, inside this call's own range).
+      for (int ob = ob0; ob < ob1; ++ob) block(ob, c1 - kP, full_tiles<1>);
+    } else {
+      scalar_columns(packed, bias, ob0 * kOcb, std::min(out_c, ob1 * kOcb), in_c, x + c, ldx, out + c,
+                     ldo, int(c1 - c), act);
+    }
   }
 }
 
@@ -90,56 +117,28 @@ void pack(const float* w, int out_c, int in_c, float* packed) {
 
 void run_columns(const float* packed, const float* bias, int out_c, int in_c, const float* x,
                  int64_t ldx, float* out, int64_t ldo, int64_t c0, int64_t c1, Act act) {
-  const int nob = (out_c + kOcb - 1) / kOcb;
-  float bias8[kOcb];
-  // Column tiles outermost, output-channel blocks inside: a tile's input rows stay in L1
-  // while every block of weights passes over them.
-  int64_t c = c0;
-  for (; c + kCols <= c1; c += kCols)
-    for (int ob = 0; ob < nob; ++ob) {
-      const int n_oc = std::min(kOcb, out_c - ob * kOcb);
-      for (int o = 0; o < kOcb; ++o) bias8[o] = o < n_oc ? bias[ob * kOcb + o] : 0.f;
-      full_tiles<kV>(packed + size_t(ob) * in_c * kOcb, bias8, n_oc, in_c, x + c, ldx,
-                     out + int64_t(ob) * kOcb * ldo + c, ldo, act);
-    }
-  for (; c + kP <= c1; c += kP)
-    for (int ob = 0; ob < nob; ++ob) {
-      const int n_oc = std::min(kOcb, out_c - ob * kOcb);
-      for (int o = 0; o < kOcb; ++o) bias8[o] = o < n_oc ? bias[ob * kOcb + o] : 0.f;
-      full_tiles<1>(packed + size_t(ob) * in_c * kOcb, bias8, n_oc, in_c, x + c, ldx,
-                    out + int64_t(ob) * kOcb * ldo + c, ldo, act);
-    }
-  if (c < c1) {
-    if (c1 - c0 >= kP) {
-      // Ragged end: one more packet tile ending at c1, overlapping columns already done
-      // (recomputed to the same values, inside this call's own range).
-      c = c1 - kP;
-      for (int ob = 0; ob < nob; ++ob) {
-        const int n_oc = std::min(kOcb, out_c - ob * kOcb);
-        for (int o = 0; o < kOcb; ++o) bias8[o] = o < n_oc ? bias[ob * kOcb + o] : 0.f;
-        full_tiles<1>(packed + size_t(ob) * in_c * kOcb, bias8, n_oc, in_c, x + c, ldx,
-                      out + int64_t(ob) * kOcb * ldo + c, ldo, act);
-      }
-    } else {
-      scalar_columns(packed, bias, out_c, in_c, x + c, ldx, out + c, ldo, int(c1 - c), act);
-    }
-  }
+  run_block(packed, bias, out_c, in_c, x, ldx, out, ldo, c0, c1, 0, (out_c + kOcb - 1) / kOcb, act);
 }
 
 void run(const float* packed, const float* bias, int out_c, int in_c, const float* x, int64_t ldx,
          float* out, int64_t ldo, int64_t n, Act act, int threads) {
+  const int nob = (out_c + kOcb - 1) / kOcb;
   const int64_t tiles = (n + kP - 1) / kP;
-  const bool par = threads > 1 && tiles >= 2 && double(n) * out_c * in_c >= 2e5;
-#pragma omp parallel num_threads(threads) if (par)
+  const bool par = threads > 1 && (tiles >= 2 || nob >= 2) && double(n) * out_c * in_c >= 2e5;
+  // Few columns (RegNet's last stage has 48): split the output channels instead, so the
+  // threads get equal shares and each keeps whole register tiles.
+  const bool split_oc = n < int64_t(kCols) * 2 * kern::team(threads) && nob >= 2 * kern::team(threads);
+#pragma omp parallel num_threads(kern::team(threads)) if (par)
   {
-#ifdef _OPENMP
-    const int nt = omp_get_num_threads(), t = omp_get_thread_num();
-#else
-    const int nt = 1, t = 0;
-#endif
-    // Split on whole packets so only the last range has a ragged tail.
-    const int64_t c0 = std::min(n, tiles * t / nt * kP), c1 = std::min(n, tiles * (t + 1) / nt * kP);
-    if (c1 > c0) run_columns(packed, bias, out_c, in_c, x, ldx, out, ldo, c0, c1, act);
+    const int nt = kern::team_size(), t = kern::thread_index();
+    if (split_oc) {
+      const int ob0 = int(int64_t(nob) * t / nt), ob1 = int(int64_t(nob) * (t + 1) / nt);
+      if (ob1 > ob0) run_block(packed, bias, out_c, in_c, x, ldx, out, ldo, 0, n, ob0, ob1, act);
+    } else {
+      // Split on whole packets so only the last range has a ragged tail.
+      const int64_t c0 = std::min(n, tiles * t / nt * kP), c1 = std::min(n, tiles * (t + 1) / nt * kP);
+      if (c1 > c0) run_columns(packed, bias, out_c, in_c, x, ldx, out, ldo, c0, c1, act);
+    }
   }
 }
 

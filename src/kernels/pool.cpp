@@ -1,5 +1,6 @@
 // Max pooling as F.max_pool2d (floor mode): padded cells never win because they are skipped.
 #include "kernels/pool.h"
+#include "kernels/parallel.h"
 
 #include <algorithm>
 #include <cmath>
@@ -24,7 +25,7 @@ void max_pool2d(ConstCHW in, CHW out, int k, int stride, int pad, int threads) {
                                 ", expected " + std::to_string(in.c) + "x" + std::to_string(oh) +
                                 "x" + std::to_string(ow));
   const int H = in.h, W = in.w;
-#pragma omp parallel for num_threads(threads) schedule(static) if (threads > 1 && in.numel() >= (1 << 15))
+#pragma omp parallel for num_threads(kern::team(threads)) schedule(static) if (threads > 1 && in.numel() >= kern::kParallelMinElems)
   for (int c = 0; c < in.c; ++c) {
     const float* ip = in.channel(c);
     float* op = out.channel(c);

@@ -2,6 +2,7 @@
 // does when it is given an output size). Source indices and weights are computed per row and
 // per column once, then every channel reuses them.
 #include "kernels/resize.h"
+#include "kernels/parallel.h"
 
 #include <algorithm>
 #include <cmath>
@@ -62,7 +63,7 @@ void bilinear(ConstCHW in, CHW out, bool align_corners, int threads) {
   for (int y = 0; y < out.h; ++y) ty[y] = bilinear_tap(y, in.h, out.h, align_corners);
   for (int x = 0; x < out.w; ++x) tx[x] = bilinear_tap(x, in.w, out.w, align_corners);
   const int W = in.w, ow = out.w;
-#pragma omp parallel for num_threads(threads) schedule(static) if (threads > 1 && out.numel() >= (1 << 15))
+#pragma omp parallel for num_threads(kern::team(threads)) schedule(static) if (threads > 1 && out.numel() >= kern::kParallelMinElems)
   for (int c = 0; c < in.c; ++c) {
     const float* ip = in.channel(c);
     float* op = out.channel(c);
@@ -94,7 +95,7 @@ void resize_nearest(ConstCHW in, CHW out, int threads) {
   int sx[kMaxTaps];
   for (int x = 0; x < out.w; ++x) sx[x] = nearest_src(x, in.w, out.w);
   const int W = in.w, ow = out.w;
-#pragma omp parallel for num_threads(threads) schedule(static) if (threads > 1 && out.numel() >= (1 << 15))
+#pragma omp parallel for num_threads(kern::team(threads)) schedule(static) if (threads > 1 && out.numel() >= kern::kParallelMinElems)
   for (int c = 0; c < in.c; ++c) {
     const float* ip = in.channel(c);
     float* op = out.channel(c);

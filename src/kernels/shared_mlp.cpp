@@ -6,11 +6,9 @@
 #include <stdexcept>
 #include <string>
 
+#include "kernels/act_packet.h"
 #include "kernels/pointwise_kernel.h"
-
-#ifdef _OPENMP
-#include <omp.h>
-#endif
+#include "kernels/parallel.h"
 
 namespace mmism {
 namespace {
@@ -23,6 +21,21 @@ int tile_cols(int group) {
   if (group <= 0) return kTileCols;
   // Whole groups per tile so the max can be taken inside the tile.
   return group >= kTileCols ? group : kTileCols / group * group;
+}
+
+// Max of n floats, on packets (a scalar max chain would cost a third of the whole MLP).
+float max_of(const float* q, int n) {
+  using namespace Eigen::internal;
+  int j = 0;
+  float m = q[0];
+  if (n >= kern::kPacket) {
+    kern::Packet acc = ploadu<kern::Packet>(q);
+    for (j = kern::kPacket; j + kern::kPacket <= n; j += kern::kPacket)
+      acc = pmax(acc, ploadu<kern::Packet>(q + j));
+    m = predux_max(acc);
+  }
+  for (; j < n; ++j) m = std::max(m, q[j]);
+  return m;
 }
 
 }  // namespace
@@ -104,13 +117,9 @@ void SharedMlp::run_impl(ConstCHW in, int group, CHW out, float* scratch, int th
   const int64_t out_n = out.plane();
   const size_t per_thread = 2 * size_t(max_c_) * size_t(kTileCols);
   const bool par = threads > 1 && tiles > 1;
-#pragma omp parallel num_threads(threads) if (par)
+#pragma omp parallel num_threads(kern::team(threads)) if (par)
   {
-#ifdef _OPENMP
-    const int nt = omp_get_num_threads(), t = omp_get_thread_num();
-#else
-    const int nt = 1, t = 0;
-#endif
+    const int nt = kern::team_size(), t = kern::thread_index();
     float* buf[2] = {scratch + size_t(t) * per_thread, scratch + size_t(t) * per_thread + size_t(max_c_) * kTileCols};
     const int64_t i0 = tiles * t / nt, i1 = tiles * (t + 1) / nt;
     for (int64_t ti = i0; ti < i1; ++ti) {
@@ -140,12 +149,7 @@ void SharedMlp::run_impl(ConstCHW in, int group, CHW out, float* scratch, int th
         for (int c = 0; c < out_c(); ++c) {
           const float* r = x + c * ldx;
           float* o = out.data + c * out_n + g0;
-          for (int gi = 0; gi < gpt; ++gi) {
-            const float* q = r + gi * group;
-            float m = q[0];
-            for (int j = 1; j < group; ++j) m = std::max(m, q[j]);
-            o[gi] = m;
-          }
+          for (int gi = 0; gi < gpt; ++gi) o[gi] = max_of(r + gi * group, group);
         }
       }
     }

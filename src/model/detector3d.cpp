@@ -2,6 +2,7 @@
 #include "model/detector3d.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstring>
 #include <thread>
@@ -19,6 +20,10 @@
 #include "heads/proposal_module.h"
 #include "heads/vote_module.h"
 #include "runtime/stage_timer.h"
+
+#ifdef _OPENMP
+#include <omp.h>
+#endif
 
 namespace mmism {
 namespace {
@@ -49,6 +54,10 @@ std::string stage_name(int id) {
   }
 }
 
+double now_ms() {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
 bool all_finite(const float* p, int64_t n) {
   for (int64_t i = 0; i < n; ++i)
     if (!std::isfinite(p[i])) return false;
@@ -61,6 +70,13 @@ void transpose_into(const float* src, int rows, int cols, int64_t ld, Tensor& ds
   float* d = dst.data();
   for (int r = 0; r < rows; ++r)
     for (int c = 0; c < cols; ++c) d[int64_t(c) * rows + r] = src[int64_t(r) * ld + c];
+}
+
+// t.resize({rows, cols}) through a reused Shape: no temporary vector, so no allocation while
+// the capacity suffices.
+void set_rows(Tensor& t, int64_t rows, int64_t cols, Shape& shape) {
+  shape.assign({rows, cols});
+  t.resize(shape);
 }
 
 void copy_rows(const float* src, int rows, int cols, int64_t ld, Tensor& dst) {
@@ -101,6 +117,7 @@ class Detector3DState {
   std::vector<int32_t> valid, sample;
   std::vector<double> pct_scratch;
   Tensor points;  // n x (3 + d)
+  Shape shape2{0, 0};  // reused for resizing points
   int n = 0;
   bool net_ran = false;
   UprightFrame frame;
@@ -219,7 +236,7 @@ void Detector3D::run(const Det3DInput& in, Detector3DState& s, int threads,
     if (in.points) {
       if (in.num_points < 0) throw Error("det3d points: negative num_points");
       if (!all_finite(in.points, int64_t(in.num_points) * dim)) throw Error("det3d points: non-finite values");
-      s.points.resize({in.num_points, dim});  // grows only past the planned num_points
+      set_rows(s.points, in.num_points, dim, s.shape2);  // grows only past the planned num_points
       if (in.num_points) std::memcpy(s.points.data(), in.points, sizeof(float) * in.num_points * dim);
       s.n = in.num_points;
     } else {
@@ -230,7 +247,7 @@ void Detector3D::run(const Det3DInput& in, Detector3DState& s, int threads,
       if (int(s.valid.size()) < H * W) s.valid.resize(H * W);
       const int M = valid_pixels(in.depth.data, H, W, cfg.min_depth, cfg.max_depth, s.valid.data());
       const int N = M > 0 ? cfg.num_points : 0;
-      s.points.resize({N, dim});
+      set_rows(s.points, N, dim, s.shape2);
       if (N > 0) {
         sample_pixels(s.valid.data(), M, N, s.sample.data());
         float* P = s.points.data();
@@ -252,17 +269,46 @@ void Detector3D::run(const Det3DInput& in, Detector3DState& s, int threads,
 
   // ---- steps 5-8: network
   const int n = s.n;
-  m.backbone.run(s.points.data(), n, s.bb, threads, timings);
+  m.backbone.run_to_fp1(s.points.data(), n, s.bb, threads, timings);
   const int S = m.backbone.num_seeds();
   const float* seed_xyz = Pointnet2Backbone::seed_xyz(s.bb);
-  s.seed_feat = Pointnet2Backbone::seed_features(s.bb);
-  s.seed_ld = m.backbone.seed_ld();
-  if (m.fusion_on) {
-    m.fusion.run(seed_xyz, S, s.seed_feat, s.seed_ld, in.seg_prob, K, s.frame, s.fu, threads, timings);
-    s.seed_feat = s.fu.out.data();
-    s.seed_ld = m.fusion.out_ld();
+  const float* fp2 = Pointnet2Backbone::seed_features(s.bb);
+  const int64_t fp2_ld = m.backbone.seed_ld();
+  s.seed_feat = m.fusion_on ? s.fu.out.data() : fp2;
+  s.seed_ld = m.fusion_on ? m.fusion.out_ld() : fp2_ld;
+  {
+    // fp2, fusion and voting are row-local per seed: one pass per block of seeds, one thread
+    // team, no barrier between the three stages.
+    const double t0 = now_ms();
+    m.backbone.fp2_prepare(s.bb);
+    constexpr int kRows = 64;
+    const int nblocks = (S + kRows - 1) / kRows;
+    const int nt = std::max(1, std::min(threads, nblocks));
+    double ms[64][4] = {};
+#pragma omp parallel for num_threads(nt) schedule(dynamic, 1) if (nt > 1)
+    for (int b = 0; b < nblocks; ++b) {
+#ifdef _OPENMP
+      double* my = ms[std::min(omp_get_thread_num(), 63)];
+#else
+      double* my = ms[0];
+#endif
+      const int r0 = b * kRows, r1 = std::min(S, r0 + kRows);
+      m.backbone.fp2_rows(s.bb, r0, r1, my);  // my[0] interpolate, my[1] mlp
+      if (m.fusion_on) m.fusion.run_rows(seed_xyz, fp2, fp2_ld, in.seg_prob, K, s.frame, s.fu, r0, r1, my + 2);
+      m.vgen.run_rows(seed_xyz, s.seed_feat, s.seed_ld, s.vw, r0, r1, my + 3);
+    }
+    if (timings) {
+      double sum[4] = {0, 0, 0, 0};
+      for (int t = 0; t < nt; ++t)
+        for (int k = 0; k < 4; ++k) sum[k] += ms[t][k];
+      const double gf = (m.backbone.fp(1).flops(S) + (m.fusion_on ? m.fusion.flops(S) : 0.0) + m.vgen.flops(S)) * 1e-9;
+      static const std::string kTail = "fp2+fusion+vgen", kFp2 = "fp2 cpu",
+                               kHeads = "fusion+vgen cpu";  // built once: run() allocates nothing
+      timings->push_back({kTail, now_ms() - t0, gf});
+      timings->push_back({kFp2, sum[0] + sum[1], m.backbone.fp(1).flops(S) * 1e-9});
+      timings->push_back({kHeads, sum[2] + sum[3], ((m.fusion_on ? m.fusion.flops(S) : 0.0) + m.vgen.flops(S)) * 1e-9});
+    }
   }
-  m.vgen.run(seed_xyz, S, s.seed_feat, s.seed_ld, s.vw, threads, timings);
   m.pnet.run(s.vw.xyz.data(), S, s.vw.feat.data(), m.vgen.feat_ld(), s.pw, threads, timings);
   s.net_ran = true;
 

@@ -1,12 +1,11 @@
 // Network2D: loads the 2D parts the weights file's tasks need, plans every buffer once in
 // make_state(), and runs only the sub-graph a request needs.
 //
-// Buffer layout (zero-copy concatenation). The depth decoder concatenates [upsampled x ‖ E_{i-1}]
-// and E_i = C_{i+1} ‖ S_{i+1}; with batch 1 and CHW, a channel concat is adjacent memory. So per
-// level one buffer `cat[i]` holds [decoder part (D[i] channels, only with the depth head) ‖ C ‖ S]
-// and the backbones write C and S straight into it; E4 = C5 ‖ S5 is one buffer as well (also the
-// ego-motion head's input). Stage tensors are views into these buffers; Network2D::stage copies
-// a view out on request (dumps and tests only).
+// Buffer layout (zero-copy concatenation). The depth head's encoder features are
+// E_i = C_{i+1} ‖ S_{i+1}; with batch 1 and CHW a channel concat is adjacent memory, so one buffer
+// `cat[i]` per level holds [C_i ‖ S_i] and the backbones write C and S straight into it;
+// E4 = C5 ‖ S5 is also the ego-motion head's input. Stage tensors are views into these buffers;
+// Network2D::stage copies a view out on request (dumps and tests only).
 #include "model/network2d.h"
 
 #include <algorithm>
@@ -48,11 +47,10 @@ std::string join(const std::vector<std::string>& v) {
 class Network2DState {
  public:
   Tensor scratch;
-  std::array<Tensor, 5> cat;  // index 1..4 used: [dec ‖ C_i ‖ S_i]; E4 in e4
+  std::array<Tensor, 5> cat;  // index 1..4 used: [C_i ‖ S_i] = E_{i-1}; E4 in e4
   Tensor e4;
   std::array<CHW, 5> c;       // C1..C5 views
   std::array<CHW, 4> s;       // S2..S5 views
-  std::array<CHW, 4> dec_cat; // decoder concat views, levels 1..4
   RegNetX400MF::Work rgb_work;
   SparseDepthBackbone::Work spd_work;
   DepthHead::Work depth_work;
@@ -188,13 +186,11 @@ std::unique_ptr<Network2DState> Network2D::make_state() const {
     const RegNetX400MF& r = m.backbone_rgb;
     scratch = std::max(scratch, r.scratch_floats());
     for (int i = 1; i <= 4; ++i) {
-      const int dec = m.depth ? m.head_depth.dec_channels(i) : 0;
       const int sc = (m.spd && i >= 2) ? m.backbone_spd.channels(i) : 0;
       const int h = r.height(i), w = r.width(i);
-      s.cat[i].resize({1, dec + r.channels(i) + sc, h, w});
-      s.c[i - 1] = CHW{s.cat[i].data() + int64_t(dec) * h * w, r.channels(i), h, w};
+      s.cat[i].resize({1, r.channels(i) + sc, h, w});
+      s.c[i - 1] = CHW{s.cat[i].data(), r.channels(i), h, w};
       if (sc) s.s[i - 2] = CHW{s.c[i - 1].data + s.c[i - 1].numel(), sc, h, w};
-      if (m.depth) s.dec_cat[i - 1] = CHW{s.cat[i].data(), dec + r.channels(i) + sc, h, w};
     }
     const int s5 = m.spd ? m.backbone_spd.channels(5) : 0;
     const int h5 = r.height(5), w5 = r.width(5);
@@ -311,8 +307,9 @@ void Network2D::run(ConstCHW rgb, ConstCHW sparse, const Net2DRequest& req, Netw
   if (req.depth) {
     auto t = timer.scope("head_depth", m.head_depth.gflop());
     CHW disp{s.disp0.data(), 1, m.H, m.W}, depth{s.depth.data(), 1, m.H, m.W};
-    m.head_depth.run(as_chw(s.e4), s.dec_cat, s.depth_work,
-                     disp, depth, scratch, threads);
+    const std::array<ConstCHW, 5> e{as_chw(s.cat[1]), as_chw(s.cat[2]), as_chw(s.cat[3]),
+                                    as_chw(s.cat[4]), as_chw(s.e4)};
+    m.head_depth.run(e, s.depth_work, disp, depth, scratch, threads);
     s.computed[kDepth] = true;
   }
   if (req.seg || req.pose) {

@@ -131,6 +131,10 @@ TEST(FindScenes, OneSceneFolderAndUnusablePaths) {
   const auto s = find_scenes((g_root / "synth" / "41000002").string());
   ASSERT_EQ(s.size(), 1u);
   EXPECT_EQ(s[0].video_id, "41000002");
+  const auto slash = find_scenes((g_root / "synth" / "41000002").string() + "/");
+  ASSERT_EQ(slash.size(), 1u);
+  EXPECT_EQ(slash[0].video_id, "41000002");
+  EXPECT_EQ(slash[0].frames.size(), 6u);
   expect_error<SceneError>([&] { find_scenes((g_root / "nope").string()); }, {"nope", "no such folder"});
   fs::create_directories(g_root / "empty_root");
   expect_error<SceneError>([&] { find_scenes((g_root / "empty_root").string()); },

@@ -60,6 +60,8 @@ def conv_cases():
         ("pw_silu", 32, 48, (1, 1), 1, 0, 1, 1, "zeros", "silu", True, False, 1e-5, 10, 14),
         ("pw_s2_bn", 16, 32, (1, 1), 2, 0, 1, 1, "zeros", "none", False, True, 1e-5, 11, 13),
         ("pw_grouped", 8, 12, (1, 1), 1, 0, 1, 2, "zeros", "relu", True, False, 1e-5, 7, 9),
+        ("pw_tiny_13oc", 20, 13, (1, 1), 1, 0, 1, 1, "zeros", "sigmoid", True, False, 1e-5, 3, 5),
+        ("pw_ragged_elu", 24, 20, (1, 1), 1, 0, 1, 1, "zeros", "elu", True, False, 1e-5, 7, 11),
         ("pw_big_k", 400, 400, (1, 1), 1, 0, 1, 1, "zeros", "relu", False, True, 1e-5, 6, 8),
         ("depthwise", 64, 64, (3, 3), 1, 1, 1, 64, "zeros", "none", False, False, 1e-5, 12, 16),
         ("depthwise_s2_relu", 32, 32, (3, 3), 2, 1, 1, 32, "zeros", "relu", True, False, 1e-5, 13, 15),
@@ -143,11 +145,11 @@ def write_convs(w, rng):
 
 def write_elementwise(w, rng):
     # Standalone BatchNorm.
-    x = f32(rng, 10, 9, 13, scale=2.0)
-    gamma = rng.uniform(0.5, 1.5, 10).astype(np.float32)
-    beta = f32(rng, 10, scale=0.3)
-    mean = f32(rng, 10, scale=0.5)
-    var = rng.uniform(0.3, 2.0, 10).astype(np.float32)
+    x = f32(rng, 16, 48, 64, scale=2.0)  # > 2^15 elements: the 2-thread run really splits
+    gamma = rng.uniform(0.5, 1.5, 16).astype(np.float32)
+    beta = f32(rng, 16, scale=0.3)
+    mean = f32(rng, 16, scale=0.5)
+    var = rng.uniform(0.3, 2.0, 16).astype(np.float32)
     y = F.batch_norm(torch.from_numpy(x).double()[None], torch.from_numpy(mean).double(),
                      torch.from_numpy(var).double(), torch.from_numpy(gamma).double(),
                      torch.from_numpy(beta).double(), training=False, eps=1e-3)[0]
@@ -164,7 +166,7 @@ def write_elementwise(w, rng):
         w.save("act_%s_out" % a, act_ref(xd, a).numpy())
 
     # Softmax over 150 channels (ADE20K), large logits.
-    x = f32(rng, 150, 12, 16, scale=8.0)
+    x = f32(rng, 150, 16, 24, scale=8.0)
     w.save("softmax_in", x)
     w.save("softmax_out", torch.softmax(torch.from_numpy(x).double(), dim=0).numpy())
 
@@ -173,13 +175,13 @@ def write_elementwise(w, rng):
     for i, p in enumerate(parts):
         w.save("concat_in%d" % i, p)
     w.save("concat_out", np.concatenate(parts, axis=0))
-    a, b = f32(rng, 6, 11, 13), f32(rng, 6, 11, 13)
+    a, b = f32(rng, 16, 47, 61), f32(rng, 16, 47, 61)
     w.save("add_a", a)
     w.save("add_b", b)
     w.save("add_out", (torch.from_numpy(a).double() + torch.from_numpy(b).double()).numpy())
 
     # Channel L2-normalise of C x 1 x N columns (vote features), one all-zero and one tiny column.
-    x = f32(rng, 64, 1, 257, scale=3.0)
+    x = f32(rng, 64, 1, 601, scale=3.0)
     x[:, 0, 17] = 0.0
     x[:, 0, 18] *= 1e-7  # norm far below 1: only the 1e-12 floor may apply
     w.save("l2n_in", x)
@@ -193,7 +195,7 @@ def write_elementwise(w, rng):
 
 def write_pool(w, rng):
     # k3 s2 p1 on all-negative inputs: a padded zero must never win.
-    for name, (c, h, wd) in [("neg_odd", (5, 13, 17)), ("neg_even", (4, 12, 16))]:
+    for name, (c, h, wd) in [("neg_odd", (5, 13, 17)), ("neg_even", (4, 12, 16)), ("neg_big", (16, 48, 64))]:
         x = -np.abs(f32(rng, c, h, wd)) - 0.1
         w.save("pool_%s_in" % name, x)
         w.save("pool_%s_out" % name, F.max_pool2d(torch.from_numpy(x)[None], 3, 2, 1)[0].numpy())
@@ -208,7 +210,8 @@ def write_pool(w, rng):
 def write_resize(w, rng):
     # Nearest to a size: up, down, exact 2x, non-integer ratios. Float input as torch sees it.
     cases = [((5, 7), (12, 16)), ((12, 16), (5, 7)), ((6, 8), (12, 16)), ((7, 9), (10, 13)),
-             ((13, 17), (6, 8)), ((24, 32), (48, 64)), ((3, 5), (3, 5)), ((6, 8), (18, 23))]
+             ((13, 17), (6, 8)), ((24, 32), (48, 64)), ((3, 5), (3, 5)), ((6, 8), (18, 23)),
+             ((48, 64), (192, 256)), ((50, 70), (33, 41))]
     lines = []
     for i, (src, dst) in enumerate(cases):
         x = f32(rng, 3, *src)
@@ -239,7 +242,7 @@ def write_resize(w, rng):
 def write_grid_sample(w, rng):
     c, h, wd = 4, 9, 13
     x = f32(rng, c, h, wd)
-    n = 600
+    n = 5000  # x 4 channels > 2^14: the 2-thread run really splits
     px = rng.uniform(-3.0, wd + 2.0, n).astype(np.float32)
     py = rng.uniform(-3.0, h + 2.0, n).astype(np.float32)
     # Exact edges, integer pixel centres and corners.

@@ -2,6 +2,7 @@
 // public Conv2d (all fast paths) and the plain direct kernel (the oracle of the fast paths).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <fstream>
 #include <set>
 #include <sstream>
@@ -82,14 +83,37 @@ TEST(KernelsConv2d, MatchesTorchAllCases) {
       conv.run(ConstCHW(in.data(), c.spec.in_c, c.h, c.w), as_chw(out), scratch.data(), threads);
       EXPECT_TRUE(close_to(ref, out.data()));
     }
-    // The direct kernel on the BN-folded torch-layout weights.
+    // Every kernel that supports the spec, called directly on the BN-folded weights, so each
+    // one is checked on every case and not only on those its path is chosen for.
     std::vector<float> wf = w, bf = b;
     if (c.has_bn) fold_batchnorm(bn, wf, bf, c.spec.out_c);
+    if (bf.empty()) bf.assign(size_t(c.spec.out_c), 0.f);
+    const ConstCHW iv(in.data(), c.spec.in_c, c.h, c.w);
+    const int oh = conv.out_h(c.h), ow = conv.out_w(c.w);
+    const std::vector<float> blocked_w = conv_impl::blocked_supports(c.spec)
+                                             ? conv_impl::pack_blocked_weight(c.spec, wf)
+                                             : std::vector<float>{};
+    std::vector<float> s2(std::max(conv_impl::im2col_scratch_floats(c.spec, oh, ow),
+                                   conv_impl::blocked_scratch_floats(c.spec, c.h, c.w, oh, ow)) + 1,
+                          std::numeric_limits<float>::quiet_NaN());
+    const bool depthwise = c.spec.groups == c.spec.in_c && c.spec.groups == c.spec.out_c;
     for (int threads : {1, 2}) {
-      Tensor out = nan_tensor({c.spec.out_c, conv.out_h(c.h), conv.out_w(c.w)});
-      conv_impl::direct_conv(c.spec, wf.data(), bf.empty() ? nullptr : bf.data(),
-                             ConstCHW(in.data(), c.spec.in_c, c.h, c.w), as_chw(out), threads);
+      Tensor out = nan_tensor({c.spec.out_c, oh, ow});
+      conv_impl::direct_conv(c.spec, wf.data(), bf.data(), iv, as_chw(out), threads);
       EXPECT_TRUE(close_to(ref, out.data())) << "direct_conv, threads " << threads;
+      out = nan_tensor({c.spec.out_c, oh, ow});
+      conv_impl::im2col_gemm_conv(c.spec, wf.data(), bf.data(), iv, as_chw(out), s2.data(), threads);
+      EXPECT_TRUE(close_to(ref, out.data())) << "im2col_gemm_conv, threads " << threads;
+      if (conv_impl::blocked_supports(c.spec)) {
+        out = nan_tensor({c.spec.out_c, oh, ow});
+        conv_impl::blocked_conv(c.spec, blocked_w.data(), bf.data(), iv, as_chw(out), s2.data(), threads);
+        EXPECT_TRUE(close_to(ref, out.data())) << "blocked_conv, threads " << threads;
+        if (depthwise) {
+          out = nan_tensor({c.spec.out_c, oh, ow});
+          conv_impl::depthwise_conv(c.spec, wf.data(), bf.data(), iv, as_chw(out), s2.data(), threads);
+          EXPECT_TRUE(close_to(ref, out.data())) << "depthwise_conv, threads " << threads;
+        }
+      }
     }
   }
   // Every fast path is exercised by some case.

@@ -28,6 +28,7 @@ void check_pool(const std::string& name, int k, int s, int p) {
 TEST(KernelsPool, MaxPoolPaddingNeverWins) {
   check_pool("neg_odd", 3, 2, 1);
   check_pool("neg_even", 3, 2, 1);
+  check_pool("neg_big", 3, 2, 1);
   check_pool("k2", 2, 2, 0);
   check_pool("k3s1", 3, 1, 1);
 }

@@ -72,26 +72,23 @@ TEST_F(Modules, DepthHead) {
   DepthHead::Work work;
   head.plan(work);
   std::vector<float> scratch(head.scratch_floats() + 1);
-  // Concat buffers [decoder part ‖ C_i ‖ S_i], the tail filled with the reference features.
-  std::array<Tensor, 4> cat;
-  std::array<CHW, 4> views;
-  for (int i = 1; i <= 4; ++i) {
-    const int d = head.dec_channels(i);
-    cat[i - 1] = test::zeros({1, head.cat_channels(i), eh[i - 1], ew[i - 1]});
-    float* dst = cat[i - 1].data() + int64_t(d) * eh[i - 1] * ew[i - 1];
-    Tensor c = ref("backbone_rgb.c" + std::to_string(i));
-    std::memcpy(dst, c.data(), sizeof(float) * c.numel());
-    if (i > 1) {
-      Tensor s = ref("backbone_spd.s" + std::to_string(i));
-      std::memcpy(dst + c.numel(), s.data(), sizeof(float) * s.numel());
+  // E0 = C1, E_i = C_{i+1} ‖ S_{i+1} from the reference's features.
+  std::array<Tensor, 5> e;
+  std::array<ConstCHW, 5> views;
+  for (int i = 0; i < 4; ++i) {
+    Tensor c = ref("backbone_rgb.c" + std::to_string(i + 1));
+    e[i] = test::zeros({1, ec[i], eh[i], ew[i]});
+    std::memcpy(e[i].data(), c.data(), sizeof(float) * c.numel());
+    if (i > 0) {
+      Tensor s = ref("backbone_spd.s" + std::to_string(i + 1));
+      std::memcpy(e[i].data() + c.numel(), s.data(), sizeof(float) * s.numel());
     }
-    views[i - 1] = as_chw(cat[i - 1]);
   }
-  Tensor e4 = ref("ego.features");  // C5 ‖ S5
+  e[4] = ref("ego.features");  // C5 ‖ S5
+  for (int i = 0; i < 5; ++i) views[i] = as_chw(static_cast<const Tensor&>(e[i]));
   Tensor disp({1, 1, 192, 256}), depth({1, 1, 192, 256});
   for (int threads : {1, 2}) {
-    head.run(as_chw(static_cast<const Tensor&>(e4)), views, work, as_chw(disp), as_chw(depth),
-             scratch.data(), threads);
+    head.run(views, work, as_chw(disp), as_chw(depth), scratch.data(), threads);
     EXPECT_TRUE(test::close(ref("head_depth.disp0"), disp, "disp0"));
     EXPECT_TRUE(test::close_relative(ref("head_depth.depth"), depth.data(), depth.numel(), "depth", 1e-3));
   }

@@ -3,11 +3,13 @@
 // Run: build-*/tools/bench/bench_kernels [--benchmark_filter=...]
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <random>
 #include <string>
 #include <vector>
 
 #include "kernels/conv2d.h"
+#include "kernels/conv2d_impl.h"
 #include "kernels/gemm.h"
 #include "kernels/shared_mlp.h"
 #include "runtime/tensor.h"
@@ -75,6 +77,42 @@ void BM_Conv(benchmark::State& st, ConvShape c) {
     benchmark::ClobberMemory();
   }
   set_rate(st, conv.flops(c.h, c.w));
+}
+
+// The same conv through one kernel chosen by hand (blocked direct vs im2col + Eigen GEMM), to
+// check the path heuristic in conv2d_impl.cpp on the heavy dense shapes.
+void BM_ConvKernel(benchmark::State& st, ConvShape c, bool blocked) {
+  const int threads = int(st.range(0));
+  Conv2d::Spec s;
+  s.in_c = c.in_c;
+  s.out_c = c.out_c;
+  s.kh = s.kw = c.k;
+  s.stride = c.stride;
+  s.pad = c.k / 2;
+  s.groups = c.groups;
+  s.act = c.act;
+  s.pad_mode = c.pad_mode;
+  const int fan_in = c.in_c / c.groups * c.k * c.k;
+  const std::vector<float> w = random_vec(size_t(c.out_c) * fan_in, 0.1f, 1), b(size_t(c.out_c), 0.1f);
+  const std::vector<float> packed = blocked ? conv_impl::pack_blocked_weight(s, w) : w;
+  const Conv2d ref(s, w, b);
+  const int oh = ref.out_h(c.h), ow = ref.out_w(c.w);
+  Tensor in({c.in_c, c.h, c.w});
+  const std::vector<float> x = random_vec(size_t(in.numel()), 1.f, 2);
+  std::copy(x.begin(), x.end(), in.data());
+  Tensor out({c.out_c, oh, ow});
+  out.fill(0.f);
+  std::vector<float> scratch((blocked ? conv_impl::blocked_scratch_floats(s, c.h, c.w, oh, ow)
+                                      : conv_impl::im2col_scratch_floats(s, oh, ow)) + 1, 0.f);
+  for (auto _ : st) {
+    if (blocked)
+      conv_impl::blocked_conv(s, packed.data(), b.data(), as_chw(in), as_chw(out), scratch.data(), threads);
+    else
+      conv_impl::im2col_gemm_conv(s, packed.data(), b.data(), as_chw(in), as_chw(out), scratch.data(), threads);
+    benchmark::DoNotOptimize(out.data());
+    benchmark::ClobberMemory();
+  }
+  set_rate(st, ref.flops(c.h, c.w));
 }
 
 // VoteNet SA1: 2048 centroids x 64 neighbours as one 7 x 1 x 131072 map, 7 -> 64 -> 64 -> 128,
@@ -191,18 +229,43 @@ std::vector<ConvShape> other_shapes() {
   };
 }
 
+// Dense 3x3 shapes spanning the reduction length K = in_c * 9 (path heuristic check).
+std::vector<ConvShape> dense_shapes() {
+  return {
+      {"K144_16-16_192x256", 16, 16, 3, 1, 1, 192, 256, Act::ELU, PadMode::Reflect},
+      {"K576_64-64_48x64", 64, 64, 3, 1, 1, 48, 64, Act::ReLU},
+      {"K576_64-384_48x64", 64, 384, 3, 1, 1, 48, 64, Act::ReLU},
+      {"K1008_112-64_48x64", 112, 64, 3, 1, 1, 48, 64, Act::ELU, PadMode::Reflect},
+      {"K1152_128-64_24x32", 128, 64, 3, 1, 1, 24, 32, Act::ELU, PadMode::Reflect},
+      {"K2016_224-128_24x32", 224, 128, 3, 1, 1, 24, 32, Act::ELU, PadMode::Reflect},
+      {"K2304_256-256_6x8", 256, 256, 3, 1, 1, 6, 8, Act::ReLU},
+      {"K288_32-64s2_96x128", 32, 64, 3, 2, 1, 96, 128, Act::ReLU},
+  };
+}
+
+// 1 and 2 threads, wall-clock time in ms. With --benchmark_repetitions=N the "min" row gives the
+// best time (and "max" the best GFLOP/s): on a shared, noisy machine these are the fair ones.
+benchmark::internal::Benchmark* configure(benchmark::internal::Benchmark* b) {
+  return b->UseRealTime()
+      ->Unit(benchmark::kMillisecond)
+      ->ComputeStatistics("min", [](const std::vector<double>& v) { return *std::min_element(v.begin(), v.end()); })
+      ->ComputeStatistics("max", [](const std::vector<double>& v) { return *std::max_element(v.begin(), v.end()); });
+}
+
 int register_all() {
-  benchmark::RegisterBenchmark("gemm_1024", BM_Gemm1024)->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
+  configure(benchmark::RegisterBenchmark("gemm_1024", BM_Gemm1024)->ArgName("threads")->Arg(1)->Arg(2));
   for (const ConvShape& c : regnet_shapes())
-    benchmark::RegisterBenchmark(("regnet/" + c.name).c_str(), BM_Conv, c)
-        ->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
+    configure(benchmark::RegisterBenchmark(("regnet/" + c.name).c_str(), BM_Conv, c)->ArgName("threads")->Arg(1)->Arg(2));
   for (const ConvShape& c : other_shapes())
-    benchmark::RegisterBenchmark(("other/" + c.name).c_str(), BM_Conv, c)
-        ->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
-  benchmark::RegisterBenchmark("votenet_sa1_mlp_7-64-64-128", BM_SA1SharedMlp)
-      ->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
-  benchmark::RegisterBenchmark("votenet_sa1_mlp_fused", BM_SA1SharedMlpFused)
-      ->ArgsProduct({{1, 2}, {0, 1}})->ArgNames({"threads", "max"})->UseRealTime()->Unit(benchmark::kMillisecond);
+    configure(benchmark::RegisterBenchmark(("other/" + c.name).c_str(), BM_Conv, c)->ArgName("threads")->Arg(1)->Arg(2));
+  for (const ConvShape& c : dense_shapes())
+    for (bool blocked : {true, false})
+      configure(benchmark::RegisterBenchmark(
+                    ("dense_kernel/" + c.name + (blocked ? "/blocked" : "/im2col_eigen")).c_str(),
+                    BM_ConvKernel, c, blocked)->ArgName("threads")->Arg(1)->Arg(2));
+  configure(benchmark::RegisterBenchmark("votenet_sa1_mlp_7-64-64-128", BM_SA1SharedMlp)->ArgName("threads")->Arg(1)->Arg(2));
+  configure(benchmark::RegisterBenchmark("votenet_sa1_mlp_fused", BM_SA1SharedMlpFused)
+                ->ArgsProduct({{1, 2}, {0, 1}})->ArgNames({"threads", "max"}));
   return 0;
 }
 const int registered = register_all();

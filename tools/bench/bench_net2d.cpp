@@ -9,6 +9,8 @@
 //                           the numbers to hand to the kernels' owner
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
+#include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <map>
@@ -104,8 +106,18 @@ void BM_RegNetTrunk(benchmark::State& st) {
     c[l - 1].fill(0.f);
     v[l - 1] = as_chw(c[l - 1]);
   }
-  net.run(as_chw(f.rgb), v, work, scratch.data(), threads);
-  for (auto _ : st) net.run(as_chw(f.rgb), v, work, scratch.data(), threads);
+  for (int i = 0; i < 20; ++i) net.run(as_chw(f.rgb), v, work, scratch.data(), threads);  // warm-up
+  // Per-run median and minimum, as tools/bench/ort/bench_ort.js reports them for ONNX Runtime.
+  std::vector<double> ms;
+  ms.reserve(1 << 16);
+  for (auto _ : st) {
+    const auto t0 = std::chrono::steady_clock::now();
+    net.run(as_chw(f.rgb), v, work, scratch.data(), threads);
+    ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+  }
+  std::sort(ms.begin(), ms.end());
+  st.counters["median_ms"] = ms[ms.size() / 2];
+  st.counters["min_ms"] = ms.front();
   st.counters["GFLOPs"] = benchmark::Counter(net.gflop() * 1e9, benchmark::Counter::kIsIterationInvariantRate);
 }
 BENCHMARK(BM_RegNetTrunk)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);
@@ -137,10 +149,13 @@ void BM_SegLabels(benchmark::State& st) {
   SegHead head(f.w, "head_seg.", 48, 64, 192, 256, 150);
   SegHead::Work work;
   head.plan(work);
-  Tensor logits({1, 150, 48, 64});
-  std::mt19937 rng(4);
-  std::normal_distribution<float> n(0.f, 1.f);
-  for (int64_t i = 0; i < logits.numel(); ++i) logits[i] = n(rng);
+  // The network's own logits (spatially smooth, as real ones): i.i.d. noise would be unlike
+  // anything the head produces.
+  auto state = f.net->make_state();
+  Net2DRequest req;
+  req.seg = true;
+  f.net->run(as_chw(f.rgb), as_chw(f.sparse), req, *state, 1, nullptr);
+  const Tensor logits = *Network2D::stage(*state, "head_seg.logits");
   std::vector<uint8_t> labels(192 * 256);
   for (auto _ : st) head.labels_from_logits(as_chw(logits), work, labels.data(), int(st.range(0)));
 }
@@ -178,13 +193,31 @@ const std::vector<ConvCase>& conv_cases() {
       {"pose_fused_3x3_64-384@48x64", 64, 384, 3, 1, 1, 48, 64, 1},
       {"seg_3x3_64-64@48x64", 64, 64, 3, 1, 1, 48, 64, 2},
       {"bifpn_dw3x3_64@48x64", 64, 64, 3, 1, 64, 48, 64, 3},
-      {"depth_up0_1_3x3r_16-16@192x256", 16, 16, 3, 1, 1, 192, 256, 1, PadMode::Reflect},
-      {"depth_up1_1_3x3r_64-32@96x128", 64, 32, 3, 1, 1, 96, 128, 1, PadMode::Reflect},
+      // depth head (phase form): upconv{i}_0, the 2x2 phase conv on the padded x0, the skip conv
+      {"depth_up4_0_3x3r_528-256@6x8", 528, 256, 3, 1, 1, 6, 8, 1, PadMode::Reflect},
+      {"depth_up3_0_3x3r_256-128@12x16", 256, 128, 3, 1, 1, 12, 16, 1, PadMode::Reflect},
+      {"depth_up2_0_3x3r_128-64@24x32", 128, 64, 3, 1, 1, 24, 32, 1, PadMode::Reflect},
+      {"depth_up1_0_3x3r_64-32@48x64", 64, 32, 3, 1, 1, 48, 64, 1, PadMode::Reflect},
       {"depth_up0_0_3x3r_32-16@96x128", 32, 16, 3, 1, 1, 96, 128, 1, PadMode::Reflect},
-      {"depth_up2_1_3x3r_112-64@48x64", 112, 64, 3, 1, 1, 48, 64, 1, PadMode::Reflect},
-      {"depth_up4_1_3x3r_480-256@12x16", 480, 256, 3, 1, 1, 12, 16, 1, PadMode::Reflect},
+      {"depth_ph4_2x2_256-1024@8x10", 256, 1024, 2, 1, 1, 8, 10, 1},
+      {"depth_ph3_2x2_128-512@14x18", 128, 512, 2, 1, 1, 14, 18, 1},
+      {"depth_ph2_2x2_64-256@26x34", 64, 256, 2, 1, 1, 26, 34, 1},
+      {"depth_ph1_2x2_32-128@50x66", 32, 128, 2, 1, 1, 50, 66, 1},
+      {"depth_ph0_2x2_16-64@98x130", 16, 64, 2, 1, 1, 98, 130, 1},
+      {"depth_sk4_3x3r_224-256@12x16", 224, 256, 3, 1, 1, 12, 16, 1, PadMode::Reflect},
+      {"depth_sk3_3x3r_96-128@24x32", 96, 128, 3, 1, 1, 24, 32, 1, PadMode::Reflect},
+      {"depth_sk2_3x3r_48-64@48x64", 48, 64, 3, 1, 1, 48, 64, 1, PadMode::Reflect},
+      {"depth_sk1_3x3r_32-32@96x128", 32, 32, 3, 1, 1, 96, 128, 1, PadMode::Reflect},
+      {"depth_plain4_3x3r_480-256@12x16", 480, 256, 3, 1, 1, 12, 16, 0, PadMode::Reflect},
+      {"depth_plain3_3x3r_224-128@24x32", 224, 128, 3, 1, 1, 24, 32, 0, PadMode::Reflect},
       {"depth_disp0_3x3r_16-1@192x256", 16, 1, 3, 1, 1, 192, 256, 1, PadMode::Reflect},
+      {"ego_squeeze_1x1_528-256@6x8", 528, 256, 1, 1, 1, 6, 8, 1},
       {"ego_pose0_3x3_512-256@6x8", 512, 256, 3, 1, 1, 6, 8, 1},
+      {"ego_pose1_3x3_256-256@6x8", 256, 256, 3, 1, 1, 6, 8, 1},
+      {"ego_pose2_1x1_256-6@6x8", 256, 6, 1, 1, 1, 6, 8, 1},
+      {"seg_cls_1x1_64-150@48x64", 64, 150, 1, 1, 1, 48, 64, 1},
+      {"pose_1x1_64-34@48x64", 64, 34, 1, 1, 1, 48, 64, 1},
+      {"lateral_1x1_400-64@6x8", 400, 64, 1, 1, 1, 6, 8, 1},
   };
   return v;
 }
@@ -197,7 +230,7 @@ void BM_Conv(benchmark::State& st) {
   s.out_c = c.out_c;
   s.kh = s.kw = c.k;
   s.stride = c.stride;
-  s.pad = c.k / 2;
+  s.pad = c.k == 2 ? 0 : c.k / 2;
   s.groups = c.groups;
   s.pad_mode = c.pad;
   s.act = Act::ReLU;

@@ -158,7 +158,7 @@ void BM_PointLinear(benchmark::State& st) {
   for (auto& v : w) v = nd(g);
   PointLinear L(in, out, w, b, true);
   // Blocks of 512 rows as the SA loop, each thread over its own blocks (cache-resident).
-  const int block = 512;
+  const int block = std::getenv("BLOCK") ? std::atoi(std::getenv("BLOCK")) : 512;
   std::vector<float> x(size_t(block) * in * threads), y(size_t(block) * L.out_padded() * threads);
   for (auto& v : x) v = nd(g);
   const int nblocks = rows / block;
@@ -192,27 +192,22 @@ BENCHMARK(BM_PointLinear)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 
-void print_table() {
-  if (g_stats.empty()) return;
-  std::printf("\nPer-stage mean ms (3D branch, %s):\n", golden_dir().c_str());
-  std::printf("%-32s", "stage");
-  for (auto& kv : g_stats) std::printf(" %9s", (std::to_string(kv.first) + " thr").c_str());
-  std::printf(" %8s %10s\n", "GFLOP", "GFLOP/s@2");
+bool is_cpu(const std::string& n) { return n.size() > 4 && n.compare(n.size() - 4, 4, " cpu") == 0; }
+
+void print_rows(bool cpu, double* total, double* point_ops) {
   const StageStats& ref = g_stats.rbegin()->second;
-  double tot[2] = {0, 0};
-  double point_ops[2] = {0, 0};
   for (const std::string& name : ref.order) {
-    std::printf("%-32s", name.c_str());
+    if (is_cpu(name) != cpu) continue;
+    std::printf("%-34s", name.c_str());
     int i = 0;
     for (auto& kv : g_stats) {
       const double ms = kv.second.ms.count(name) ? kv.second.ms.at(name) : 0;
       std::printf(" %9.3f", ms);
-      if (i < 2) {
-        tot[i] += ms;
-        if (name.find(".fps") != std::string::npos || name.find(".ball_query") != std::string::npos ||
-            name.find(".group") != std::string::npos)
-          point_ops[i] += ms;
-      }
+      if (i < 2 && total) total[i] += ms;
+      if (i < 2 && point_ops &&
+          (name.find(".fps") != std::string::npos || name.find(".ballq") != std::string::npos ||
+           name.find(".group") != std::string::npos))
+        point_ops[i] += ms;
       ++i;
     }
     const double gf = ref.gflop.count(name) ? ref.gflop.at(name) : 0;
@@ -222,11 +217,24 @@ void print_table() {
     else
       std::printf("\n");
   }
-  std::printf("%-32s", "sum of stages");
-  for (int i = 0; i < int(g_stats.size()) && i < 2; ++i) std::printf(" %9.3f", tot[i]);
-  std::printf("\n%-32s", "fps + ball query + grouping");
-  for (int i = 0; i < int(g_stats.size()) && i < 2; ++i)
-    std::printf(" %8.1f%%", tot[i] > 0 ? 100 * point_ops[i] / tot[i] : 0);
+}
+
+void print_table() {
+  if (g_stats.empty()) return;
+  std::printf("\nStages, mean wall ms (3D branch, %s):\n", golden_dir().c_str());
+  std::printf("%-34s", "stage");
+  for (auto& kv : g_stats) std::printf(" %9s", (std::to_string(kv.first) + " thr").c_str());
+  std::printf(" %8s %10s\n", "GFLOP", "GFLOP/s");
+  double wall[2] = {0, 0}, cpu[2] = {0, 0}, pops[2] = {0, 0};
+  print_rows(false, wall, nullptr);
+  std::printf("%-34s", "total (wall)");
+  for (size_t i = 0; i < g_stats.size() && i < 2; ++i) std::printf(" %9.3f", wall[i]);
+  std::printf("\n\nCPU time of the parts of overlapped stages (summed over threads):\n");
+  print_rows(true, cpu, pops);
+  std::printf("%-34s", "fps + ball query + grouping");
+  for (size_t i = 0; i < g_stats.size() && i < 2; ++i) std::printf(" %9.3f", pops[i]);
+  std::printf("\n%-34s", "  share of the branch (1 thr)");
+  if (wall[0] > 0) std::printf(" %8.1f%%", 100 * pops[0] / wall[0]);
   std::printf("\n");
 }
 

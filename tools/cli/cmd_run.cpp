@@ -72,24 +72,25 @@ Person person_from(const json& j) {
   return p;
 }
 
-std::string meta_text(const FrameRecord& r, const Tasks& tasks) {
+std::string meta_text(const FrameRecord& r, const Tasks& tasks, const std::string& checksum) {
   json people = json::array();
   for (const auto& p : r.people) people.push_back(person_json(p));
   json timings = json::array();
   for (const auto& t : r.timings) timings.push_back({{"name", t.name}, {"ms", t.ms}, {"gflop", t.gflop}});
-  json j = {{"image_id", r.image_id}, {"ts", r.ts},       {"tasks", tasks.str()},
-            {"people", people},       {"timings", timings}};
+  json j = {{"image_id", r.image_id}, {"ts", r.ts},         {"tasks", tasks.str()},
+            {"people", people},       {"timings", timings}, {"weights_checksum", checksum}};
   j["ego"] = r.has_ego ? json(r.ego) : json(nullptr);
   j["input_pose"] = r.has_pose ? json(r.pose) : json(nullptr);
   return j.dump() + "\n";
 }
 
-// Reads meta/<id>.json; false when absent, unreadable or made for fewer tasks.
-bool read_meta(const std::string& path, const Tasks& want, FrameRecord& r) {
+// Reads meta/<id>.json; false when absent, unreadable, made for fewer tasks or by other weights.
+bool read_meta(const std::string& path, const Tasks& want, const std::string& checksum, FrameRecord& r) {
   std::ifstream in(path);
   if (!in) return false;
   try {
     json j = json::parse(in);
+    if (j.value("weights_checksum", std::string()) != checksum) return false;
     Tasks had = Tasks::parse(j.at("tasks").get<std::string>());
     if ((want.depth && !had.depth) || (want.seg && !had.seg) || (want.pose && !had.pose) ||
         (want.det && !had.det) || (want.ego && !had.ego))
@@ -196,7 +197,7 @@ class Runner {
 };
 
 bool Runner::frame_complete(const Paths& p, const std::string& id, FrameRecord& rec) const {
-  if (!read_meta(p.meta(id), tasks_, rec)) return false;
+  if (!read_meta(p.meta(id), tasks_, model_->checksum(), rec)) return false;
   if (tasks_.depth && !io::file_exists(p.depth(id))) return false;
   if (tasks_.seg && !io::file_exists(p.seg(id))) return false;
   if (tasks_.det && !io::file_exists(p.boxes(id))) return false;
@@ -314,7 +315,9 @@ bool Runner::run_scene(const SceneJob& job) {
           state_->reset();
         }
       }
+      const auto t_load = Clock::now();
       io::LoadedFrame f = io::load_frame(sc, fr, traj, W, H);
+      const double load_ms = std::chrono::duration<double, std::milli>(Clock::now() - t_load).count();
       Result r;
       try {
         r = model_->run(to_frame(f, empty_grid), tasks_, *state_);
@@ -326,7 +329,11 @@ bool Runner::run_scene(const SceneJob& job) {
         throw;
       }
       try {
+        const auto t_write = Clock::now();
         write_frame(p, f, r, id);
+        r.timings.push_back({"io.read_frame", load_ms, 0});
+        r.timings.push_back(
+            {"io.write_outputs", std::chrono::duration<double, std::milli>(Clock::now() - t_write).count(), 0});
         rec.image_id = id;
         rec.ts = fr.ts;
         rec.people = r.people;
@@ -335,7 +342,7 @@ bool Runner::run_scene(const SceneJob& job) {
         rec.has_pose = f.pose.valid;
         rec.pose = f.pose.cam_to_world;
         rec.timings = r.timings;
-        io::write_file_atomic(p.meta(id), meta_text(rec, tasks_));
+        io::write_file_atomic(p.meta(id), meta_text(rec, tasks_, model_->checksum()));
       } catch (...) {
         // The network saw this frame but it will not be in the trajectory: break the chain.
         state_->reset();
@@ -427,6 +434,7 @@ void Runner::finish_scene(const SceneJob& job, const Paths& p, const std::vector
 }  // namespace
 
 int cmd_run(const RunOptions& opts, std::ostream& out, std::ostream& err) {
+  io::set_image_threads(1);
   std::shared_ptr<const Model> model;
   Options mo;
   mo.threads = opts.threads;

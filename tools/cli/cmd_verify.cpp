@@ -17,6 +17,7 @@
 #include <cstdio>
 #include <set>
 #include <sstream>
+#include <utility>
 
 #include <nlohmann/json.hpp>
 
@@ -31,6 +32,8 @@ namespace {
 struct Check {
   std::string name, rule, detail;
   bool pass = false;
+  Check(std::string n, std::string r, std::string d = "", bool p = false)
+      : name(std::move(n)), rule(std::move(r)), detail(std::move(d)), pass(p) {}
 };
 
 struct Arr {

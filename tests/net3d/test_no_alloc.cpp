@@ -1,0 +1,71 @@
+// run() of the 3D branch allocates nothing once the state is planned (operator new counted
+// around a run; OpenMP's own team memory is malloc'ed once by libgomp and not counted).
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cstring>
+#include <cstdlib>
+#include <new>
+#include <vector>
+
+#include "model/detector3d.h"
+#include "runtime/npy.h"
+#include "weights/config.h"
+#include "weights/weights_file.h"
+
+namespace {
+std::atomic<bool> g_counting{false};
+std::atomic<long> g_news{0};
+}  // namespace
+
+void* operator new(std::size_t n) {
+  if (g_counting.load(std::memory_order_relaxed)) g_news.fetch_add(1, std::memory_order_relaxed);
+  if (void* p = std::malloc(n ? n : 1)) return p;
+  throw std::bad_alloc();
+}
+void* operator new[](std::size_t n) { return operator new(n); }
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete[](void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+
+namespace mmism {
+namespace {
+
+std::string dir() { return std::string(MMISM_GOLDEN_DIR) + "/net3d_golden/room/"; }
+
+TEST(Det3dRun, AllocatesNothingAfterPlanning) {
+  WeightsFile w = WeightsFile::open(dir() + "weights.safetensors");
+  const Config cfg = parse_config(w.config_json(), w.source());
+  Detector3D det(w, cfg);
+  auto state = det.make_state(2);
+  const std::vector<float> depth = read_npy(dir() + "in.depth.npy").to_float();
+  const std::vector<float> K = read_npy(dir() + "in.K.npy").to_float();
+  const std::vector<float> seg = read_npy(dir() + "in.seg_prob.npy").to_float();
+  const NpyArray rgb = read_npy(dir() + "in.rgb.npy");
+  const NpyArray pose = read_npy(dir() + "in.pose.npy");
+  Det3DInput in;
+  in.depth = ConstCHW(depth.data(), 1, 192, 256);
+  in.rgb = reinterpret_cast<const uint8_t*>(rgb.bytes.data());
+  in.fx = K[0], in.fy = K[1], in.cx = K[2], in.cy = K[3];
+  in.has_pose = true;
+  std::memcpy(in.pose.data(), pose.bytes.data(), 16 * sizeof(double));
+  in.seg_prob = ConstCHW(seg.data(), 150, 48, 64);
+  std::vector<StageTime> times;
+  times.reserve(256);
+  for (int threads : {1, 2}) {
+    det.run(in, *state, threads, &times);  // warm-up (thread teams)
+    for (bool with_times : {false, true}) {
+      times.clear();
+      g_news = 0;
+      g_counting = true;
+      det.run(in, *state, threads, with_times ? &times : nullptr);
+      g_counting = false;
+      EXPECT_EQ(g_news.load(), 0) << threads << " threads, timings " << with_times;
+    }
+  }
+  EXPECT_FALSE(Detector3D::boxes(*state).empty());
+}
+
+}  // namespace
+}  // namespace mmism
