@@ -194,8 +194,10 @@ cv::Mat bev_tile(const PanelInput& in) {
       double ux, uy, uz;
       upright(xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2], ux, uy, uz);
       cv::Point p = to_px(ux, uy);
-      if (p.x < 0 || p.y < 0 || p.x >= W || p.y >= H) continue;
-      t.at<cv::Vec3b>(p) = cv::Vec3b(rgb[3 * i + 2], rgb[3 * i + 1], rgb[3 * i]);
+      if (p.x < 0 || p.y < 0 || p.x + 1 >= W || p.y + 1 >= H) continue;
+      const cv::Vec3b c(rgb[3 * i + 2], rgb[3 * i + 1], rgb[3 * i]);
+      t.at<cv::Vec3b>(p) = t.at<cv::Vec3b>(p.y, p.x + 1) = t.at<cv::Vec3b>(p.y + 1, p.x) =
+          t.at<cv::Vec3b>(p.y + 1, p.x + 1) = c;  // 2x2 dots: visible after JPEG
     }
   }
   // Camera field of view.

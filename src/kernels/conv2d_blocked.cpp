@@ -138,7 +138,19 @@ void build_planes_zero_pad(const Conv2d::Spec& s, const Geometry& g, ConstCHW in
   }
   for (int c = c0; c < c1; ++c) {
     float* ch = scratch + int64_t(c) * ch_floats;
-    std::memset(ch, 0, sizeof(float) * size_t(ch_floats));
+    if (S == 1) {
+      // Zero only what the row copies below leave: the pad rows, the pad columns, the slack.
+      const int64_t top = int64_t(pad) * g.Wq, body_end = int64_t(pad + H) * g.Wq;
+      std::memset(ch, 0, sizeof(float) * size_t(top));
+      for (int i = pad; i < pad + H; ++i) {
+        float* d = ch + int64_t(i) * g.Wq;
+        for (int j = 0; j < lo[0]; ++j) d[j] = 0.f;
+        for (int j = hi[0]; j < g.Wq; ++j) d[j] = 0.f;
+      }
+      std::memset(ch + body_end, 0, sizeof(float) * size_t(ch_floats - body_end));
+    } else {
+      std::memset(ch, 0, sizeof(float) * size_t(ch_floats));
+    }
     const float* ip = in.channel(c);
     for (int y = 0; y < H; ++y) {
       const int yp = y + pad, py = yp % S, i = yp / S;

@@ -62,7 +62,12 @@ class Network2D {
   // Ego-motion T_{t-1 -> t} (axis-angle 3, translation 3); false on the first frame.
   static bool ego(const Network2DState& s, std::array<double, 6>& out);
   static void reset_sequence(Network2DState& s);  // forget the previous frame's features
-  // Stage tensor by its `mmism dump` name (INTERFACES.md), nullptr if not computed.
+  // Stage tensor by its `mmism dump` name (INTERFACES.md), nullptr if not computed by the last
+  // run: backbone_rgb.c1..c5, backbone_spd.s2..s5, neck.p2..p5, head_depth.disp0 / .depth,
+  // head_seg.logits / .prob / .labels ([1,H,W], class indices as floats), head_pose.<head> (raw),
+  // head_pose.detections (K x 40, input pixels), head_pose.joint_scores (K x 17),
+  // head_egomotion.pose ([1,6]), ego.features (C5‖S5). Returns a copy held in the state (valid
+  // until the next stage() call for that name); not for the hot path.
   static const Tensor* stage(const Network2DState& s, const std::string& name);
 
  private:
