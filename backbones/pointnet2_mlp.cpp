@@ -81,6 +81,29 @@ PointLinear::PointLinear(int in, int out, const std::vector<float>& weight,
       packed_[(int64_t(o / S) * in + k) * S + o % S] = weight[size_t(o) * in + k];
   bias_.assign(out_pad_ + S, 0.f);
   for (int o = 0; o < out && !bias.empty(); ++o) bias_[o] = bias[o];
+  if (in >= 32 && amx_available()) amx_ = AmxLinear(in, out, out_pad_, weight, bias_.data(), relu);
+}
+
+void PointLinear::run_auto(const float* X, int64_t ldx, int rows, float* Y, int64_t ldy,
+                           uint16_t* scratch) const {
+  if (amx_.empty()) {
+    run(X, ldx, rows, Y, ldy);
+    return;
+  }
+  const int kp = k_padded();
+  BF16Split sp{scratch, scratch + int64_t(kAutoRows) * kp, scratch + 2 * int64_t(kAutoRows) * kp, kp};
+  AmxOut o;
+  o.kind = AmxOut::F32;
+  o.ldy = ldy;
+  for (int r0 = 0; r0 < rows; r0 += kAutoRows) {
+    const int n = std::min(kAutoRows, rows - r0), n32 = n / 32 * 32;
+    if (n32 > 0) {
+      split_bf16(X + r0 * ldx, ldx, n32, in_, kp, sp);
+      o.y = Y + r0 * ldy;
+      amx_.run(sp, n32, o);
+    }
+    if (n32 < n) run(X + (r0 + n32) * ldx, ldx, n - n32, Y + (r0 + n32) * ldy, ldy);
+  }
 }
 
 void PointLinear::run(const float* X, int64_t ldx, int rows, float* Y, int64_t ldy) const {

@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "backbones/pointnet2_mlp_amx.h"
 #include "runtime/tensor.h"
 #include "weights/weights_file.h"
 
@@ -32,6 +33,16 @@ class PointLinear {
 
   // Y (rows x out_padded, row stride ldy) = act(X W^T + b); padding columns come out 0.
   void run(const float* X, int64_t ldx, int rows, float* Y, int64_t ldy) const;
+  // AMX (pointnet2_mlp_amx.h), when the machine has it and in >= 32.
+  bool has_amx() const { return !amx_.empty(); }
+  const AmxLinear& amx() const { return amx_; }
+  int k_padded() const { return (in_ + 31) / 32 * 32; }
+  // uint16 scratch run_auto() needs: three BF16 planes of kAutoRows rows.
+  static constexpr int kAutoRows = 64;
+  size_t auto_scratch() const { return size_t(3) * kAutoRows * k_padded(); }
+  // run() through AMX when available (input split in chunks of kAutoRows rows into scratch,
+  // whole 32-row groups on AMX, the rest on FP32), else run().
+  void run_auto(const float* X, int64_t ldx, int rows, float* Y, int64_t ldy, uint16_t* scratch) const;
   // Rows split over a thread team.
   void run_parallel(const float* X, int64_t ldx, int rows, float* Y, int64_t ldy, int threads) const;
   // pooled[g] = max over rows [g*group, (g+1)*group) of relu(X W^T + b). ReLU layers only;
@@ -47,6 +58,7 @@ class PointLinear {
   bool relu_ = false;
   Tensor packed_;            // [out_pad/32][in][32]
   std::vector<float> bias_;  // out_pad
+  AmxLinear amx_;
 };
 
 // Folded 1x1 conv weights (out x in) and bias from `conv_prefix`.weight ([out, in], [out, in, 1]

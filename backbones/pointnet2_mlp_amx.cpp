@@ -77,6 +77,17 @@ MMISM_AMX_TARGET inline void split32(__m512 v0, __m512 v1, uint16_t* h, uint16_t
   _mm512_storeu_si512(m, bm);
   _mm512_storeu_si512(l, bl);
 }
+MMISM_AMX_TARGET void split_row_vec(const float* x, int n32, uint16_t* h, uint16_t* m, uint16_t* l) {
+  for (int k = 0; k < n32 * 32; k += 32) split32(_mm512_loadu_ps(x + k), _mm512_loadu_ps(x + k + 16), h + k, m + k, l + k);
+}
+
+bool has_avx512_bf16() {
+  static const bool ok = [] {
+    unsigned a, b, c, d;
+    return __get_cpuid_count(7, 1, &a, &b, &c, &d) && (a & (1u << 5));
+  }();
+  return ok;
+}
 #endif
 
 }  // namespace
@@ -126,8 +137,10 @@ void split_bf16(const float* x, int64_t ldx, int rows, int K, int Kp, BF16Split 
     uint16_t *h = out.h + r * out.ld, *m = out.m + r * out.ld, *l = out.l + r * out.ld;
     int k = 0;
 #ifdef MMISM_AMX_BUILD
-    if (amx_available())
-      for (; k + 32 <= K; k += 32) split32(_mm512_loadu_ps(xr + k), _mm512_loadu_ps(xr + k + 16), h + k, m + k, l + k);
+    if (has_avx512_bf16()) {
+      split_row_vec(xr, K / 32, h, m, l);
+      k = K / 32 * 32;
+    }
 #endif
     for (; k < K; ++k) split3(xr[k], h[k], m[k], l[k]);
     for (; k < Kp; ++k) h[k] = m[k] = l[k] = 0;
@@ -141,9 +154,8 @@ AmxLinear::AmxLinear(int in, int out, int out_pad, const std::vector<float>& wei
     throw std::invalid_argument("AmxLinear: inconsistent sizes");
   const int n16 = out_pad / 16, k32 = kp_ / 32;
   const size_t part = size_t(n16) * k32 * 512;
-  packed_.assign(3 * part + 32, 0);
-  base_ = (64 - (reinterpret_cast<uintptr_t>(packed_.data()) & 63)) % 64 / 2;
-  uint16_t* P = packed_.data() + base_;
+  packed_.assign(3 * part, 0);
+  uint16_t* P = packed_.data();
   for (int n = 0; n < out; ++n)
     for (int k = 0; k < in; ++k) {
       uint16_t h, m, l;
@@ -161,7 +173,7 @@ MMISM_AMX_TARGET void AmxLinear::run(const BF16Split& X, int rows, const AmxOut&
   configure_tiles();
   const int n16 = out_pad_ / 16, k32 = kp_ / 32;
   const size_t part = size_t(n16) * k32 * 512;
-  const uint16_t* P = packed_.data() + base_;
+  const uint16_t* P = packed_.data();
   const int64_t sa = X.ld * 2;  // bytes per row of a plane
   alignas(64) float buf[32 * 32];
   const __m512 zero = _mm512_setzero_ps();

@@ -51,9 +51,8 @@ class AmxLinear {
  private:
   int in_ = 0, out_ = 0, out_pad_ = 0, kp_ = 0;
   bool relu_ = false;
-  std::vector<uint16_t> packed_;  // [part][out_pad/16][kp/32][16][16][2], 64-byte aligned start
+  std::vector<uint16_t> packed_;  // [part][out_pad/16][kp/32][16][16][2] (tile loads need no alignment)
   std::vector<float> bias_;
-  size_t base_ = 0;  // offset of the aligned start in packed_
 };
 
 }  // namespace mmism
