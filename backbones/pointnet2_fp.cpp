@@ -71,7 +71,7 @@ void FeaturePropagation::run(const float* unknown_xyz, int n, const float* known
   const int nt = std::max(1, std::min(threads, n / 64));
 #pragma omp parallel for num_threads(nt) schedule(static) if (nt > 1)
   for (int i = 0; i < nt; ++i) {
-    const int per = (n / 8 + nt - 1) / nt * 8;
+    const int per = (n / 8 + nt - 1) / nt * 8;  // whole 8-row tiles per thread
     run_rows(unknown_xyz, m, unknown_feat, ldu, known_feat, ldk, wk, std::min(n, i * per),
              std::min(n, (i + 1) * per), nullptr);
   }

@@ -21,13 +21,18 @@ constexpr int S = PointLinear::kStrip;
 
 #ifdef __AVX512F__
 // 8 rows x 32 columns: 16 accumulators, per k two weight loads and eight broadcasts.
-// kMode 0: store act(acc); 1: running max into pool (ReLU implied by pool starting at 0).
+// Accumulators start from the bias (init) or, when init is null, from C (a later K chunk).
+// kMode 0: store (ReLU if relu); 1: running max into C (ReLU implied by C starting at 0).
 template <int kMode>
-inline void tile8(const float* A, int64_t lda, int K, const float* W, const float* b, bool relu,
+inline void tile8(const float* A, int64_t lda, int K, const float* W, const float* init, bool relu,
                   float* C, int64_t ldc) {
   __m512 c[8][2];
-  const __m512 b0 = _mm512_loadu_ps(b), b1 = _mm512_loadu_ps(b + 16);
-  for (int r = 0; r < 8; ++r) c[r][0] = b0, c[r][1] = b1;
+  if (init) {
+    const __m512 b0 = _mm512_loadu_ps(init), b1 = _mm512_loadu_ps(init + 16);
+    for (int r = 0; r < 8; ++r) c[r][0] = b0, c[r][1] = b1;
+  } else {
+    for (int r = 0; r < 8; ++r) c[r][0] = _mm512_loadu_ps(C + r * ldc), c[r][1] = _mm512_loadu_ps(C + r * ldc + 16);
+  }
   const float* a[8];
   for (int r = 0; r < 8; ++r) a[r] = A + r * lda;
   for (int k = 0; k < K; ++k) {
@@ -56,6 +61,10 @@ inline void tile8(const float* A, int64_t lda, int K, const float* W, const floa
 }
 #endif
 
+// Depth of a K chunk: a 32-column weight strip of it (16 KiB) stays in L1 while every row tile
+// of the call goes through it, instead of the whole weight matrix streaming from L2 per tile.
+constexpr int kKChunk = 128;
+
 // One row, one strip: the remainder path and the portable build.
 inline void row_strip(const float* a, int K, const float* W, const float* b, float* acc) {
   for (int j = 0; j < S; ++j) acc[j] = b[j];
@@ -81,40 +90,35 @@ PointLinear::PointLinear(int in, int out, const std::vector<float>& weight,
       packed_[(int64_t(o / S) * in + k) * S + o % S] = weight[size_t(o) * in + k];
   bias_.assign(out_pad_ + S, 0.f);
   for (int o = 0; o < out && !bias.empty(); ++o) bias_[o] = bias[o];
-  if (in >= 32 && amx_available()) amx_ = AmxLinear(in, out, out_pad_, weight, bias_.data(), relu);
-}
-
-void PointLinear::run_auto(const float* X, int64_t ldx, int rows, float* Y, int64_t ldy,
-                           uint16_t* scratch) const {
-  if (amx_.empty()) {
-    run(X, ldx, rows, Y, ldy);
-    return;
-  }
-  const int kp = k_padded();
-  BF16Split sp{scratch, scratch + int64_t(kAutoRows) * kp, scratch + 2 * int64_t(kAutoRows) * kp, kp};
-  AmxOut o;
-  o.kind = AmxOut::F32;
-  o.ldy = ldy;
-  for (int r0 = 0; r0 < rows; r0 += kAutoRows) {
-    const int n = std::min(kAutoRows, rows - r0), n32 = n / 32 * 32;
-    if (n32 > 0) {
-      split_bf16(X + r0 * ldx, ldx, n32, in_, kp, sp);
-      o.y = Y + r0 * ldy;
-      amx_.run(sp, n32, o);
-    }
-    if (n32 < n) run(X + (r0 + n32) * ldx, ldx, n - n32, Y + (r0 + n32) * ldy, ldy);
-  }
 }
 
 void PointLinear::run(const float* X, int64_t ldx, int rows, float* Y, int64_t ldy) const {
   const int strips = out_pad_ / S;
   const float* P = packed_.data();
-  int r0 = 0;
+  const int tiled = rows / 8 * 8;
 #ifdef __AVX512F__
-  for (; r0 + 8 <= rows; r0 += 8)
-    for (int s = 0; s < strips; ++s)
-      tile8<0>(X + r0 * ldx, ldx, in_, P + int64_t(s) * in_ * S, bias_.data() + s * S, relu_,
-               Y + r0 * ldy + s * S, ldy);
+  if (small_weights()) {  // all of W fits L1 next to an A tile: tile outer
+    for (int r0 = 0; r0 < tiled; r0 += 8)
+      for (int s = 0; s < strips; ++s)
+        tile8<0>(X + r0 * ldx, ldx, in_, P + int64_t(s) * in_ * S, bias_.data() + s * S, relu_,
+                 Y + r0 * ldy + s * S, ldy);
+  } else {
+  // Strip outer, K chunk, then row tiles; later chunks continue from the partial sums in Y
+  // (the same sequence of FMAs as one pass, so the result does not depend on the chunking).
+  for (int s = 0; s < strips; ++s)
+    for (int k0 = 0; k0 < in_; k0 += kKChunk) {
+      const int kl = std::min(kKChunk, in_ - k0);
+      const bool last = k0 + kl >= in_;
+      const float* W = P + (int64_t(s) * in_ + k0) * S;
+      for (int r0 = 0; r0 < tiled; r0 += 8)
+        tile8<0>(X + r0 * ldx + k0, ldx, kl, W, k0 == 0 ? bias_.data() + s * S : nullptr, last && relu_,
+                 Y + r0 * ldy + s * S, ldy);
+    }
+  }
+  int r0 = tiled;
+#else
+  int r0 = 0;
+  (void)tiled;
 #endif
   float acc[S];
   for (; r0 < rows; ++r0)
@@ -171,6 +175,15 @@ void PointLinear::run_maxpool_tiles(const float* X, int64_t ldx, int tiles, cons
   if (!relu_) throw std::invalid_argument("PointLinear::run_maxpool_tiles: needs a ReLU layer");
   const int strips = out_pad_ / S;
   const float* P = packed_.data();
+#ifdef __AVX512F__
+  if (!small_weights() && in_ <= kKChunk) {  // strip outer: the strip stays in L1 for all tiles
+    for (int s = 0; s < strips; ++s)
+      for (int t = 0; t < tiles; ++t)
+        tile8<1>(X + int64_t(t) * 8 * ldx, ldx, in_, P + int64_t(s) * in_ * S, bias_.data() + s * S, true,
+                 pooled + owner[t] * ldp + s * S, 0);
+    return;
+  }
+#endif
   for (int t = 0; t < tiles; ++t) {
     float* dst = pooled + owner[t] * ldp;
     const float* A = X + int64_t(t) * 8 * ldx;

@@ -8,7 +8,6 @@
 #include <string>
 #include <vector>
 
-#include "backbones/pointnet2_mlp_amx.h"
 #include "runtime/tensor.h"
 #include "weights/weights_file.h"
 
@@ -33,16 +32,6 @@ class PointLinear {
 
   // Y (rows x out_padded, row stride ldy) = act(X W^T + b); padding columns come out 0.
   void run(const float* X, int64_t ldx, int rows, float* Y, int64_t ldy) const;
-  // AMX (pointnet2_mlp_amx.h), when the machine has it and in >= 32.
-  bool has_amx() const { return !amx_.empty(); }
-  const AmxLinear& amx() const { return amx_; }
-  int k_padded() const { return (in_ + 31) / 32 * 32; }
-  // uint16 scratch run_auto() needs: three BF16 planes of kAutoRows rows.
-  static constexpr int kAutoRows = 64;
-  size_t auto_scratch() const { return size_t(3) * kAutoRows * k_padded(); }
-  // run() through AMX when available (input split in chunks of kAutoRows rows into scratch,
-  // whole 32-row groups on AMX, the rest on FP32), else run().
-  void run_auto(const float* X, int64_t ldx, int rows, float* Y, int64_t ldy, uint16_t* scratch) const;
   // Rows split over a thread team.
   void run_parallel(const float* X, int64_t ldx, int rows, float* Y, int64_t ldy, int threads) const;
   // pooled[g] = max over rows [g*group, (g+1)*group) of relu(X W^T + b). ReLU layers only;
@@ -54,11 +43,12 @@ class PointLinear {
                          int64_t ldp) const;
 
  private:
+  // W (in x out_pad floats) fits in L1 next to the row tiles: loop tiles outer.
+  bool small_weights() const { return int64_t(in_) * out_pad_ * 4 <= 32 * 1024; }
   int in_ = 0, out_ = 0, out_pad_ = 0;
   bool relu_ = false;
   Tensor packed_;            // [out_pad/32][in][32]
   std::vector<float> bias_;  // out_pad
-  AmxLinear amx_;
 };
 
 // Folded 1x1 conv weights (out x in) and bias from `conv_prefix`.weight ([out, in], [out, in, 1]

@@ -22,6 +22,7 @@ namespace mmism {
 namespace {
 
 constexpr int kBlockRows = 512;  // rows (centre x slot) per cache block of layers 2-3
+constexpr int kFpsGridMinPoints = 512;
 
 double now_ms() {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now().time_since_epoch()).count();
@@ -82,6 +83,7 @@ void SetAbstraction::plan(SAWork& wk, int max_points, int threads) const {
   wk.owner.assign(size_t(wk.threads) * (rows / 8 + 1), 0);
   wk.fps_scratch.resize({int64_t(fps_scratch_floats(max_points))});
   wk.fps_scratch.fill(0.f);
+  wk.fps_grid.reserve(max_points);
   wk.grid.reserve(max_points, s.nsample, wk.threads);
 }
 
@@ -169,6 +171,15 @@ void SetAbstraction::process_block(const float* xyz, int xs, int blk, SAWork& wk
   ms[1] += t1 - t0, ms[2] += t2 - t1, ms[3] += t3 - t2;
 }
 
+void SetAbstraction::sample(const float* xyz, int xs, int n, SAWork& wk, std::atomic<int>* ready) const {
+  // The grid pays off from a few hundred points on; both give the same indices.
+  if (n >= kFpsGridMinPoints)
+    wk.fps_grid.run(xyz, xs, n, spec_.npoint, wk.inds.data(), ready, block_centres_);
+  else
+    furthest_point_sample_publish(xyz, xs, n, spec_.npoint, wk.inds.data(), wk.fps_scratch.data(), ready,
+                                  block_centres_);
+}
+
 void SetAbstraction::prepare(const float* xyz, int xs, int n, const float* feat, int64_t ldf,
                              SAWork& wk, double* ms) const {
   const double t0 = now_ms();
@@ -204,7 +215,7 @@ void SetAbstraction::run(const float* xyz, int xs, int n, const float* feat, int
   const double t_start = now_ms();
   if (threads == 1) {
     const double t0 = now_ms();
-    furthest_point_sample_publish(xyz, xs, n, s.npoint, wk.inds.data(), wk.fps_scratch.data(), nullptr, 1);
+    sample(xyz, xs, n, wk, nullptr);
     ms[0][0] += now_ms() - t0;
     prepare(xyz, xs, n, feat, ldf, wk, ms[0]);
     for (int b = 0; b < nblocks; ++b) process_block(xyz, xs, b, wk, 0, ms[0]);
@@ -223,8 +234,7 @@ void SetAbstraction::run(const float* xyz, int xs, int n, const float* feat, int
       double* my = ms[std::min(tid, 63)];
       if (tid == 0) {
         const double t0 = now_ms();
-        furthest_point_sample_publish(xyz, xs, n, s.npoint, wk.inds.data(), wk.fps_scratch.data(), &ready,
-                                      block_centres_);
+        sample(xyz, xs, n, wk, &ready);
         my[0] += now_ms() - t0;
         if (team == 1) {  // the runtime gave no second thread
           prepare(xyz, xs, n, feat, ldf, wk, my);

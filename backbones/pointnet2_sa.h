@@ -9,11 +9,13 @@
 // Slots past a centre's hit count repeat its first hit (ball query), so only the distinct rows,
 // rounded up to a tile of 8 with further repeats, go through the MLP: the max is unchanged.
 #pragma once
+#include <atomic>
 #include <cstdint>
 #include <string>
 #include <vector>
 
 #include "backbones/pointnet2_ball_query.h"
+#include "backbones/pointnet2_fps_grid.h"
 #include "backbones/pointnet2_mlp.h"
 #include "mmism/mmism.h"
 #include "runtime/tensor.h"
@@ -39,6 +41,7 @@ struct SAWork {
   Tensor h1, h2;              // per thread: block_rows x c1_pad, block_rows x c2_pad
   std::vector<int32_t> owner; // per thread: block_rows / 8 tile -> centre (in the block)
   Tensor fps_scratch;
+  FpsGrid fps_grid;
   BallQueryGrid grid;
   int threads = 1;
 };
@@ -63,6 +66,8 @@ class SetAbstraction {
   double mlp_flops() const;  // of layers 2-3 plus the per-point part of layer 1 (planned sizes)
 
  private:
+  // FPS (FpsGrid, or the plain scan for small sets) into work.inds, publishing to `ready`.
+  void sample(const float* xyz, int xs, int n, SAWork& work, std::atomic<int>* ready) const;
   // Grid over the input points and the per-point part of layer 1 (ms[1] += grid, ms[3] += pf).
   void prepare(const float* xyz, int xs, int n, const float* feat, int64_t ldf, SAWork& work,
                double* ms) const;

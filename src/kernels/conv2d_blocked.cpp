@@ -25,6 +25,10 @@ constexpr int kP = kern::kPacket;
 constexpr int kOcb = 8;  // output channels per register tile
 constexpr int kMaxV = 3;  // pixel packets per register tile
 constexpr int kMaxTapOffsets = 4096;  // (in_c / groups) * kh * kw
+// Output maps up to this many pixels use channel tiles when the group allows (RegNet 24x32,
+// 12x16 and 6x8) ...
+constexpr int64_t kChannelTileMaxPixels = 1024;
+constexpr int kChannelTileMinK = 1000;  // ... and so do reductions at least this long
 
 inline int reflect_index(int i, int n) {
   if (i < 0) i = -i;
@@ -73,6 +77,20 @@ Geometry geometry(const Conv2d::Spec& s, int H, int W, int oh, int ow) {
 }
 
 int oc_blocks(const Conv2d::Spec& s) { return (s.out_c / s.groups + kOcb - 1) / kOcb; }
+
+// Offset of every (ci, tap) input vector from a group's first plane at the same flat pixel.
+void tap_offsets(const Conv2d::Spec& s, const Geometry& g, int64_t* tap_off) {
+  const int64_t ch_stride = int64_t(g.s) * g.s * g.plane;
+  const int cin_g = s.in_c / s.groups;
+  for (int ci = 0; ci < cin_g; ++ci)
+    for (int ky = 0; ky < s.kh; ++ky)
+      for (int kx = 0; kx < s.kw; ++kx) {
+        const int ry = ky * s.dilation, rx = kx * s.dilation;
+        const int phase = (ry % g.s) * g.s + rx % g.s;
+        tap_off[(ci * s.kh + ky) * s.kw + kx] =
+            ci * ch_stride + phase * g.plane + (ry / g.s) * g.Wq + rx / g.s;
+      }
+}
 
 // One register tile: 8 output channels x V packets starting at flat pixel p0 of group g.
 template <int V>
@@ -211,21 +229,40 @@ bool blocked_supports(const Conv2d::Spec& s) {
   return s.stride <= 2 && (s.in_c / s.groups) * s.kh * s.kw <= kMaxTapOffsets;
 }
 
-std::vector<float> pack_blocked_weight(const Conv2d::Spec& s, const std::vector<float>& w) {
-  // [g][ob][ci][tap][8], output channels past the group's end padded with zeros.
+namespace {
+
+// [g][ob][ci][tap][block], output channels past the group's end padded with zeros.
+void pack_blocks(const Conv2d::Spec& s, const std::vector<float>& w, int block, float* p) {
   const int G = s.groups, cin_g = s.in_c / G, cout_g = s.out_c / G, taps = s.kh * s.kw;
-  const int nob = oc_blocks(s);
-  std::vector<float> p(size_t(G) * nob * cin_g * taps * kOcb, 0.f);
+  const int nob = (cout_g + block - 1) / block;
   for (int g = 0; g < G; ++g)
     for (int ob = 0; ob < nob; ++ob)
       for (int ci = 0; ci < cin_g; ++ci)
         for (int t = 0; t < taps; ++t)
-          for (int o = 0; o < kOcb; ++o) {
-            const int oc = ob * kOcb + o;
-            if (oc >= cout_g) continue;
-            p[((((size_t(g) * nob + ob) * cin_g + ci) * taps + t) * kOcb) + o] =
-                w[((size_t(g) * cout_g + oc) * cin_g + ci) * taps + t];
+          for (int o = 0; o < block; ++o) {
+            const int oc = ob * block + o;
+            p[((((size_t(g) * nob + ob) * cin_g + ci) * taps + t) * block) + o] =
+                oc < cout_g ? w[((size_t(g) * cout_g + oc) * cin_g + ci) * taps + t] : 0.f;
           }
+}
+
+size_t pixel_tile_floats(const Conv2d::Spec& s) {
+  return size_t(s.groups) * oc_blocks(s) * (s.in_c / s.groups) * s.kh * s.kw * kOcb;
+}
+
+}  // namespace
+
+bool channel_tile_supports(const Conv2d::Spec& s) {
+  return blocked_supports(s) && (s.out_c / s.groups) % kP == 0;  // stride 1 or 2 (blocked)
+}
+
+std::vector<float> pack_blocked_weight(const Conv2d::Spec& s, const std::vector<float>& w) {
+  // The pixel-tile layout, then (when supported) the channel-tile layout.
+  const size_t a = pixel_tile_floats(s);
+  const size_t b = channel_tile_supports(s) ? size_t(s.out_c) * (s.in_c / s.groups) * s.kh * s.kw : 0;
+  std::vector<float> p(a + b, 0.f);
+  pack_blocks(s, w, kOcb, p.data());
+  if (b) pack_blocks(s, w, kP, p.data() + a);
   return p;
 }
 
@@ -235,9 +272,11 @@ size_t blocked_scratch_floats(const Conv2d::Spec& s, int in_h, int in_w, int out
   return size_t(s.in_c) * g.s * g.s * size_t(g.plane);
 }
 
-void blocked_conv(const Conv2d::Spec& s, const float* packed, const float* bias, ConstCHW in,
-                  CHW out, float* scratch, int threads) {
-  const Geometry g = geometry(s, in.h, in.w, out.h, out.w);
+namespace {
+
+// Pixel tiles (8 output channels x V packets of flat pixels), see the top of the file.
+void pixel_tile_conv(const Conv2d::Spec& s, const Geometry& g, const float* packed,
+                     const float* bias, ConstCHW in, CHW out, float* scratch, int threads) {
   const int G = s.groups, cin_g = s.in_c / G, cout_g = s.out_c / G, nob = oc_blocks(s);
   const int ow = out.w, taps = g.taps;
   const int64_t items = int64_t(G) * nob * g.n_tiles;
@@ -249,18 +288,8 @@ void blocked_conv(const Conv2d::Spec& s, const float* packed, const float* bias,
     const int nt = kern::team_size(), t = kern::thread_index();
     build_planes(s, g, in, scratch, int(int64_t(s.in_c) * t / nt), int(int64_t(s.in_c) * (t + 1) / nt));
 #pragma omp barrier
-    // Tap offsets relative to a group's first plane (same for every group).
     int64_t tap_off[kMaxTapOffsets];
-    {
-      for (int ci = 0; ci < cin_g; ++ci)
-        for (int ky = 0; ky < s.kh; ++ky)
-          for (int kx = 0; kx < s.kw; ++kx) {
-            const int ry = ky * s.dilation, rx = kx * s.dilation;
-            const int phase = (ry % g.s) * g.s + rx % g.s;
-            tap_off[ci * taps + ky * s.kw + kx] =
-                ci * ch_stride + phase * g.plane + (ry / g.s) * g.Wq + rx / g.s;
-          }
-    }
+    tap_offsets(s, g, tap_off);
     alignas(64) float tile[kOcb * kMaxV * kP];
     const int64_t i0 = items * t / nt, i1 = items * (t + 1) / nt;
     for (int64_t it = i0; it < i1; ++it) {
@@ -301,6 +330,126 @@ void blocked_conv(const Conv2d::Spec& s, const float* packed, const float* bias,
       }
     }
   }
+}
+
+// Channel tiles: one packet of output channels (a whole RegNet group of 16 on AVX-512) x R rows
+// x 8 columns of output pixels. Only real output pixels are computed and written, so small
+// maps (RegNet's last stages, 12x16 and 6x8) lose nothing to the pad columns of the flat
+// layout. Each step loads one weight packet and broadcasts R*8 input values.
+constexpr int kCols8 = 8;
+constexpr int kMaxRows = 3;
+
+template <int R, int S>
+void channel_tile(const float* base, int64_t Wp, const int64_t* tap_off, int cin_g, int taps,
+                  const float* w, const float* bias_p, Act act, float* tile) {
+  using namespace Eigen::internal;
+  Packet acc[R][kCols8];
+  const Packet b = ploadu<Packet>(bias_p);
+  for (int r = 0; r < R; ++r)
+    for (int c = 0; c < kCols8; ++c) acc[r][c] = b;
+  const int steps = cin_g * taps;
+  for (int st = 0; st < steps; ++st) {
+    const float* src = base + tap_off[st];
+    const Packet wv = ploadu<Packet>(w);
+    w += kP;
+    for (int r = 0; r < R; ++r) {
+      const float* row = src + r * S * Wp;
+      for (int c = 0; c < kCols8; ++c) acc[r][c] = pmadd(pset1<Packet>(row[c * S]), wv, acc[r][c]);
+    }
+  }
+  for (int r = 0; r < R; ++r)
+    for (int c = 0; c < kCols8; ++c) pstoreu(tile + (r * kCols8 + c) * kP, kern::act_packet(act, acc[r][c]));
+}
+
+// Broadcasts need no contiguous vectors, so channel tiles read plain padded planes (no
+// stride-phase split: the copy is a row memcpy even for stride 2) with the stride in the
+// addressing.
+Geometry padded_geometry(const Conv2d::Spec& s, int H, int W) {
+  Geometry g;
+  g.s = 1;
+  g.Hq = H + 2 * s.pad;
+  g.Wq = W + 2 * s.pad;
+  g.V = 1;
+  g.tile = kP;
+  g.n_flat = 0;
+  g.n_tiles = 0;
+  g.plane = (int64_t(g.Hq) * g.Wq + 15) / 16 * 16;
+  g.taps = s.kh * s.kw;
+  return g;
+}
+
+void channel_tile_conv(const Conv2d::Spec& s, const float* packed, const float* bias, ConstCHW in,
+                       CHW out, float* scratch, int threads) {
+  const Geometry g = padded_geometry(s, in.h, in.w);
+  const int G = s.groups, cin_g = s.in_c / G, cout_g = s.out_c / G, nob = cout_g / kP;
+  const int oh = out.h, ow = out.w, taps = g.taps, S = s.stride;
+  const int row_blocks = (oh + kMaxRows - 1) / kMaxRows, col_blocks = (ow + kCols8 - 1) / kCols8;
+  const int64_t items = int64_t(G) * nob * row_blocks * col_blocks;
+  const int64_t wblock = int64_t(cin_g) * taps * kP;
+  const bool par = threads > 1 && items > 1;
+#pragma omp parallel num_threads(kern::team(threads)) if (par)
+  {
+    const int nt = kern::team_size(), t = kern::thread_index();
+    build_planes(s, g, in, scratch, int(int64_t(s.in_c) * t / nt), int(int64_t(s.in_c) * (t + 1) / nt));
+#pragma omp barrier
+    int64_t tap_off[kMaxTapOffsets];
+    for (int ci = 0; ci < cin_g; ++ci)
+      for (int ky = 0; ky < s.kh; ++ky)
+        for (int kx = 0; kx < s.kw; ++kx)
+          tap_off[(ci * s.kh + ky) * s.kw + kx] =
+              ci * g.plane + int64_t(ky * s.dilation) * g.Wq + kx * s.dilation;
+    alignas(64) float tile[kMaxRows * kCols8 * kP];
+    const int64_t i0 = items * t / nt, i1 = items * (t + 1) / nt;
+    for (int64_t it = i0; it < i1; ++it) {
+      const int ob = int(it % nob);
+      const int cb = int((it / nob) % col_blocks);
+      const int rb = int((it / (int64_t(nob) * col_blocks)) % row_blocks);
+      const int grp = int(it / (int64_t(nob) * col_blocks * row_blocks));
+      const int oy0 = rb * kMaxRows, rows = std::min(kMaxRows, oh - oy0);
+      // The last column block ends at ow, overlapping the previous one (same values).
+      const int ox0 = std::max(0, std::min(cb * kCols8, ow - kCols8));
+      const float* base = scratch + int64_t(grp) * cin_g * g.plane + int64_t(oy0) * S * g.Wq + int64_t(ox0) * S;
+      const float* w = packed + (int64_t(grp) * nob + ob) * wblock;
+      const float* bp = bias + grp * cout_g + ob * kP;
+      const int variant = (rows - 1) * 2 + (S == 2);
+      switch (variant) {
+        case 0: channel_tile<1, 1>(base, g.Wq, tap_off, cin_g, taps, w, bp, s.act, tile); break;
+        case 1: channel_tile<1, 2>(base, g.Wq, tap_off, cin_g, taps, w, bp, s.act, tile); break;
+        case 2: channel_tile<2, 1>(base, g.Wq, tap_off, cin_g, taps, w, bp, s.act, tile); break;
+        case 3: channel_tile<2, 2>(base, g.Wq, tap_off, cin_g, taps, w, bp, s.act, tile); break;
+        case 4: channel_tile<3, 1>(base, g.Wq, tap_off, cin_g, taps, w, bp, s.act, tile); break;
+        default: channel_tile<3, 2>(base, g.Wq, tap_off, cin_g, taps, w, bp, s.act, tile); break;
+      }
+      const int cols = std::min(kCols8, ow - ox0);
+      for (int o = 0; o < kP; ++o) {
+        float* op = out.channel(grp * cout_g + ob * kP + o) + int64_t(oy0) * ow + ox0;
+        for (int r = 0; r < rows; ++r)
+          for (int c = 0; c < cols; ++c) op[r * ow + c] = tile[(r * kCols8 + c) * kP + o];
+      }
+    }
+  }
+}
+
+}  // namespace
+
+bool channel_tile_preferred(const Conv2d::Spec& s, int out_h, int out_w) {
+  if (!channel_tile_supports(s) || out_w < kCols8) return false;
+  // Measured (bench_kernels dense_kernel/ and grouped_kernel/): channel tiles win with stride 2
+  // (no phase split to build), on small maps (no pad columns computed) and on long reductions;
+  // pixel tiles win on large stride-1 maps with short reductions (K = 144 or 576 at 48x64+).
+  const int k = (s.in_c / s.groups) * s.kh * s.kw;
+  return s.stride == 2 || int64_t(out_h) * out_w <= kChannelTileMaxPixels || k >= kChannelTileMinK;
+}
+
+void blocked_conv(const Conv2d::Spec& s, const float* packed, const float* bias, ConstCHW in,
+                  CHW out, float* scratch, int threads, BlockedScheme scheme) {
+  const Geometry g = geometry(s, in.h, in.w, out.h, out.w);
+  if (scheme == BlockedScheme::Auto)
+    scheme = channel_tile_preferred(s, out.h, out.w) ? BlockedScheme::ChannelTiles : BlockedScheme::PixelTiles;
+  if (scheme == BlockedScheme::ChannelTiles && channel_tile_supports(s) && out.w >= kCols8)
+    channel_tile_conv(s, packed + pixel_tile_floats(s), bias, in, out, scratch, threads);
+  else
+    pixel_tile_conv(s, g, packed, bias, in, out, scratch, threads);
 }
 
 // Depthwise (groups == in_c == out_c): each thread builds a channel's planes and convolves it

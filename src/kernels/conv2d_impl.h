@@ -35,12 +35,19 @@ size_t im2col_scratch_floats(const Conv2d::Spec& s, int out_h, int out_w);
 void im2col_gemm_conv(const Conv2d::Spec& s, const float* weight, const float* bias, ConstCHW in,
                       CHW out, float* scratch, int threads);
 
-// Blocked direct kernel (conv2d_blocked.cpp).
+// Blocked direct kernel (conv2d_blocked.cpp), two register-tile schemes on the same planes:
+// pixel tiles (8 output channels x up to 48 flat pixels) and, for groups whose width is a
+// multiple of the SIMD width, channel tiles (one packet of output channels x 3x8 pixels), the
+// faster one on small maps.
+enum class BlockedScheme { Auto, PixelTiles, ChannelTiles };
 bool blocked_supports(const Conv2d::Spec& s);
+bool channel_tile_supports(const Conv2d::Spec& s);
+bool channel_tile_preferred(const Conv2d::Spec& s, int out_h, int out_w);  // what Auto picks
 std::vector<float> pack_blocked_weight(const Conv2d::Spec& s, const std::vector<float>& torch_layout);
 size_t blocked_scratch_floats(const Conv2d::Spec& s, int in_h, int in_w, int out_h, int out_w);
+// ChannelTiles falls back to PixelTiles when unsupported (or out_w < 8).
 void blocked_conv(const Conv2d::Spec& s, const float* packed_weight, const float* bias, ConstCHW in,
-                  CHW out, float* scratch, int threads);
+                  CHW out, float* scratch, int threads, BlockedScheme scheme = BlockedScheme::Auto);
 // Depthwise on the same padded planes (torch weight layout [c][kh][kw]); needs
 // blocked_supports(s) and blocked_scratch_floats() of scratch.
 void depthwise_conv(const Conv2d::Spec& s, const float* weight, const float* bias, ConstCHW in,

@@ -288,10 +288,11 @@ void Detector3D::run(const Det3DInput& in, Detector3DState& s, int threads,
 #pragma omp parallel for num_threads(nt) schedule(dynamic, 1) if (nt > 1)
     for (int b = 0; b < nblocks; ++b) {
 #ifdef _OPENMP
-      double* my = ms[std::min(omp_get_thread_num(), 63)];
+      const int tid = omp_get_thread_num();
 #else
-      double* my = ms[0];
+      const int tid = 0;
 #endif
+      double* my = ms[std::min(tid, 63)];
       const int r0 = b * kRows, r1 = std::min(S, r0 + kRows);
       m.backbone.fp2_rows(s.bb, r0, r1, my);  // my[0] interpolate, my[1] mlp
       if (m.fusion_on) m.fusion.run_rows(seed_xyz, fp2, fp2_ld, in.seg_prob, K, s.frame, s.fu, r0, r1, my + 2);

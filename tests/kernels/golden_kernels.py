@@ -81,6 +81,8 @@ def conv_cases():
         ("grouped_k5_s2_silu", 16, 16, (5, 5), 2, 2, 1, 4, "zeros", "silu", True, False, 1e-5, 10, 9),
         ("stride3_reflect", 6, 8, (3, 3), 3, 1, 1, 1, "reflect", "relu", True, False, 1e-5, 13, 17),
         ("dense_s2_odd", 16, 24, (3, 3), 2, 1, 1, 1, "zeros", "relu", True, True, 1e-5, 25, 31),
+        ("reflect_s2_16oc", 8, 16, (3, 3), 2, 1, 1, 1, "reflect", "elu", True, False, 1e-5, 9, 20),
+        ("grouped_dil2_32oc", 16, 32, (3, 3), 1, 2, 2, 2, "zeros", "relu", True, False, 1e-5, 11, 13),
         ("tiny_1x1_input", 4, 5, (3, 3), 1, 1, 1, 1, "zeros", "none", True, False, 1e-5, 1, 1),
     ]
 

@@ -61,6 +61,7 @@ TEST(KernelsConv2d, MatchesTorchAllCases) {
   const std::vector<Case> cases = read_cases();
   ASSERT_GE(cases.size(), 20u);
   std::set<conv_impl::Path> paths;
+  int channel_tile_cases = 0;
   for (const Case& c : cases) {
     SCOPED_TRACE(c.name);
     paths.insert(conv_impl::choose_path(c.spec));
@@ -106,8 +107,16 @@ TEST(KernelsConv2d, MatchesTorchAllCases) {
       EXPECT_TRUE(close_to(ref, out.data())) << "im2col_gemm_conv, threads " << threads;
       if (conv_impl::blocked_supports(c.spec)) {
         out = nan_tensor({c.spec.out_c, oh, ow});
-        conv_impl::blocked_conv(c.spec, blocked_w.data(), bf.data(), iv, as_chw(out), s2.data(), threads);
-        EXPECT_TRUE(close_to(ref, out.data())) << "blocked_conv, threads " << threads;
+        conv_impl::blocked_conv(c.spec, blocked_w.data(), bf.data(), iv, as_chw(out), s2.data(), threads,
+                                conv_impl::BlockedScheme::PixelTiles);
+        EXPECT_TRUE(close_to(ref, out.data())) << "blocked_conv pixel tiles, threads " << threads;
+        if (conv_impl::channel_tile_supports(c.spec) && ow >= 8) {
+          ++channel_tile_cases;
+          out = nan_tensor({c.spec.out_c, oh, ow});
+          conv_impl::blocked_conv(c.spec, blocked_w.data(), bf.data(), iv, as_chw(out), s2.data(), threads,
+                                  conv_impl::BlockedScheme::ChannelTiles);
+          EXPECT_TRUE(close_to(ref, out.data())) << "blocked_conv channel tiles, threads " << threads;
+        }
         if (depthwise) {
           out = nan_tensor({c.spec.out_c, oh, ow});
           conv_impl::depthwise_conv(c.spec, wf.data(), bf.data(), iv, as_chw(out), s2.data(), threads);
@@ -116,6 +125,7 @@ TEST(KernelsConv2d, MatchesTorchAllCases) {
       }
     }
   }
+  EXPECT_GE(channel_tile_cases, 12);  // 6 specs x 2 thread counts at least
   // Every fast path is exercised by some case.
   for (conv_impl::Path p : {conv_impl::Path::Pointwise, conv_impl::Path::Depthwise,
                             conv_impl::Path::Blocked, conv_impl::Path::Im2col})

@@ -14,6 +14,7 @@
 
 #include "backbones/pointnet2_ball_query.h"
 #include "backbones/pointnet2_fps.h"
+#include "backbones/pointnet2_fps_grid.h"
 #include "backbones/pointnet2_three_nn.h"
 #include "geometry/oriented_box.h"
 #include "heads/box_nms.h"
@@ -239,6 +240,10 @@ TEST_P(Golden, PointOpsOnReferenceSets) {
       furthest_point_sample(xyz.data(), stride, n, np, got.data(), scratch.data(), threads);
       EXPECT_EQ(std::vector<int64_t>(got.begin(), got.end()), ref_inds) << "FPS " << src[k] << " threads " << threads;
     }
+    FpsGrid fg;
+    fg.reserve(n);
+    fg.run(xyz.data(), stride, n, np, got.data());
+    EXPECT_EQ(std::vector<int64_t>(got.begin(), got.end()), ref_inds) << "FPS grid " << src[k];
     const auto centres = read_npy(dir(c.name) + ctr[k] + ".npy").to_float();
     const auto ref_ball = read_npy(dir(c.name) + "ref.ball" + std::to_string(k + 1) + ".npy").to_int();
     BallQueryGrid grid;

@@ -9,6 +9,7 @@
 
 #include "backbones/pointnet2_ball_query.h"
 #include "backbones/pointnet2_fps.h"
+#include "backbones/pointnet2_fps_grid.h"
 #include "backbones/pointnet2_mlp.h"
 #include "backbones/pointnet2_three_nn.h"
 
@@ -32,6 +33,14 @@ std::vector<int32_t> fps(const std::vector<float>& p, int stride, int npoint, in
   return out;
 }
 
+std::vector<int32_t> fps_grid(const std::vector<float>& p, int stride, int npoint) {
+  FpsGrid g;
+  g.reserve(int(p.size() / stride));
+  std::vector<int32_t> out(npoint, -1);
+  g.run(p.data(), stride, int(p.size() / stride), npoint, out.data());
+  return out;
+}
+
 std::vector<int32_t> fps_naive(const std::vector<float>& p, int stride, int npoint) {
   std::vector<int32_t> out(npoint, -1);
   furthest_point_sample_naive(p.data(), stride, int(p.size() / stride), npoint, out.data());
@@ -45,7 +54,20 @@ TEST(Fps, MatchesNaiveOnRandomSets) {
     const auto ref = fps_naive(p, 3, np);
     EXPECT_EQ(fps(p, 3, np, 1), ref) << "n=" << n;
     EXPECT_EQ(fps(p, 3, np, 2), ref) << "n=" << n << " 2 threads";
+    EXPECT_EQ(fps_grid(p, 3, np), ref) << "n=" << n << " grid";
   }
+  // Clustered points (surfaces of a room-like scene): most cells are skipped late on.
+  std::mt19937 g(77);
+  std::uniform_real_distribution<float> u(0.f, 1.f);
+  std::vector<float> room;
+  for (int i = 0; i < 20000; ++i) {
+    const int face = i % 3;
+    const float a = 4 * u(g), b = 3 * u(g);
+    if (face == 0) room.insert(room.end(), {a - 2, b + 0.5f, 0.f});
+    if (face == 1) room.insert(room.end(), {a - 2, 3.5f, b});
+    if (face == 2) room.insert(room.end(), {-2.f, a, b * 0.8f});
+  }
+  EXPECT_EQ(fps_grid(room, 3, 2048), fps_naive(room, 3, 2048));
 }
 
 TEST(Fps, StridedInputAndQuantisedTies) {
@@ -59,6 +81,7 @@ TEST(Fps, StridedInputAndQuantisedTies) {
   const auto ref = fps_naive(p, stride, 700);
   EXPECT_EQ(fps(p, stride, 700, 1), ref);
   EXPECT_EQ(fps(p, stride, 700, 2), ref);
+  EXPECT_EQ(fps_grid(p, stride, 700), ref);
 }
 
 TEST(Fps, OriginPointsAreSkipped) {
@@ -71,20 +94,24 @@ TEST(Fps, OriginPointsAreSkipped) {
   const auto ref = fps_naive(p, 3, 1500);
   const auto got = fps(p, 3, 1500, 2);
   EXPECT_EQ(got, ref);
+  EXPECT_EQ(fps_grid(p, 3, 1500), ref);
   for (size_t j = 1; j < got.size(); ++j) EXPECT_NE(got[j] % 3, 1) << "origin point selected at " << j;
 }
 
 TEST(Fps, AllPointsSkippedOrDuplicate) {
   std::vector<float> zeros(3 * 500, 0.f);
   EXPECT_EQ(fps(zeros, 3, 64, 1), std::vector<int32_t>(64, 0));
+  EXPECT_EQ(fps_grid(zeros, 3, 64), std::vector<int32_t>(64, 0));
   // All duplicates of one point: after the first pick every value is 0 -> argmax 0.
   std::vector<float> dup(3 * 9000);
   for (int i = 0; i < 9000; ++i) dup[i * 3] = 1.f, dup[i * 3 + 1] = 2.f, dup[i * 3 + 2] = 3.f;
   EXPECT_EQ(fps(dup, 3, 100, 2), fps_naive(dup, 3, 100));
   EXPECT_EQ(fps(dup, 3, 100, 2), std::vector<int32_t>(100, 0));
+  EXPECT_EQ(fps_grid(dup, 3, 100), std::vector<int32_t>(100, 0));
   // Point 0 at the origin and the rest duplicates: D's rule picks the first active point.
   dup[0] = dup[1] = dup[2] = 0.f;
   EXPECT_EQ(fps(dup, 3, 10, 2), fps_naive(dup, 3, 10));
+  EXPECT_EQ(fps_grid(dup, 3, 10), fps_naive(dup, 3, 10));
 }
 
 std::vector<int32_t> ball_grid(const std::vector<float>& pts, int stride, const std::vector<float>& ctr,

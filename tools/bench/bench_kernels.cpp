@@ -81,7 +81,9 @@ void BM_Conv(benchmark::State& st, ConvShape c) {
 
 // The same conv through one kernel chosen by hand (blocked direct vs im2col + Eigen GEMM), to
 // check the path heuristic in conv2d_impl.cpp on the heavy dense shapes.
-void BM_ConvKernel(benchmark::State& st, ConvShape c, bool blocked) {
+void BM_ConvKernel(benchmark::State& st, ConvShape c, int kernel) {
+  // kernel 0: blocked pixel tiles, 1: blocked channel tiles, 2: im2col + Eigen
+  const bool blocked = kernel != 2;
   const int threads = int(st.range(0));
   Conv2d::Spec s;
   s.in_c = c.in_c;
@@ -106,7 +108,9 @@ void BM_ConvKernel(benchmark::State& st, ConvShape c, bool blocked) {
                                       : conv_impl::im2col_scratch_floats(s, oh, ow)) + 1, 0.f);
   for (auto _ : st) {
     if (blocked)
-      conv_impl::blocked_conv(s, packed.data(), b.data(), as_chw(in), as_chw(out), scratch.data(), threads);
+      conv_impl::blocked_conv(s, packed.data(), b.data(), as_chw(in), as_chw(out), scratch.data(), threads,
+                              kernel == 1 ? conv_impl::BlockedScheme::ChannelTiles
+                                          : conv_impl::BlockedScheme::PixelTiles);
     else
       conv_impl::im2col_gemm_conv(s, packed.data(), b.data(), as_chw(in), as_chw(out), scratch.data(), threads);
     benchmark::DoNotOptimize(out.data());
@@ -240,6 +244,7 @@ std::vector<ConvShape> dense_shapes() {
       {"K2016_224-128_24x32", 224, 128, 3, 1, 1, 24, 32, Act::ELU, PadMode::Reflect},
       {"K2304_256-256_6x8", 256, 256, 3, 1, 1, 6, 8, Act::ReLU},
       {"K288_32-64s2_96x128", 32, 64, 3, 2, 1, 96, 128, Act::ReLU},
+      {"K27_3-32s2_192x256_stem", 3, 32, 3, 2, 1, 192, 256, Act::ReLU},
   };
 }
 
@@ -258,11 +263,16 @@ int register_all() {
     configure(benchmark::RegisterBenchmark(("regnet/" + c.name).c_str(), BM_Conv, c)->ArgName("threads")->Arg(1)->Arg(2));
   for (const ConvShape& c : other_shapes())
     configure(benchmark::RegisterBenchmark(("other/" + c.name).c_str(), BM_Conv, c)->ArgName("threads")->Arg(1)->Arg(2));
+  const char* kernel_names[] = {"/pixel_tiles", "/channel_tiles", "/im2col_eigen"};
   for (const ConvShape& c : dense_shapes())
-    for (bool blocked : {true, false})
-      configure(benchmark::RegisterBenchmark(
-                    ("dense_kernel/" + c.name + (blocked ? "/blocked" : "/im2col_eigen")).c_str(),
-                    BM_ConvKernel, c, blocked)->ArgName("threads")->Arg(1)->Arg(2));
+    for (int k : {0, 1, 2})
+      configure(benchmark::RegisterBenchmark(("dense_kernel/" + c.name + kernel_names[k]).c_str(),
+                                             BM_ConvKernel, c, k)->ArgName("threads")->Arg(1)->Arg(2));
+  for (const ConvShape& c : regnet_shapes())
+    if (c.groups > 1)
+      for (int k : {0, 1})
+        configure(benchmark::RegisterBenchmark(("grouped_kernel/" + c.name + kernel_names[k]).c_str(),
+                                               BM_ConvKernel, c, k)->ArgName("threads")->Arg(1)->Arg(2));
   configure(benchmark::RegisterBenchmark("votenet_sa1_mlp_7-64-64-128", BM_SA1SharedMlp)->ArgName("threads")->Arg(1)->Arg(2));
   configure(benchmark::RegisterBenchmark("votenet_sa1_mlp_fused", BM_SA1SharedMlpFused)
                 ->ArgsProduct({{1, 2}, {0, 1}})->ArgNames({"threads", "max"}));

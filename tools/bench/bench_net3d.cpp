@@ -5,7 +5,8 @@
 //     <build>/golden/net3d_golden/room (run `ctest -R golden_net3d_golden` once)
 //   BM_Det3D/threads        the whole branch from depth (sampling .. NMS), per-stage ms and
 //                           GFLOP/s as counters (mean per iteration); a table is printed at the end
-//   BM_Fps/threads          FPS 2048 of 20000
+//   BM_Fps/threads          FPS 2048 of 20000, plain SIMD scan (1 thread, or 2 with a barrier per point)
+//   BM_FpsGrid              the same with the cell grid the SA layers use
 //   BM_BallQuery/threads    sa1 ball query (grid build + 2048 x 64 query)
 //   BM_PointLinear/...      the shared-MLP shapes of PointNet++ alone, GFLOP/s
 //   python3 tools/bench/bench_net3d_ref.py   the same branch in the PyTorch reference
@@ -24,6 +25,7 @@
 
 #include "backbones/pointnet2_ball_query.h"
 #include "backbones/pointnet2_fps.h"
+#include "backbones/pointnet2_fps_grid.h"
 #include "backbones/pointnet2_mlp.h"
 #include "model/detector3d.h"
 #include "runtime/npy.h"
@@ -127,6 +129,17 @@ void BM_Fps(benchmark::State& st) {
   for (auto _ : st) furthest_point_sample(f.points.data(), dim, f.npts, 2048, out.data(), scratch.data(), threads);
 }
 BENCHMARK(BM_Fps)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// The grid FPS the SA layers use (same indices, cells beyond reach skipped).
+void BM_FpsGrid(benchmark::State& st) {
+  Fixture& f = Fixture::get();
+  const int dim = int(f.points.size() / f.npts);
+  FpsGrid g;
+  g.reserve(f.npts);
+  std::vector<int32_t> out(2048);
+  for (auto _ : st) g.run(f.points.data(), dim, f.npts, 2048, out.data());
+}
+BENCHMARK(BM_FpsGrid)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void BM_BallQuery(benchmark::State& st) {
   Fixture& f = Fixture::get();
