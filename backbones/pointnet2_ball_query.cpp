@@ -172,58 +172,56 @@ void BallQueryGrid::query_one(float cx, float cy, float cz, int nsample, int32_t
         for (; k > 0 && firsts[k - 1] > f; --k) cells[k] = cells[k - 1], firsts[k] = firsts[k - 1];
         cells[k] = cell, firsts[k] = f;
       }
-  for (int ci = 0; ci < nc; ++ci) {
-    {  // one cell: its points in index order
-        const int cell = cells[ci];
-        const int s = start_[cell], e = start_[cell + 1];
-        if (order_[s] >= T) break;
-        int nh = 0;
+  for (int ci = 0; ci < nc; ++ci) {  // one cell: its points in index order
+    const int cell = cells[ci];
+    const int s = start_[cell], e = start_[cell + 1];
+    if (order_[s] >= T) break;
+    int nh = 0;
 #ifdef __AVX512F__
-        const __m512i vT = _mm512_set1_epi32(T);
-        for (int k = s; k < e; k += 16) {
-          const int cnt = std::min(16, e - k);
-          const __mmask16 live = __mmask16((1u << cnt) - 1u);
-          const __m512i ids = _mm512_maskz_loadu_epi32(live, order_.data() + k);
-          const __m512 dx = _mm512_sub_ps(vcx, _mm512_maskz_loadu_ps(live, sx_.data() + k));
-          const __m512 dy = _mm512_sub_ps(vcy, _mm512_maskz_loadu_ps(live, sy_.data() + k));
-          const __m512 dz = _mm512_sub_ps(vcz, _mm512_maskz_loadu_ps(live, sz_.data() + k));
-          __m512 d = _mm512_mul_ps(dx, dx);
-          d = _mm512_add_ps(d, _mm512_mul_ps(dy, dy));
-          d = _mm512_add_ps(d, _mm512_mul_ps(dz, dz));
-          __mmask16 m = _mm512_mask_cmp_ps_mask(live, d, vr2, _CMP_LT_OQ);
-          m = _mm512_mask_cmplt_epi32_mask(m, ids, vT);
-          _mm512_mask_compressstoreu_epi32(hits + nh, m, ids);
-          nh += __builtin_popcount(unsigned(m));
-          if (nh >= nsample) {
-            nh = nsample;
-            break;
-          }
-          if (k + 16 < e && order_[k + 16] >= T) break;
-        }
+    const __m512i vT = _mm512_set1_epi32(T);
+    for (int k = s; k < e; k += 16) {
+      const int cnt = std::min(16, e - k);
+      const __mmask16 live = __mmask16((1u << cnt) - 1u);
+      const __m512i ids = _mm512_maskz_loadu_epi32(live, order_.data() + k);
+      const __m512 dx = _mm512_sub_ps(vcx, _mm512_maskz_loadu_ps(live, sx_.data() + k));
+      const __m512 dy = _mm512_sub_ps(vcy, _mm512_maskz_loadu_ps(live, sy_.data() + k));
+      const __m512 dz = _mm512_sub_ps(vcz, _mm512_maskz_loadu_ps(live, sz_.data() + k));
+      __m512 d = _mm512_mul_ps(dx, dx);
+      d = _mm512_add_ps(d, _mm512_mul_ps(dy, dy));
+      d = _mm512_add_ps(d, _mm512_mul_ps(dz, dz));
+      __mmask16 m = _mm512_mask_cmp_ps_mask(live, d, vr2, _CMP_LT_OQ);
+      m = _mm512_mask_cmplt_epi32_mask(m, ids, vT);
+      _mm512_mask_compressstoreu_epi32(hits + nh, m, ids);
+      nh += __builtin_popcount(unsigned(m));
+      if (nh >= nsample) {
+        nh = nsample;
+        break;
+      }
+      if (k + 16 < e && order_[k + 16] >= T) break;
+    }
 #else
-        for (int k = s; k < e; ++k) {
-          const int id = order_[k];
-          if (id >= T) break;
-          if (sq_dist(cx, cy, cz, sx_[k], sy_[k], sz_[k]) < r2) {
-            hits[nh++] = id;
-            if (nh >= nsample) break;
-          }
-        }
-#endif
-        if (nh == 0) continue;
-        // Merge two sorted lists, keep the nsample lowest.
-        int a = 0, b = 0, o = 0;
-        while (o < nsample && (a < nbest || b < nh)) {
-          if (b >= nh || (a < nbest && best[a] < hits[b]))
-            merged[o++] = best[a++];
-          else
-            merged[o++] = hits[b++];
-        }
-        std::copy(merged, merged + o, best);
-        nbest = o;
-        if (nbest == nsample) T = best[nsample - 1];
+    for (int k = s; k < e; ++k) {
+      const int id = order_[k];
+      if (id >= T) break;
+      if (sq_dist(cx, cy, cz, sx_[k], sy_[k], sz_[k]) < r2) {
+        hits[nh++] = id;
+        if (nh >= nsample) break;
       }
     }
+#endif
+    if (nh == 0) continue;
+    // Merge two sorted lists, keep the nsample lowest.
+    int a = 0, b = 0, o = 0;
+    while (o < nsample && (a < nbest || b < nh)) {
+      if (b >= nh || (a < nbest && best[a] < hits[b]))
+        merged[o++] = best[a++];
+      else
+        merged[o++] = hits[b++];
+    }
+    std::copy(merged, merged + o, best);
+    nbest = o;
+    if (nbest == nsample) T = best[nsample - 1];
+  }
   fill_row(best, nbest, nsample, row);
 }
 

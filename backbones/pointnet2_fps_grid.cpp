@@ -128,7 +128,7 @@ void FpsGrid::run(const float* xyz, int stride, int n, int npoint, int32_t* out,
     if (progress) progress->store(npoint, std::memory_order_release);
     return;
   }
-  const int cells16 = (ncell_ + 15) / 16 * 16;
+  [[maybe_unused]] const int cells16 = (ncell_ + 15) / 16 * 16;
   // The first sample is index 0 even when it is itself skipped (distances from it still count).
   float px = xyz[0], py = xyz[1], pz = xyz[2];
   float D = kInf;  // every T <= D: the value of the sample just taken

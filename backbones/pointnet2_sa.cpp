@@ -87,12 +87,6 @@ void SetAbstraction::plan(SAWork& wk, int max_points, int threads) const {
   wk.grid.reserve(max_points, s.nsample, wk.threads);
 }
 
-double SetAbstraction::mlp_flops() const {
-  const SASpec& s = spec_;
-  const double rows = double(s.npoint) * s.nsample;
-  return l2_.flops(int64_t(rows)) + l3_.flops(int64_t(rows)) + 2.0 * rows * 3 * s.c1;
-}
-
 void SetAbstraction::gather_rows(const float* xyz, int xs, const float* centre, const int32_t* ids,
                                  int nrows, const float* pf, float* H1) const {
   const int ld1 = c1_pad_;

@@ -63,7 +63,6 @@ class SetAbstraction {
   // FPS, ball query, grouping, MLP (overlapped with each other when threads > 1).
   void run(const float* xyz, int xs, int n, const float* feat, int64_t ldf, SAWork& work,
            int threads, std::vector<StageTime>* timings) const;
-  double mlp_flops() const;  // of layers 2-3 plus the per-point part of layer 1 (planned sizes)
 
  private:
   // FPS (FpsGrid, or the plain scan for small sets) into work.inds, publishing to `ready`.

@@ -95,7 +95,7 @@ void tap_offsets(const Conv2d::Spec& s, const Geometry& g, int64_t* tap_off) {
 // One register tile: 8 output channels x V packets starting at flat pixel p0 of group g.
 template <int V>
 void tile_kernel(const float* planes, const int64_t* tap_off, int cin_g, int taps, const float* w,
-                 const float* bias8, Act act, float* tile_out) {
+                 int64_t wstep, const float* bias8, Act act, float* tile_out) {
   using namespace Eigen::internal;
   Packet acc[kOcb][V];
   for (int o = 0; o < kOcb; ++o)
@@ -109,7 +109,7 @@ void tile_kernel(const float* planes, const int64_t* tap_off, int cin_g, int tap
         const Packet wv = pset1<Packet>(w[o]);
         for (int v = 0; v < V; ++v) acc[o][v] = pmadd(wv, x[v], acc[o][v]);
       }
-      w += kOcb;
+      w += wstep;
     }
   }
   for (int o = 0; o < kOcb; ++o)
@@ -246,22 +246,31 @@ void pack_blocks(const Conv2d::Spec& s, const std::vector<float>& w, int block, 
           }
 }
 
-size_t pixel_tile_floats(const Conv2d::Spec& s) {
-  return size_t(s.groups) * oc_blocks(s) * (s.in_c / s.groups) * s.kh * s.kw * kOcb;
-}
-
 }  // namespace
 
 bool channel_tile_supports(const Conv2d::Spec& s) {
   return blocked_supports(s) && (s.out_c / s.groups) % kP == 0;  // stride 1 or 2 (blocked)
 }
 
+namespace {
+
+// With channel tiles, one packed copy serves both schemes when a packet holds whole 8-channel
+// blocks: pixel tiles then read 8 of the packet's channels per step (weight step kP).
+bool shared_layout(const Conv2d::Spec& s) { return channel_tile_supports(s) && kP % kOcb == 0; }
+
+size_t pixel_tile_floats(const Conv2d::Spec& s) {
+  if (shared_layout(s)) return 0;
+  return size_t(s.groups) * oc_blocks(s) * (s.in_c / s.groups) * s.kh * s.kw * kOcb;
+}
+
+}  // namespace
+
 std::vector<float> pack_blocked_weight(const Conv2d::Spec& s, const std::vector<float>& w) {
-  // The pixel-tile layout, then (when supported) the channel-tile layout.
+  // The pixel-tile layout (unless shared), then the channel-tile layout (when supported).
   const size_t a = pixel_tile_floats(s);
   const size_t b = channel_tile_supports(s) ? size_t(s.out_c) * (s.in_c / s.groups) * s.kh * s.kw : 0;
   std::vector<float> p(a + b, 0.f);
-  pack_blocks(s, w, kOcb, p.data());
+  if (a) pack_blocks(s, w, kOcb, p.data());
   if (b) pack_blocks(s, w, kP, p.data() + a);
   return p;
 }
@@ -282,6 +291,8 @@ void pixel_tile_conv(const Conv2d::Spec& s, const Geometry& g, const float* pack
   const int64_t items = int64_t(G) * nob * g.n_tiles;
   const int64_t wblock = int64_t(cin_g) * taps * kOcb;
   const int64_t ch_stride = int64_t(g.s) * g.s * g.plane;
+  const bool shared = shared_layout(s);
+  const int64_t wstep = shared ? kP : kOcb;
   const bool par = threads > 1 && items > 1;
 #pragma omp parallel num_threads(kern::team(threads)) if (par)
   {
@@ -299,16 +310,22 @@ void pixel_tile_conv(const Conv2d::Spec& s, const Geometry& g, const float* pack
       const int grp = int(it / (int64_t(g.n_tiles) * nob));
       const int p0 = tile_i * g.tile;
       const float* planes = scratch + int64_t(grp) * cin_g * ch_stride + p0;
-      const float* w = packed + (int64_t(grp) * nob + ob) * wblock;
+      const float* w;
+      if (shared) {  // ob-th 8-channel half of a packet block of the channel-tile layout
+        const int per = kP / kOcb;
+        w = packed + (int64_t(grp) * (nob / per) + ob / per) * wblock * per + (ob % per) * kOcb;
+      } else {
+        w = packed + (int64_t(grp) * nob + ob) * wblock;
+      }
       float bias8[kOcb];
       for (int o = 0; o < kOcb; ++o) {
         const int oc_g = ob * kOcb + o;
         bias8[o] = oc_g < cout_g ? bias[grp * cout_g + oc_g] : 0.f;
       }
       switch (g.V) {
-        case 1: tile_kernel<1>(planes, tap_off, cin_g, taps, w, bias8, s.act, tile); break;
-        case 2: tile_kernel<2>(planes, tap_off, cin_g, taps, w, bias8, s.act, tile); break;
-        default: tile_kernel<3>(planes, tap_off, cin_g, taps, w, bias8, s.act, tile); break;
+        case 1: tile_kernel<1>(planes, tap_off, cin_g, taps, w, wstep, bias8, s.act, tile); break;
+        case 2: tile_kernel<2>(planes, tap_off, cin_g, taps, w, wstep, bias8, s.act, tile); break;
+        default: tile_kernel<3>(planes, tap_off, cin_g, taps, w, wstep, bias8, s.act, tile); break;
       }
       // Scatter the valid pixels of the tile (bias and activation applied) into the output rows.
       const int p1 = std::min(p0 + g.tile, g.n_flat);

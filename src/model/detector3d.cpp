@@ -281,11 +281,13 @@ void Detector3D::run(const Det3DInput& in, Detector3DState& s, int threads,
     // team, no barrier between the three stages.
     const double t0 = now_ms();
     m.backbone.fp2_prepare(s.bb);
-    constexpr int kRows = 64;
+    // One block of rows per thread: the layers' weights (up to 512 KiB) are reused over as
+    // many rows as possible (smaller blocks stream them from L2 once per block).
+    const int nt = std::max(1, std::min(threads, S / 64));
+    const int kRows = ((S + nt - 1) / nt + 7) / 8 * 8;
     const int nblocks = (S + kRows - 1) / kRows;
-    const int nt = std::max(1, std::min(threads, nblocks));
     double ms[64][4] = {};
-#pragma omp parallel for num_threads(nt) schedule(dynamic, 1) if (nt > 1)
+#pragma omp parallel for num_threads(nt) schedule(static, 1) if (nt > 1)
     for (int b = 0; b < nblocks; ++b) {
 #ifdef _OPENMP
       const int tid = omp_get_thread_num();

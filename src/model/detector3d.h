@@ -52,13 +52,28 @@ class Detector3D {
   // hardware threads); run() with more threads uses max_threads.
   std::unique_ptr<Detector3DState> make_state() const;
   std::unique_ptr<Detector3DState> make_state(int max_threads) const;
+  // Throws mmism::Error on bad input (non-finite points or pose, missing seg_prob / rgb, bad
+  // intrinsics, a state of another detector). No valid depth pixel: no boxes, not an error.
+  // Allocates nothing (det.points beyond cfg.num_points rows grow the plan once).
+  // Timings: wall ms of det.sampling, backbone_pc.sa1..sa4, backbone_pc.fp1, fp2+fusion+vgen,
+  // pnet.agg, pnet.mlp, det.decode, det.nms (with GFLOP of their MLPs); plus entries ending in
+  // " cpu" (sa1.fps cpu, sa1.ballq cpu, sa1.group cpu, sa1.mlp cpu, ..., fp2 cpu,
+  // fusion+vgen cpu): thread time of the parts of those stages, which overlap when threads > 1
+  // — do not add them to the wall entries.
   void run(const Det3DInput& in, Detector3DState& state, int threads,
            std::vector<StageTime>* timings) const;
 
   // Kept boxes of the last run, upright and world fields filled, highest score first.
   static const std::vector<Box3D>& boxes(const Detector3DState& s);
-  // Stage tensor by its `mmism dump` name (det.points, backbone_pc.sa1_xyz, ..., det.boxes);
-  // index tensors are stored as floats. nullptr if not computed.
+  // Stage tensor by its `mmism dump` name, shapes as tools/mmism_ref/det3d.py: det.points
+  // N x (3+d), backbone_pc.sa{1..4}_xyz K x 3, _inds K, _features C x K, backbone_pc.fp2_features,
+  // fusion.features, vgen.vote_features C x 1024, vgen.vote_xyz 1024 x 3, pnet.scores P x 114,
+  // pnet.aggregated_xyz P x 3, pnet.aggregated_inds P, det.proposal_boxes P x 9 (all decoded
+  // proposals), det.proposal_counts P (points inside, counted only above the objectness
+  // threshold and only up to det_min_points_in_box), det.boxes K x 9 (centre 3, size 3,
+  // heading, class, objectness; kept order). Index tensors are stored as floats. Built from
+  // the run's buffers on first request after a run (run() pays nothing for them); nullptr if
+  // not computed (e.g. a frame without valid points has only det.points and det.boxes).
   static const Tensor* stage(const Detector3DState& s, const std::string& name);
 
  private:

@@ -9,7 +9,11 @@ Files written to --out (all .npy, C order):
                   pad_mode(0 zero,1 reflect) act(0 none,1 relu,2 elu,3 silu,4 sigmoid)
                   has_bias has_bn bn_eps in_h in_w
   conv_<name>_{in,w,b,bn,out}.npy   (b only if has_bias; bn = [gamma, beta, mean, var] rows)
-  ... plus one group of files per element-wise / resize / sampling / top-k test.
+  mlp_*        Conv1d + BatchNorm1d + ReLU chain 7 -> 64 -> 64 -> 128 (and its max over groups)
+  resize_cases.txt  one line per resize case: in_h in_w out_h out_w
+  ... plus one group of files per element-wise / pool / resize / grid-sample / top-k test.
+Some inputs are sized above the kernels' 2^15-element parallel threshold so that the 2-thread
+runs of the tests really split the work.
 """
 import argparse
 import os
