@@ -8,6 +8,9 @@
 // fused into layer 3. Same sums as the reference in a different order (float rounding only).
 // Slots past a centre's hit count repeat its first hit (ball query), so only the distinct rows,
 // rounded up to a tile of 8 with further repeats, go through the MLP: the max is unchanged.
+// Threads: FPS is sequential, so instead of splitting it thread 0 runs it (FpsGrid) and
+// publishes centres while thread 1 bins the points for the ball query and computes pf; then
+// every thread takes blocks of centres as soon as FPS has released them.
 #pragma once
 #include <atomic>
 #include <cstdint>

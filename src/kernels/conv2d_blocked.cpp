@@ -301,7 +301,7 @@ void pixel_tile_conv(const Conv2d::Spec& s, const Geometry& g, const float* pack
 #pragma omp barrier
     int64_t tap_off[kMaxTapOffsets];
     tap_offsets(s, g, tap_off);
-    alignas(64) float tile[kOcb * kMaxV * kP];
+    alignas(64) float tile[kOcb * kMaxV * kP + 8];  // + 8: copy_floats' 8-float chunks stay inside
     const int64_t i0 = items * t / nt, i1 = items * (t + 1) / nt;
     for (int64_t it = i0; it < i1; ++it) {
       // Output-channel blocks innermost: the second block finds the tile's input in L1.
@@ -312,7 +312,7 @@ void pixel_tile_conv(const Conv2d::Spec& s, const Geometry& g, const float* pack
       const float* planes = scratch + int64_t(grp) * cin_g * ch_stride + p0;
       const float* w;
       if (shared) {  // ob-th 8-channel half of a packet block of the channel-tile layout
-        const int per = kP / kOcb;
+        constexpr int per = kP >= kOcb ? kP / kOcb : 1;  // shared implies kP % kOcb == 0
         w = packed + (int64_t(grp) * (nob / per) + ob / per) * wblock * per + (ob % per) * kOcb;
       } else {
         w = packed + (int64_t(grp) * nob + ob) * wblock;
@@ -477,7 +477,7 @@ void depthwise_channel(const Conv2d::Spec& s, const Geometry& g, const float* pl
   using namespace Eigen::internal;
   const int ow = out.w, tile = V * kP;
   float* op = out.channel(c);
-  alignas(64) float buf[V * kP];
+  alignas(64) float buf[V * kP + 8];  // + 8: copy_floats' 8-float chunks stay inside
   for (int p0 = 0; p0 < g.n_flat; p0 += tile) {
     Packet acc[V];
     for (int v = 0; v < V; ++v) acc[v] = pset1<Packet>(b);
