@@ -18,9 +18,9 @@ void apply_act(Act act, float* x, int64_t n, int threads) {
     kern::bias_act_span(act, 0.f, x, n);
     return;
   }
-#pragma omp parallel for num_threads(kern::team(threads)) schedule(static)
-  for (int64_t c = 0; c < chunks; ++c)
+  kern::parallel_for(threads, chunks, [&](int64_t c) {
     kern::bias_act_span(act, 0.f, x + c * kChunk, std::min(kChunk, n - c * kChunk));
+  });
 }
 
 }  // namespace mmism

@@ -24,7 +24,10 @@ using kern::Packet;
 constexpr int kP = kern::kPacket;
 constexpr int kOcb = 8;  // output channels per register tile
 constexpr int kMaxV = 3;  // pixel packets per register tile
-constexpr int kMaxTapOffsets = 4096;  // (in_c / groups) * kh * kw
+// Tap offsets live on the stack, one flat table for a chunk of a group's input channels (the
+// whole group unless (in_c / groups) * kh * kw is larger): one table load per step keeps the
+// inner loop as short as a GEMM's.
+constexpr int kMaxTapOffsets = 4096;
 // Output maps up to this many pixels use channel tiles when the group allows (RegNet 24x32,
 // 12x16 and 6x8) ...
 constexpr int64_t kChannelTileMaxPixels = 1024;
@@ -78,11 +81,16 @@ Geometry geometry(const Conv2d::Spec& s, int H, int W, int oh, int ow) {
 
 int oc_blocks(const Conv2d::Spec& s) { return (s.out_c / s.groups + kOcb - 1) / kOcb; }
 
-// Offset of every (ci, tap) input vector from a group's first plane at the same flat pixel.
-void tap_offsets(const Conv2d::Spec& s, const Geometry& g, int64_t* tap_off) {
+// Input channels per tap-offset table.
+int tap_chunk(const Conv2d::Spec& s) {
+  return std::max(1, std::min(s.in_c / s.groups, kMaxTapOffsets / (s.kh * s.kw)));
+}
+
+// Offset of every (ci, tap) input vector, ci < chunk, from a chunk's first plane at the same
+// flat pixel; the next chunk starts chunk * ch_stride further.
+void tap_offsets(const Conv2d::Spec& s, const Geometry& g, int chunk, int64_t* tap_off) {
   const int64_t ch_stride = int64_t(g.s) * g.s * g.plane;
-  const int cin_g = s.in_c / s.groups;
-  for (int ci = 0; ci < cin_g; ++ci)
+  for (int ci = 0; ci < chunk; ++ci)
     for (int ky = 0; ky < s.kh; ++ky)
       for (int kx = 0; kx < s.kw; ++kx) {
         const int ry = ky * s.dilation, rx = kx * s.dilation;
@@ -92,28 +100,32 @@ void tap_offsets(const Conv2d::Spec& s, const Geometry& g, int64_t* tap_off) {
       }
 }
 
-// One register tile: 8 output channels x V packets starting at flat pixel p0 of group g.
+// One register tile: 8 output channels x V packets starting at flat pixel p0 of group g, over
+// `steps` (channel, tap) steps of one tap-offset chunk. Starts from bias8, or (bias8 == null)
+// from the partial sums in tile_out; applies the activation only when `last`.
+// noinline: inlined into the thread body, GCC spilled the accumulators every step (half the
+// speed); as its own function they stay in registers.
 template <int V>
-void tile_kernel(const float* planes, const int64_t* tap_off, int cin_g, int taps, const float* w,
-                 int64_t wstep, const float* bias8, Act act, float* tile_out) {
+__attribute__((noinline)) void tile_kernel(const float* planes, const int64_t* tap_off, int steps, const float* w, int64_t wstep,
+                 const float* bias8, bool last, Act act, float* tile_out) {
   using namespace Eigen::internal;
   Packet acc[kOcb][V];
   for (int o = 0; o < kOcb; ++o)
-    for (int v = 0; v < V; ++v) acc[o][v] = pset1<Packet>(bias8[o]);
-  for (int ci = 0; ci < cin_g; ++ci) {
-    for (int t = 0; t < taps; ++t) {
-      const float* src = planes + tap_off[ci * taps + t];
-      Packet x[V];
-      for (int v = 0; v < V; ++v) x[v] = ploadu<Packet>(src + v * kP);
-      for (int o = 0; o < kOcb; ++o) {
-        const Packet wv = pset1<Packet>(w[o]);
-        for (int v = 0; v < V; ++v) acc[o][v] = pmadd(wv, x[v], acc[o][v]);
-      }
-      w += wstep;
+    for (int v = 0; v < V; ++v)
+      acc[o][v] = bias8 ? pset1<Packet>(bias8[o]) : ploadu<Packet>(tile_out + o * V * kP + v * kP);
+  for (int st = 0; st < steps; ++st) {
+    const float* src = planes + tap_off[st];
+    Packet x[V];
+    for (int v = 0; v < V; ++v) x[v] = ploadu<Packet>(src + v * kP);
+    for (int o = 0; o < kOcb; ++o) {
+      const Packet wv = pset1<Packet>(w[o]);
+      for (int v = 0; v < V; ++v) acc[o][v] = pmadd(wv, x[v], acc[o][v]);
     }
+    w += wstep;
   }
   for (int o = 0; o < kOcb; ++o)
-    for (int v = 0; v < V; ++v) pstoreu(tile_out + o * V * kP + v * kP, kern::act_packet(act, acc[o][v]));
+    for (int v = 0; v < V; ++v)
+      pstoreu(tile_out + o * V * kP + v * kP, last ? kern::act_packet(act, acc[o][v]) : acc[o][v]);
 }
 
 // dst[j] = padded_row[j*s + px] for j < Wq, where padded_row is `row` with `pad` cells of
@@ -226,7 +238,7 @@ void build_planes(const Conv2d::Spec& s, const Geometry& g, ConstCHW in, float* 
 }  // namespace
 
 bool blocked_supports(const Conv2d::Spec& s) {
-  return s.stride <= 2 && (s.in_c / s.groups) * s.kh * s.kw <= kMaxTapOffsets;
+  return s.stride <= 2 && s.kh * s.kw <= kMaxTapOffsets;
 }
 
 namespace {
@@ -294,13 +306,12 @@ void pixel_tile_conv(const Conv2d::Spec& s, const Geometry& g, const float* pack
   const bool shared = shared_layout(s);
   const int64_t wstep = shared ? kP : kOcb;
   const bool par = threads > 1 && items > 1;
-#pragma omp parallel num_threads(kern::team(threads)) if (par)
-  {
-    const int nt = kern::team_size(), t = kern::thread_index();
+  kern::parallel(par ? threads : 1, [&](int t, int nt) {
     build_planes(s, g, in, scratch, int(int64_t(s.in_c) * t / nt), int(int64_t(s.in_c) * (t + 1) / nt));
 #pragma omp barrier
     int64_t tap_off[kMaxTapOffsets];
-    tap_offsets(s, g, tap_off);
+    const int chunk = tap_chunk(s);
+    tap_offsets(s, g, chunk, tap_off);
     alignas(64) float tile[kOcb * kMaxV * kP + 8];  // + 8: copy_floats' 8-float chunks stay inside
     const int64_t i0 = items * t / nt, i1 = items * (t + 1) / nt;
     for (int64_t it = i0; it < i1; ++it) {
@@ -322,10 +333,17 @@ void pixel_tile_conv(const Conv2d::Spec& s, const Geometry& g, const float* pack
         const int oc_g = ob * kOcb + o;
         bias8[o] = oc_g < cout_g ? bias[grp * cout_g + oc_g] : 0.f;
       }
-      switch (g.V) {
-        case 1: tile_kernel<1>(planes, tap_off, cin_g, taps, w, wstep, bias8, s.act, tile); break;
-        case 2: tile_kernel<2>(planes, tap_off, cin_g, taps, w, wstep, bias8, s.act, tile); break;
-        default: tile_kernel<3>(planes, tap_off, cin_g, taps, w, wstep, bias8, s.act, tile); break;
+      for (int c0 = 0; c0 < cin_g; c0 += chunk) {
+        const int steps = std::min(chunk, cin_g - c0) * taps;
+        const float* pc = planes + int64_t(c0) * ch_stride;
+        const float* wc = w + int64_t(c0) * taps * wstep;
+        const float* b8 = c0 == 0 ? bias8 : nullptr;
+        const bool last = c0 + chunk >= cin_g;
+        switch (g.V) {
+          case 1: tile_kernel<1>(pc, tap_off, steps, wc, wstep, b8, last, s.act, tile); break;
+          case 2: tile_kernel<2>(pc, tap_off, steps, wc, wstep, b8, last, s.act, tile); break;
+          default: tile_kernel<3>(pc, tap_off, steps, wc, wstep, b8, last, s.act, tile); break;
+        }
       }
       // Scatter the valid pixels of the tile (bias and activation applied) into the output rows.
       const int p1 = std::min(p0 + g.tile, g.n_flat);
@@ -346,7 +364,7 @@ void pixel_tile_conv(const Conv2d::Spec& s, const Geometry& g, const float* pack
         }
       }
     }
-  }
+  });
 }
 
 // Channel tiles: one packet of output channels (a whole RegNet group of 16 on AVX-512) x R rows
@@ -357,21 +375,23 @@ constexpr int kCols8 = 8;
 constexpr int kMaxRows = 3;
 
 template <int R, int S>
-void channel_tile(const float* base, int64_t Wp, const int64_t* tap_off, int cin_g, int taps,
-                  const float* w, const float* bias_p, Act act, float* tile) {
+__attribute__((noinline)) void channel_tile(const float* base, int64_t Wp, int64_t ch_stride, const int64_t* tap_off, int chunk,
+                  int cin_g, int taps, const float* w, const float* bias_p, Act act, float* tile) {
   using namespace Eigen::internal;
   Packet acc[R][kCols8];
   const Packet b = ploadu<Packet>(bias_p);
   for (int r = 0; r < R; ++r)
     for (int c = 0; c < kCols8; ++c) acc[r][c] = b;
-  const int steps = cin_g * taps;
-  for (int st = 0; st < steps; ++st) {
-    const float* src = base + tap_off[st];
-    const Packet wv = ploadu<Packet>(w);
-    w += kP;
-    for (int r = 0; r < R; ++r) {
-      const float* row = src + r * S * Wp;
-      for (int c = 0; c < kCols8; ++c) acc[r][c] = pmadd(pset1<Packet>(row[c * S]), wv, acc[r][c]);
+  for (int c0 = 0; c0 < cin_g; c0 += chunk, base += chunk * ch_stride) {
+    const int steps = std::min(chunk, cin_g - c0) * taps;
+    for (int st = 0; st < steps; ++st) {
+      const float* src = base + tap_off[st];
+      const Packet wv = ploadu<Packet>(w);
+      w += kP;
+      for (int r = 0; r < R; ++r) {
+        const float* row = src + r * S * Wp;
+        for (int c = 0; c < kCols8; ++c) acc[r][c] = pmadd(pset1<Packet>(row[c * S]), wv, acc[r][c]);
+      }
     }
   }
   for (int r = 0; r < R; ++r)
@@ -404,13 +424,12 @@ void channel_tile_conv(const Conv2d::Spec& s, const float* packed, const float* 
   const int64_t items = int64_t(G) * nob * row_blocks * col_blocks;
   const int64_t wblock = int64_t(cin_g) * taps * kP;
   const bool par = threads > 1 && items > 1;
-#pragma omp parallel num_threads(kern::team(threads)) if (par)
-  {
-    const int nt = kern::team_size(), t = kern::thread_index();
+  kern::parallel(par ? threads : 1, [&](int t, int nt) {
     build_planes(s, g, in, scratch, int(int64_t(s.in_c) * t / nt), int(int64_t(s.in_c) * (t + 1) / nt));
 #pragma omp barrier
     int64_t tap_off[kMaxTapOffsets];
-    for (int ci = 0; ci < cin_g; ++ci)
+    const int chunk = tap_chunk(s);
+    for (int ci = 0; ci < chunk; ++ci)
       for (int ky = 0; ky < s.kh; ++ky)
         for (int kx = 0; kx < s.kw; ++kx)
           tap_off[(ci * s.kh + ky) * s.kw + kx] =
@@ -430,12 +449,12 @@ void channel_tile_conv(const Conv2d::Spec& s, const float* packed, const float* 
       const float* bp = bias + grp * cout_g + ob * kP;
       const int variant = (rows - 1) * 2 + (S == 2);
       switch (variant) {
-        case 0: channel_tile<1, 1>(base, g.Wq, tap_off, cin_g, taps, w, bp, s.act, tile); break;
-        case 1: channel_tile<1, 2>(base, g.Wq, tap_off, cin_g, taps, w, bp, s.act, tile); break;
-        case 2: channel_tile<2, 1>(base, g.Wq, tap_off, cin_g, taps, w, bp, s.act, tile); break;
-        case 3: channel_tile<2, 2>(base, g.Wq, tap_off, cin_g, taps, w, bp, s.act, tile); break;
-        case 4: channel_tile<3, 1>(base, g.Wq, tap_off, cin_g, taps, w, bp, s.act, tile); break;
-        default: channel_tile<3, 2>(base, g.Wq, tap_off, cin_g, taps, w, bp, s.act, tile); break;
+        case 0: channel_tile<1, 1>(base, g.Wq, g.plane, tap_off, chunk, cin_g, taps, w, bp, s.act, tile); break;
+        case 1: channel_tile<1, 2>(base, g.Wq, g.plane, tap_off, chunk, cin_g, taps, w, bp, s.act, tile); break;
+        case 2: channel_tile<2, 1>(base, g.Wq, g.plane, tap_off, chunk, cin_g, taps, w, bp, s.act, tile); break;
+        case 3: channel_tile<2, 2>(base, g.Wq, g.plane, tap_off, chunk, cin_g, taps, w, bp, s.act, tile); break;
+        case 4: channel_tile<3, 1>(base, g.Wq, g.plane, tap_off, chunk, cin_g, taps, w, bp, s.act, tile); break;
+        default: channel_tile<3, 2>(base, g.Wq, g.plane, tap_off, chunk, cin_g, taps, w, bp, s.act, tile); break;
       }
       const int cols = std::min(kCols8, ow - ox0);
       for (int o = 0; o < kP; ++o) {
@@ -444,7 +463,7 @@ void channel_tile_conv(const Conv2d::Spec& s, const float* packed, const float* 
           for (int c = 0; c < cols; ++c) op[r * ow + c] = tile[(r * kCols8 + c) * kP + o];
       }
     }
-  }
+  });
 }
 
 }  // namespace
@@ -458,9 +477,74 @@ bool channel_tile_preferred(const Conv2d::Spec& s, int out_h, int out_w) {
   return s.stride == 2 || int64_t(out_h) * out_w <= kChannelTileMaxPixels || k >= kChannelTileMinK;
 }
 
+namespace {
+
+// One output channel (Monodepth2's disparity convs, 16 -> 1): an 8-channel pixel tile would
+// compute 7 zero channels, so this kernel runs tiles of one channel x kOneV packets on the same
+// planes (each step: one weight broadcast, kOneV loads and FMAs), the ragged end packet by packet.
+constexpr int kOneV = 8;
+
+template <int V>
+__attribute__((noinline)) void one_channel_tile(const float* planes, const int64_t* tap_off, int steps,
+                                                const float* w, int64_t wstep, float b, Act act,
+                                                float* tile_out) {
+  using namespace Eigen::internal;
+  Packet acc[V];
+  for (int v = 0; v < V; ++v) acc[v] = pset1<Packet>(b);
+  for (int st = 0; st < steps; ++st, w += wstep) {
+    const float* src = planes + tap_off[st];
+    const Packet wv = pset1<Packet>(*w);
+    for (int v = 0; v < V; ++v) acc[v] = pmadd(wv, ploadu<Packet>(src + v * kP), acc[v]);
+  }
+  for (int v = 0; v < V; ++v) pstoreu(tile_out + v * kP, kern::act_packet(act, acc[v]));
+}
+
+bool one_channel_supports(const Conv2d::Spec& s) {
+  return s.out_c == 1 && s.in_c * s.kh * s.kw <= kMaxTapOffsets;  // out_c == 1 implies groups == 1
+}
+
+void one_channel_conv(const Conv2d::Spec& s, const Geometry& g, const float* packed, const float* bias,
+                      ConstCHW in, CHW out, float* scratch, int threads) {
+  const int tile = kOneV * kP;
+  const int64_t items = (g.n_flat + tile - 1) / tile;
+  const int steps = s.in_c * g.taps, ow = out.w;
+  const bool par = threads > 1 && items > 1;
+  kern::parallel(par ? threads : 1, [&](int t, int nt) {
+    build_planes(s, g, in, scratch, int(int64_t(s.in_c) * t / nt), int(int64_t(s.in_c) * (t + 1) / nt));
+#pragma omp barrier
+    int64_t tap_off[kMaxTapOffsets];
+    tap_offsets(s, g, s.in_c, tap_off);
+    alignas(64) float buf[kOneV * kP + 8];  // + 8: copy_floats' 8-float chunks stay inside
+    float* op = out.channel(0);
+    const int64_t i0 = items * t / nt, i1 = items * (t + 1) / nt;
+    for (int64_t it = i0; it < i1; ++it) {
+      const int p0 = int(it * tile), p1 = std::min(p0 + tile, g.n_flat);
+      if (p1 - p0 == tile) {
+        one_channel_tile<kOneV>(scratch + p0, tap_off, steps, packed, kOcb, bias[0], s.act, buf);
+      } else {  // ragged end: whole packets, still inside the plane's slack (g.tile % kP == 0)
+        for (int p = p0; p < p1; p += kP)
+          one_channel_tile<1>(scratch + p, tap_off, steps, packed, kOcb, bias[0], s.act, buf + (p - p0));
+      }
+      int oy = p0 / g.Wq, ox = p0 % g.Wq;
+      for (int p = p0; p < p1; ++oy, ox = 0) {
+        const int row_left = g.Wq - ox;
+        const int n = std::min(std::min(p1 - p, row_left), ow - ox);
+        if (n > 0) kern::copy_floats(op + int64_t(oy) * ow + ox, buf + (p - p0), n);
+        p += row_left;
+      }
+    }
+  });
+}
+
+}  // namespace
+
 void blocked_conv(const Conv2d::Spec& s, const float* packed, const float* bias, ConstCHW in,
                   CHW out, float* scratch, int threads, BlockedScheme scheme) {
   const Geometry g = geometry(s, in.h, in.w, out.h, out.w);
+  if (scheme != BlockedScheme::ChannelTiles && one_channel_supports(s)) {
+    one_channel_conv(s, g, packed, bias, in, out, scratch, threads);
+    return;
+  }
   if (scheme == BlockedScheme::Auto)
     scheme = channel_tile_preferred(s, out.h, out.w) ? BlockedScheme::ChannelTiles : BlockedScheme::PixelTiles;
   if (scheme == BlockedScheme::ChannelTiles && channel_tile_supports(s) && out.w >= kCols8)
@@ -471,23 +555,39 @@ void blocked_conv(const Conv2d::Spec& s, const float* packed, const float* bias,
 
 // Depthwise (groups == in_c == out_c): each thread builds a channel's planes and convolves it
 // right away while they are in L1/L2; a tile is V packets of pixels, one FMA per tap per packet.
+// One depthwise tile of V packets: the taps are the loop-carried chain, so V independent
+// accumulators (8 covers the FMA latency x ports) keep it throughput-bound.
 template <int V>
+inline void depthwise_tile(const float* src, const int64_t* tap_off, int taps, const float* w, float b,
+                           Act act, float* dst) {
+  using namespace Eigen::internal;
+  Packet acc[V];
+  for (int v = 0; v < V; ++v) acc[v] = pset1<Packet>(b);
+  for (int t = 0; t < taps; ++t) {
+    const Packet wv = pset1<Packet>(w[t]);
+    const float* p = src + tap_off[t];
+    for (int v = 0; v < V; ++v) acc[v] = pmadd(wv, ploadu<Packet>(p + v * kP), acc[v]);
+  }
+  for (int v = 0; v < V; ++v) pstoreu(dst + v * kP, kern::act_packet(act, acc[v]));
+}
+
+// Tiles of kDwV packets, the ragged end packet by packet (reads stay inside the plane's slack,
+// which covers whole packets past n_flat).
+constexpr int kDwV = 8;
+
 void depthwise_channel(const Conv2d::Spec& s, const Geometry& g, const float* planes,
                        const int64_t* tap_off, const float* w, float b, CHW out, int c) {
-  using namespace Eigen::internal;
-  const int ow = out.w, tile = V * kP;
+  const int ow = out.w, tile = kDwV * kP;
   float* op = out.channel(c);
-  alignas(64) float buf[V * kP + 8];  // + 8: copy_floats' 8-float chunks stay inside
+  alignas(64) float buf[kDwV * kP + 8];  // + 8: copy_floats' 8-float chunks stay inside
   for (int p0 = 0; p0 < g.n_flat; p0 += tile) {
-    Packet acc[V];
-    for (int v = 0; v < V; ++v) acc[v] = pset1<Packet>(b);
-    for (int t = 0; t < g.taps; ++t) {
-      const Packet wv = pset1<Packet>(w[t]);
-      const float* src = planes + tap_off[t] + p0;
-      for (int v = 0; v < V; ++v) acc[v] = pmadd(wv, ploadu<Packet>(src + v * kP), acc[v]);
-    }
-    for (int v = 0; v < V; ++v) pstoreu(buf + v * kP, kern::act_packet(s.act, acc[v]));
     const int p1 = std::min(p0 + tile, g.n_flat);
+    if (p1 - p0 == tile) {
+      depthwise_tile<kDwV>(planes + p0, tap_off, g.taps, w, b, s.act, buf);
+    } else {
+      for (int p = p0; p < p1; p += kP)
+        depthwise_tile<1>(planes + p, tap_off, g.taps, w, b, s.act, buf + (p - p0));
+    }
     int oy = p0 / g.Wq, ox = p0 % g.Wq;
     for (int p = p0; p < p1; ++oy, ox = 0) {
       const int row_left = g.Wq - ox;
@@ -498,8 +598,102 @@ void depthwise_channel(const Conv2d::Spec& s, const Geometry& g, const float* pl
   }
 }
 
+namespace {
+
+// Stride-1, zero-padded depthwise row by row from a ring of padded input rows: no padded planes
+// are built (on BiFPN's 64ch @48x64 building them cost as much as the convolution).
+// V packets of output columns starting at x[0..V) (the last may overlap the one before: same
+// values), each an independent accumulator chain over the taps.
+template <int V>
+inline void dw_row_tile(const float* const* rows, int nrows, const int* row_tap, int kw, int dil,
+                        const float* w, float b, const int* x, float* dst) {
+  using namespace Eigen::internal;
+  Packet acc[V];
+  for (int v = 0; v < V; ++v) acc[v] = pset1<Packet>(b);
+  for (int r = 0; r < nrows; ++r) {
+    const float* wr = w + row_tap[r] * kw;
+    for (int kx = 0; kx < kw; ++kx) {
+      const Packet wv = pset1<Packet>(wr[kx]);
+      const float* p = rows[r] + kx * dil;
+      for (int v = 0; v < V; ++v) acc[v] = pmadd(wv, ploadu<Packet>(p + x[v]), acc[v]);
+    }
+  }
+  for (int v = 0; v < V; ++v) pstoreu(dst + x[v], acc[v]);
+}
+
+// Padded input rows live in a small ring on the stack (one copy per input row, in L1), so the
+// border columns run the same vector code as the interior.
+constexpr int kDwRingFloats = 16384;
+
+int dw_ring_lines(const Conv2d::Spec& s) { return (s.kh - 1) * s.dilation + 1; }
+int dw_line_floats(const Conv2d::Spec& s, int W) { return (W + 2 * s.pad + kP + 15) / 16 * 16; }
+bool dw_direct_supports(const Conv2d::Spec& s, int W) {
+  return s.stride == 1 && s.pad_mode == PadMode::Zero &&
+         int64_t(dw_ring_lines(s)) * dw_line_floats(s, W) <= kDwRingFloats;
+}
+
+void depthwise_direct_channel(const Conv2d::Spec& s, const float* w, float b, ConstCHW in, CHW out,
+                              int c) {
+  const int H = in.h, W = in.w, ow = out.w, pad = s.pad, dil = s.dilation, kw = s.kw;
+  const int R = dw_ring_lines(s), L = dw_line_floats(s, W);
+  alignas(64) float ring[kDwRingFloats];
+  alignas(64) float tmp[kP];
+  const float* ip = in.channel(c);
+  float* op = out.channel(c);
+  // Zero the pad columns and slack once; the copies below only overwrite [pad, pad + W).
+  for (int r = 0; r < R; ++r) std::memset(ring + r * L, 0, sizeof(float) * size_t(L));
+  int next_row = 0;  // next input row to copy into the ring
+  const float* rows[kMaxTapOffsets];
+  int row_tap[kMaxTapOffsets];
+  for (int oy = 0; oy < out.h; ++oy) {
+    const int last = std::min(H - 1, oy - pad + (s.kh - 1) * dil);
+    for (; next_row <= last; ++next_row)
+      std::memcpy(ring + (next_row % R) * L + pad, ip + int64_t(next_row) * W, sizeof(float) * size_t(W));
+    int nrows = 0;
+    for (int ky = 0; ky < s.kh; ++ky) {
+      const int iy = oy - pad + ky * dil;
+      if (iy < 0 || iy >= H) continue;
+      rows[nrows] = ring + (iy % R) * L;
+      row_tap[nrows++] = ky;
+    }
+    float* o = op + int64_t(oy) * ow;
+    int xs[4];
+    if (ow < kP) {  // one packet into tmp (the line's slack covers the reads)
+      xs[0] = 0;
+      dw_row_tile<1>(rows, nrows, row_tap, kw, dil, w, b, xs, tmp);
+      std::memcpy(o, tmp, sizeof(float) * size_t(ow));
+    } else {
+      int x = 0;
+      for (; ow - x > 4 * kP; x += 4 * kP) {
+        for (int v = 0; v < 4; ++v) xs[v] = x + v * kP;
+        dw_row_tile<4>(rows, nrows, row_tap, kw, dil, w, b, xs, o);
+      }
+      // The last 1-4 packets, the final one ending at ow (overlapping: same values).
+      const int n = (ow - x + kP - 1) / kP;
+      for (int v = 0; v < n - 1; ++v) xs[v] = x + v * kP;
+      xs[n - 1] = ow - kP;
+      switch (n) {
+        case 1: dw_row_tile<1>(rows, nrows, row_tap, kw, dil, w, b, xs, o); break;
+        case 2: dw_row_tile<2>(rows, nrows, row_tap, kw, dil, w, b, xs, o); break;
+        case 3: dw_row_tile<3>(rows, nrows, row_tap, kw, dil, w, b, xs, o); break;
+        default: dw_row_tile<4>(rows, nrows, row_tap, kw, dil, w, b, xs, o); break;
+      }
+    }
+    if (s.act != Act::None) kern::bias_act_span(s.act, 0.f, o, ow);
+  }
+}
+
+}  // namespace
+
 void depthwise_conv(const Conv2d::Spec& s, const float* weight, const float* bias, ConstCHW in,
                     CHW out, float* scratch, int threads) {
+  const bool par = threads > 1 && in.numel() >= (1 << 13);
+  if (dw_direct_supports(s, in.w) && s.kh <= kMaxTapOffsets) {
+    kern::parallel_for(par ? threads : 1, s.in_c, [&](int64_t c) {
+      depthwise_direct_channel(s, weight + c * s.kh * s.kw, bias[c], in, out, int(c));
+    });
+    return;
+  }
   const Geometry g = geometry(s, in.h, in.w, out.h, out.w);
   if (g.taps > kMaxTapOffsets) return;  // excluded by blocked_supports
   int64_t tap_off[kMaxTapOffsets];
@@ -509,19 +703,14 @@ void depthwise_conv(const Conv2d::Spec& s, const float* weight, const float* bia
       tap_off[ky * s.kw + kx] = int64_t((ry % g.s) * g.s + rx % g.s) * g.plane + (ry / g.s) * g.Wq + rx / g.s;
     }
   const int64_t ch_stride = int64_t(g.s) * g.s * g.plane;
-  const bool par = threads > 1 && in.numel() >= (1 << 13);
-#pragma omp parallel for num_threads(kern::team(threads)) schedule(static) if (par)
-  for (int c = 0; c < s.in_c; ++c) {
+  kern::parallel_for(par ? threads : 1, s.in_c, [&](int64_t c64) {
+    const int c = int(c64);
     build_planes(s, g, in, scratch, c, c + 1);
     const float* planes = scratch + c * ch_stride;
     const float* w = weight + int64_t(c) * g.taps;
     const float b = bias[c];
-    switch (g.V) {
-      case 1: depthwise_channel<1>(s, g, planes, tap_off, w, b, out, c); break;
-      case 2: depthwise_channel<2>(s, g, planes, tap_off, w, b, out, c); break;
-      default: depthwise_channel<3>(s, g, planes, tap_off, w, b, out, c); break;
-    }
-  }
+    depthwise_channel(s, g, planes, tap_off, w, b, out, c);
+  });
 }
 
 }  // namespace conv_impl

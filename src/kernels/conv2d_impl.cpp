@@ -107,8 +107,7 @@ void direct_conv(const Conv2d::Spec& s, const float* weight, const float* bias, 
   const int cin_g = s.in_c / s.groups, cout_g = s.out_c / s.groups;
   const int oh = out.h, ow = out.w, H = in.h, W = in.w;
   const bool reflect = s.pad_mode == PadMode::Reflect;
-#pragma omp parallel for num_threads(kern::team(threads)) schedule(static) if (threads > 1)
-  for (int oc = 0; oc < s.out_c; ++oc) {
+  kern::parallel_for(threads, s.out_c, [&](int64_t oc) {
     const int g = oc / cout_g;
     const float* wo = weight + size_t(oc) * cin_g * s.kh * s.kw;
     float* op = out.channel(oc);
@@ -131,7 +130,7 @@ void direct_conv(const Conv2d::Spec& s, const float* weight, const float* bias, 
       }
       bias_act(acc, ow, bias ? bias[oc] : 0.f, s.act);
     }
-  }
+  });
 }
 
 namespace {
@@ -168,11 +167,9 @@ void strided_pointwise_conv(const Conv2d::Spec& s, const float* packed, const fl
                             ConstCHW in, CHW out, float* scratch, int threads) {
   const int G = s.groups, cin_g = s.in_c / G, cout_g = s.out_c / G;
   const int oh = out.h, ow = out.w, N = oh * ow;
-#pragma omp parallel num_threads(kern::team(threads)) if (threads > 1 && int64_t(s.in_c) * N >= kern::kParallelMinElems)
-  {
-    const int nt = kern::team_size(), t = kern::thread_index();
+  kern::parallel(int64_t(s.in_c) * N >= kern::kParallelMinElems ? threads : 1, [&](int t, int nt) {
     for (int g = 0; g < G; ++g) im2col_rows(s, in, oh, ow, scratch, g, oh * t / nt, oh * (t + 1) / nt);
-  }
+  });
   const size_t per = pointwise::packed_floats(cout_g, cin_g);
   for (int g = 0; g < G; ++g)
     pointwise::run(packed + per * g, bias + g * cout_g, cout_g, cin_g, scratch + size_t(g) * cin_g * N,
@@ -211,9 +208,7 @@ void im2col_gemm_conv(const Conv2d::Spec& s, const float* weight, const float* b
     gemm_block(0, 0, oh, threads);
     return;
   }
-#pragma omp parallel num_threads(kern::team(threads)) if (threads > 1)
-  {
-    const int nt = kern::team_size(), t = kern::thread_index();
+  kern::parallel(threads, [&](int t, int nt) {
     for (int it = t; it < items; it += nt) {
       const int g = it / row_blocks, b = it % row_blocks;
       const int r0 = int(int64_t(oh) * b / row_blocks), r1 = int(int64_t(oh) * (b + 1) / row_blocks);
@@ -221,11 +216,14 @@ void im2col_gemm_conv(const Conv2d::Spec& s, const float* weight, const float* b
       im2col_rows(s, in, oh, ow, scratch, g, r0, r1);
       gemm_block(g, r0, r1, 1);
     }
-  }
+  });
 }
 
 void run(const Conv2d::Spec& s, const float* weight, const float* bias, ConstCHW in, CHW out,
          float* scratch, int threads) {
+  // A tiny conv runs on the calling thread: the fork/join would cost more than it saves.
+  const double flops = 2.0 * s.out_c * (s.in_c / s.groups) * s.kh * s.kw * double(out.h) * out.w;
+  if (flops < kern::kParallelMinFlops) threads = 1;
   switch (choose_path(s)) {
     case Path::Pointwise: {  // register kernel straight on the input planes
       const int G = s.groups, cin_g = s.in_c / G, cout_g = s.out_c / G;

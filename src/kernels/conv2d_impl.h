@@ -13,8 +13,8 @@ namespace conv_impl {
 enum class Path {
   Pointwise,  // 1x1, stride 1, no padding: GEMM straight on the input planes
   Depthwise,  // groups == in_c == out_c: per-channel kernel on padded planes
-  Blocked,    // other convs with stride <= 2 and (in_c/groups)*kh*kw <= 4096: direct
-              // register-tiled kernel on padded, stride-phase-split input planes
+  Blocked,    // other convs with stride <= 2 and kh*kw <= 4096: direct register-tiled kernel
+              // on padded, stride-phase-split input planes
   Im2col,     // the rest: strided 1x1 (subsample + pointwise kernel), or im2col + Eigen GEMM
 };
 

@@ -32,15 +32,14 @@ void batchnorm(const BatchNormParams& bn, ConstCHW in, CHW out, int threads) {
     throw std::invalid_argument("batchnorm: parameters must have " + std::to_string(in.c) +
                                 " channels");
   const int64_t P = in.plane();
-#pragma omp parallel for num_threads(kern::team(threads)) schedule(static) if (threads > 1 && in.numel() >= kParMin)
-  for (int c = 0; c < in.c; ++c) {
+  kern::parallel_for(in.numel() >= kParMin ? threads : 1, in.c, [&](int64_t c) {
     // y = x * scale + shift, scale = gamma / sqrt(var + eps), shift = beta - mean * scale
     const float scale = bn.gamma[c] / std::sqrt(bn.var[c] + bn.eps);
     const float shift = bn.beta[c] - bn.mean[c] * scale;
     const float* x = in.channel(c);
     float* y = out.channel(c);
     for (int64_t i = 0; i < P; ++i) y[i] = x[i] * scale + shift;
-  }
+  });
 }
 
 void add(ConstCHW a, ConstCHW b, CHW out, int threads) {
@@ -50,8 +49,12 @@ void add(ConstCHW a, ConstCHW b, CHW out, int threads) {
   const float* x = a.data;
   const float* y = b.data;
   float* z = out.data;
-#pragma omp parallel for num_threads(kern::team(threads)) schedule(static) if (threads > 1 && n >= kParMin)
-  for (int64_t i = 0; i < n; ++i) z[i] = x[i] + y[i];
+  // Contiguous ranges, one inner loop each (vectorised).
+  const int nt = n >= kParMin ? kern::team(threads) : 1;
+  kern::parallel(nt, [&](int t, int k) {
+    const int64_t i1 = n * (t + 1) / k;
+    for (int64_t i = n * t / k; i < i1; ++i) z[i] = x[i] + y[i];
+  });
 }
 
 void concat_channels(const std::vector<ConstCHW>& parts, CHW out) {
@@ -79,8 +82,7 @@ void softmax_channels(ConstCHW in, CHW out, int threads) {
   const int64_t P = in.plane();
   const int C = in.c;
   const int64_t blocks = (P + kBlock - 1) / kBlock;
-#pragma omp parallel for num_threads(kern::team(threads)) schedule(static) if (threads > 1 && in.numel() >= kParMin)
-  for (int64_t b = 0; b < blocks; ++b) {
+  kern::parallel_for(in.numel() >= kParMin ? threads : 1, blocks, [&](int64_t b) {
     const int64_t p0 = b * kBlock;
     const int n = int(std::min<int64_t>(kBlock, P - p0));
     float mx[kBlock], sum[kBlock];
@@ -103,7 +105,7 @@ void softmax_channels(ConstCHW in, CHW out, int threads) {
       float* y = out.channel(c) + p0;
       for (int i = 0; i < n; ++i) y[i] *= sum[i];
     }
-  }
+  });
 }
 
 void l2_normalize_channels(ConstCHW in, CHW out, int threads) {
@@ -111,8 +113,7 @@ void l2_normalize_channels(ConstCHW in, CHW out, int threads) {
   const int64_t P = in.plane();
   const int C = in.c;
   const int64_t blocks = (P + kBlock - 1) / kBlock;
-#pragma omp parallel for num_threads(kern::team(threads)) schedule(static) if (threads > 1 && in.numel() >= kParMin)
-  for (int64_t b = 0; b < blocks; ++b) {
+  kern::parallel_for(in.numel() >= kParMin ? threads : 1, blocks, [&](int64_t b) {
     const int64_t p0 = b * kBlock;
     const int n = int(std::min<int64_t>(kBlock, P - p0));
     float ss[kBlock];
@@ -128,7 +129,7 @@ void l2_normalize_channels(ConstCHW in, CHW out, int threads) {
       float* y = out.channel(c) + p0;
       for (int i = 0; i < n; ++i) y[i] = x[i] / ss[i];
     }
-  }
+  });
 }
 
 void spatial_mean(ConstCHW in, float* out) {

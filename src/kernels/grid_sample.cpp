@@ -15,8 +15,7 @@ void grid_sample_bilinear_border(ConstCHW in, const float* x, const float* y, in
     throw std::invalid_argument("grid_sample_bilinear_border: empty input map");
   const int H = in.h, W = in.w, C = in.c;
   const int64_t P = in.plane();
-#pragma omp parallel for num_threads(kern::team(threads)) schedule(static) if (threads > 1 && int64_t(n) * C >= (1 << 14))
-  for (int i = 0; i < n; ++i) {
+  kern::parallel_for(int64_t(n) * C >= (1 << 14) ? threads : 1, n, [&](int64_t i) {
     // Clamp first (border padding), NaN goes to 0 like torch's clip_coordinates.
     float fx = std::isnan(x[i]) ? 0.f : std::min(std::max(x[i], 0.f), float(W - 1));
     float fy = std::isnan(y[i]) ? 0.f : std::min(std::max(y[i], 0.f), float(H - 1));
@@ -32,7 +31,7 @@ void grid_sample_bilinear_border(ConstCHW in, const float* x, const float* y, in
       const float* p = in.data + c * P;
       out[int64_t(c) * n + i] = p[o00] * w00 + p[o01] * w01 + p[o10] * w10 + p[o11] * w11;
     }
-  }
+  });
 }
 
 }  // namespace mmism

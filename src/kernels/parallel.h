@@ -18,6 +18,10 @@ inline int team(int threads) { return threads < 1 ? 1 : threads; }
 // team costs more than the work.
 constexpr int64_t kParallelMinElems = int64_t(1) << 15;
 
+// Below this many FLOPs a conv or GEMM runs on the calling thread: a fork/join costs a few
+// microseconds, more than such a layer takes.
+constexpr double kParallelMinFlops = 1e6;
+
 inline int thread_index() {
 #ifdef _OPENMP
   return omp_get_thread_num();
@@ -31,6 +35,33 @@ inline int team_size() {
 #else
   return 1;
 #endif
+}
+
+// body(t, nt) for t = 0 .. nt-1 on a team of `threads`. With threads <= 1 the body runs
+// directly on the calling thread: libgomp allocates (and frees) a team for every parallel
+// region it enters, even a one-thread or if(false) one, and run() must allocate nothing. A
+// team of the same size as the previous one is reused without allocating.
+template <class Body>
+inline void parallel(int threads, Body&& body) {
+#ifdef _OPENMP
+  if (threads > 1) {
+#pragma omp parallel num_threads(threads)
+    body(omp_get_thread_num(), omp_get_num_threads());
+    return;
+  }
+#endif
+  body(0, 1);
+}
+
+// body(i) for i in [0, n), split into contiguous ranges (schedule(static)).
+template <class Body>
+inline void parallel_for(int threads, int64_t n, Body&& body) {
+  if (n <= 0) return;
+  if (threads > n) threads = int(n);
+  parallel(threads, [&](int t, int nt) {
+    const int64_t i1 = n * (t + 1) / nt;
+    for (int64_t i = n * t / nt; i < i1; ++i) body(i);
+  });
 }
 
 }  // namespace kern

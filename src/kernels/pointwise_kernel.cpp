@@ -124,13 +124,12 @@ void run(const float* packed, const float* bias, int out_c, int in_c, const floa
          float* out, int64_t ldo, int64_t n, Act act, int threads) {
   const int nob = (out_c + kOcb - 1) / kOcb;
   const int64_t tiles = (n + kP - 1) / kP;
-  const bool par = threads > 1 && (tiles >= 2 || nob >= 2) && double(n) * out_c * in_c >= 2e5;
+  const bool par = threads > 1 && (tiles >= 2 || nob >= 2) &&
+                   2.0 * double(n) * out_c * in_c >= kern::kParallelMinFlops;
   // Few columns (RegNet's last stage has 48): split the output channels instead, so the
   // threads get equal shares and each keeps whole register tiles.
   const bool split_oc = n < int64_t(kCols) * 2 * kern::team(threads) && nob >= 2 * kern::team(threads);
-#pragma omp parallel num_threads(kern::team(threads)) if (par)
-  {
-    const int nt = kern::team_size(), t = kern::thread_index();
+  kern::parallel(par ? threads : 1, [&](int t, int nt) {
     if (split_oc) {
       const int ob0 = int(int64_t(nob) * t / nt), ob1 = int(int64_t(nob) * (t + 1) / nt);
       if (ob1 > ob0) run_block(packed, bias, out_c, in_c, x, ldx, out, ldo, 0, n, ob0, ob1, act);
@@ -139,7 +138,7 @@ void run(const float* packed, const float* bias, int out_c, int in_c, const floa
       const int64_t c0 = std::min(n, tiles * t / nt * kP), c1 = std::min(n, tiles * (t + 1) / nt * kP);
       if (c1 > c0) run_columns(packed, bias, out_c, in_c, x, ldx, out, ldo, c0, c1, act);
     }
-  }
+  });
 }
 
 }  // namespace pointwise

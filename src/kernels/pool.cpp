@@ -25,8 +25,7 @@ void max_pool2d(ConstCHW in, CHW out, int k, int stride, int pad, int threads) {
                                 ", expected " + std::to_string(in.c) + "x" + std::to_string(oh) +
                                 "x" + std::to_string(ow));
   const int H = in.h, W = in.w;
-#pragma omp parallel for num_threads(kern::team(threads)) schedule(static) if (threads > 1 && in.numel() >= kern::kParallelMinElems)
-  for (int c = 0; c < in.c; ++c) {
+  kern::parallel_for(in.numel() >= kern::kParallelMinElems ? threads : 1, in.c, [&](int64_t c) {
     const float* ip = in.channel(c);
     float* op = out.channel(c);
     for (int oy = 0; oy < oh; ++oy) {
@@ -42,7 +41,7 @@ void max_pool2d(ConstCHW in, CHW out, int k, int stride, int pad, int threads) {
         op[size_t(oy) * ow + ox] = m;
       }
     }
-  }
+  });
 }
 
 }  // namespace mmism

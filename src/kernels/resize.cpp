@@ -63,8 +63,7 @@ void bilinear(ConstCHW in, CHW out, bool align_corners, int threads) {
   for (int y = 0; y < out.h; ++y) ty[y] = bilinear_tap(y, in.h, out.h, align_corners);
   for (int x = 0; x < out.w; ++x) tx[x] = bilinear_tap(x, in.w, out.w, align_corners);
   const int W = in.w, ow = out.w;
-#pragma omp parallel for num_threads(kern::team(threads)) schedule(static) if (threads > 1 && out.numel() >= kern::kParallelMinElems)
-  for (int c = 0; c < in.c; ++c) {
+  kern::parallel_for(out.numel() >= kern::kParallelMinElems ? threads : 1, in.c, [&](int64_t c) {
     const float* ip = in.channel(c);
     float* op = out.channel(c);
     for (int y = 0; y < out.h; ++y) {
@@ -83,7 +82,7 @@ void bilinear(ConstCHW in, CHW out, bool align_corners, int threads) {
           o[x] = v;
       }
     }
-  }
+  });
 }
 
 }  // namespace
@@ -95,8 +94,7 @@ void resize_nearest(ConstCHW in, CHW out, int threads) {
   int sx[kMaxTaps];
   for (int x = 0; x < out.w; ++x) sx[x] = nearest_src(x, in.w, out.w);
   const int W = in.w, ow = out.w;
-#pragma omp parallel for num_threads(kern::team(threads)) schedule(static) if (threads > 1 && out.numel() >= kern::kParallelMinElems)
-  for (int c = 0; c < in.c; ++c) {
+  kern::parallel_for(out.numel() >= kern::kParallelMinElems ? threads : 1, in.c, [&](int64_t c) {
     const float* ip = in.channel(c);
     float* op = out.channel(c);
     for (int y = 0; y < out.h; ++y) {
@@ -104,7 +102,7 @@ void resize_nearest(ConstCHW in, CHW out, int threads) {
       float* o = op + size_t(y) * ow;
       for (int x = 0; x < ow; ++x) o[x] = r[sx[x]];
     }
-  }
+  });
 }
 
 void resize_bilinear(ConstCHW in, CHW out, bool align_corners, int threads) {

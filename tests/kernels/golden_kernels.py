@@ -9,7 +9,7 @@ Files written to --out (all .npy, C order):
                   pad_mode(0 zero,1 reflect) act(0 none,1 relu,2 elu,3 silu,4 sigmoid)
                   has_bias has_bn bn_eps in_h in_w
   conv_<name>_{in,w,b,bn,out}.npy   (b only if has_bias; bn = [gamma, beta, mean, var] rows)
-  mlp_*        Conv1d + BatchNorm1d + ReLU chain 7 -> 64 -> 64 -> 128 (and its max over groups)
+  mlp_*        Conv1d + BatchNorm1d + ReLU chain 7 -> 64 -> 64 -> 128
   resize_cases.txt  one line per resize case: in_h in_w out_h out_w
   ... plus one group of files per element-wise / pool / resize / grid-sample / top-k test.
 Some inputs are sized above the kernels' 2^15-element parallel threshold so that the 2-thread
@@ -70,6 +70,9 @@ def conv_cases():
         ("depthwise", 64, 64, (3, 3), 1, 1, 1, 64, "zeros", "none", False, False, 1e-5, 12, 16),
         ("depthwise_s2_relu", 32, 32, (3, 3), 2, 1, 1, 32, "zeros", "relu", True, False, 1e-5, 13, 15),
         ("depthwise_reflect", 8, 8, (3, 3), 1, 1, 1, 8, "reflect", "none", True, False, 1e-5, 7, 9),
+        ("depthwise_wide_relu", 16, 16, (3, 3), 1, 1, 1, 16, "zeros", "relu", True, False, 1e-5, 9, 70),
+        ("depthwise_dil2_k5", 8, 8, (5, 5), 1, 4, 2, 8, "zeros", "none", True, False, 1e-5, 12, 41),
+        ("depthwise_narrow", 8, 8, (3, 3), 1, 1, 1, 8, "zeros", "none", True, False, 1e-5, 5, 7),
         ("depthwise_mult2", 8, 16, (3, 3), 1, 1, 1, 8, "zeros", "none", True, False, 1e-5, 7, 9),
         ("regnet_g16", 48, 48, (3, 3), 1, 1, 1, 3, "zeros", "relu", False, True, 1e-5, 12, 16),
         ("regnet_g16_s2", 64, 64, (3, 3), 2, 1, 1, 4, "zeros", "relu", False, True, 1e-5, 15, 17),
@@ -143,8 +146,6 @@ def write_convs(w, rng):
         w.save("mlp_w%d" % i, wt)
         w.save("mlp_bn%d" % i, np.stack([gamma, beta, mean, var]))
     w.save("mlp_out", cur[0].numpy())
-    # PointNet++ SA pooling: max over groups of 20 consecutive columns (npoint 15 x nsample 20).
-    w.save("mlp_max20_out", cur[0].reshape(128, 15, 20).max(dim=-1).values.numpy())
     with open(os.path.join(w.out, "conv_cases.txt"), "w") as f:
         f.write("\n".join(lines) + "\n")
 

@@ -11,7 +11,6 @@
 #include "kernels/conv2d.h"
 #include "kernels/conv2d_impl.h"
 #include "kernels/gemm.h"
-#include "kernels/shared_mlp.h"
 #include "runtime/tensor.h"
 
 namespace mmism {
@@ -151,37 +150,6 @@ void BM_SA1SharedMlp(benchmark::State& st) {
   set_rate(st, flops);
 }
 
-// The same MLP fused (SharedMlp: column tiles through all layers), with the SA max over the
-// 64 neighbours (range(1) = 1) or without (the full 128 x 131072 output).
-void BM_SA1SharedMlpFused(benchmark::State& st) {
-  const int threads = int(st.range(0));
-  const bool with_max = st.range(1) != 0;
-  const int npoint = 2048, nsample = 64, n = npoint * nsample;
-  const int widths[] = {7, 64, 64, 128};
-  std::vector<BatchNormParams> bns;
-  std::vector<SharedMlp::Layer> layers(3);
-  for (int i = 0; i < 3; ++i) bns.push_back(random_bn(widths[i + 1], 10 + i));
-  for (int i = 0; i < 3; ++i)
-    layers[i] = {widths[i], widths[i + 1], random_vec(size_t(widths[i]) * widths[i + 1], 0.2f, i), {},
-                 &bns[i], Act::ReLU};
-  const SharedMlp mlp(layers);
-  Tensor in({7, npoint, nsample});
-  const std::vector<float> x = random_vec(size_t(in.numel()), 1.f, 5);
-  std::copy(x.begin(), x.end(), in.data());
-  Tensor out(with_max ? Shape{128, npoint} : Shape{128, npoint, nsample});
-  out.fill(0.f);
-  std::vector<float> scratch(mlp.scratch_floats(threads), 0.f);
-  for (auto _ : st) {
-    if (with_max)
-      mlp.run_max(as_chw(in), nsample, as_chw(out), scratch.data(), threads);
-    else
-      mlp.run(as_chw(in), as_chw(out), scratch.data(), threads);
-    benchmark::DoNotOptimize(out.data());
-    benchmark::ClobberMemory();
-  }
-  set_rate(st, mlp.flops(n));
-}
-
 void BM_Gemm1024(benchmark::State& st) {
   const int threads = int(st.range(0));
   const int n = 1024;
@@ -230,6 +198,7 @@ std::vector<ConvShape> other_shapes() {
       {"seg_conv_64-64_48x64", 64, 64, 3, 1, 1, 48, 64, Act::ReLU},
       {"pose_heads_fused_64-384_48x64", 64, 384, 3, 1, 1, 48, 64, Act::ReLU},
       {"bifpn_dw_64_48x64", 64, 64, 3, 1, 64, 48, 64, Act::None},
+      {"depth_disp0_16-1_192x256", 16, 1, 3, 1, 1, 192, 256, Act::Sigmoid, PadMode::Reflect},
   };
 }
 
@@ -274,8 +243,6 @@ int register_all() {
         configure(benchmark::RegisterBenchmark(("grouped_kernel/" + c.name + kernel_names[k]).c_str(),
                                                BM_ConvKernel, c, k)->ArgName("threads")->Arg(1)->Arg(2));
   configure(benchmark::RegisterBenchmark("votenet_sa1_mlp_7-64-64-128", BM_SA1SharedMlp)->ArgName("threads")->Arg(1)->Arg(2));
-  configure(benchmark::RegisterBenchmark("votenet_sa1_mlp_fused", BM_SA1SharedMlpFused)
-                ->ArgsProduct({{1, 2}, {0, 1}})->ArgNames({"threads", "max"}));
   return 0;
 }
 const int registered = register_all();
