@@ -4,32 +4,18 @@
 #include <climits>
 #include <cmath>
 
-#ifdef __AVX512F__
-// GCC 12 flags the undefined-vector idiom inside its own AVX-512 headers (false positive).
-#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
-#pragma GCC diagnostic ignored "-Wuninitialized"
-#include <immintrin.h>
-#endif
-#ifdef _OPENMP
-#include <omp.h>
-#endif
+#include "backbones/pointnet2_common.h"
 
 namespace mmism {
 namespace {
+
+using pointops::sq_dist;
 
 // Cells are a little larger than r so float rounding of d2 < r2 near the boundary can never
 // reach a point two cells away.
 constexpr double kCellMargin = 1.001;
 // Cap on the grid size; a larger scene gets larger cells (still exact, just more candidates).
 constexpr int64_t kMaxCells = 1 << 17;
-
-inline float sq_dist(float ax, float ay, float az, float bx, float by, float bz) {
-  const float dx = ax - bx, dy = ay - by, dz = az - bz;
-  float s = dx * dx;
-  s = s + dy * dy;
-  s = s + dz * dz;
-  return s;
-}
 
 inline void fill_row(const int32_t* hits, int cnt, int nsample, int32_t* row) {
   if (cnt == 0) {
@@ -183,12 +169,9 @@ void BallQueryGrid::query_one(float cx, float cy, float cz, int nsample, int32_t
       const int cnt = std::min(16, e - k);
       const __mmask16 live = __mmask16((1u << cnt) - 1u);
       const __m512i ids = _mm512_maskz_loadu_epi32(live, order_.data() + k);
-      const __m512 dx = _mm512_sub_ps(vcx, _mm512_maskz_loadu_ps(live, sx_.data() + k));
-      const __m512 dy = _mm512_sub_ps(vcy, _mm512_maskz_loadu_ps(live, sy_.data() + k));
-      const __m512 dz = _mm512_sub_ps(vcz, _mm512_maskz_loadu_ps(live, sz_.data() + k));
-      __m512 d = _mm512_mul_ps(dx, dx);
-      d = _mm512_add_ps(d, _mm512_mul_ps(dy, dy));
-      d = _mm512_add_ps(d, _mm512_mul_ps(dz, dz));
+      const __m512 d = pointops::sq_norm16(_mm512_sub_ps(vcx, _mm512_maskz_loadu_ps(live, sx_.data() + k)),
+                                           _mm512_sub_ps(vcy, _mm512_maskz_loadu_ps(live, sy_.data() + k)),
+                                           _mm512_sub_ps(vcz, _mm512_maskz_loadu_ps(live, sz_.data() + k)));
       __mmask16 m = _mm512_mask_cmp_ps_mask(live, d, vr2, _CMP_LT_OQ);
       m = _mm512_mask_cmplt_epi32_mask(m, ids, vT);
       _mm512_mask_compressstoreu_epi32(hits + nh, m, ids);
@@ -233,11 +216,7 @@ void BallQueryGrid::query(const float* centres, int cstride, int m, int nsample,
   const int nt = std::max(1, std::min(threads, int(thread_scratch_.size() / per)));
 #pragma omp parallel num_threads(nt) if (nt > 1 && m >= 64)
   {
-#ifdef _OPENMP
-    int32_t* scratch = thread_scratch_.data() + size_t(omp_get_thread_num()) * per;
-#else
-    int32_t* scratch = thread_scratch_.data();
-#endif
+    int32_t* scratch = thread_scratch_.data() + size_t(pointops::thread_index()) * per;
 #pragma omp for schedule(dynamic, 32)
     for (int j = 0; j < m; ++j) {
       const float* c = centres + int64_t(j) * cstride;

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cstring>
 
+#include "backbones/pointnet2_common.h"
 #include "backbones/pointnet2_three_nn.h"
 #include "runtime/stage_timer.h"
 
@@ -13,7 +14,7 @@ FeaturePropagation::FeaturePropagation(const WeightsFile& w, const std::string& 
                                        int unknown_c, int c1, int c2)
     : known_c_(known_c), unknown_c_(unknown_c) {
   const int in = known_c + unknown_c;
-  in_pad_ = (in + 15) / 16 * 16;
+  in_pad_ = pointops::round_up(in, pointops::kLanes);
   l1_ = load_point_linear(w, prefix + ".mlp.layer0.conv", prefix + ".mlp.layer0.bn.bn", in, c1, true);
   l2_ = load_point_linear(w, prefix + ".mlp.layer1.conv", prefix + ".mlp.layer1.bn.bn", c1, c2, true);
 }

@@ -4,36 +4,15 @@
 #include <limits>
 #include <vector>
 
-#ifdef __AVX512F__
-// GCC 12 flags the undefined-vector idiom inside its own AVX-512 headers (false positive).
-#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
-#pragma GCC diagnostic ignored "-Wuninitialized"
-#include <immintrin.h>
-#endif
-#ifdef _OPENMP
-#include <omp.h>
-#endif
+#include "backbones/pointnet2_common.h"
 
 namespace mmism {
 namespace {
 
-constexpr int kLanes = 16;
-inline int round_up(int n, int m) { return (n + m - 1) / m * m; }
-
-inline float sq_dist(float ax, float ay, float az, float bx, float by, float bz) {
-  const float dx = ax - bx, dy = ay - by, dz = az - bz;
-  float s = dx * dx;
-  s = s + dy * dy;
-  s = s + dz * dz;
-  return s;
-}
-
-inline bool skipped(float x, float y, float z) {
-  float m = x * x;
-  m = m + y * y;
-  m = m + z * z;
-  return double(m) <= 1e-3;
-}
+using pointops::fps_skipped;
+using pointops::kLanes;
+using pointops::round_up;
+using pointops::sq_dist;
 
 struct Best {
   float v;
@@ -49,17 +28,12 @@ inline Best update_range(const float* X, const float* Y, const float* Z, float* 
   const __m512 vx = _mm512_set1_ps(px), vy = _mm512_set1_ps(py), vz = _mm512_set1_ps(pz);
   __m512 best = _mm512_set1_ps(-std::numeric_limits<float>::infinity());
   __m512i bidx = _mm512_setzero_si512();
-  __m512i idx = _mm512_add_epi32(_mm512_set1_epi32(b),
-                                 _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15));
+  __m512i idx = pointops::lane_indices(b);
   const __m512i step = _mm512_set1_epi32(kLanes);
   for (int i = b; i < e; i += kLanes) {
-    const __m512 dx = _mm512_sub_ps(_mm512_load_ps(X + i), vx);
-    const __m512 dy = _mm512_sub_ps(_mm512_load_ps(Y + i), vy);
-    const __m512 dz = _mm512_sub_ps(_mm512_load_ps(Z + i), vz);
-    // Separate multiply and add instructions: the exact float32 rounding of the spec.
-    __m512 d = _mm512_mul_ps(dx, dx);
-    d = _mm512_add_ps(d, _mm512_mul_ps(dy, dy));
-    d = _mm512_add_ps(d, _mm512_mul_ps(dz, dz));
+    const __m512 d = pointops::sq_norm16(_mm512_sub_ps(_mm512_load_ps(X + i), vx),
+                                         _mm512_sub_ps(_mm512_load_ps(Y + i), vy),
+                                         _mm512_sub_ps(_mm512_load_ps(Z + i), vz));
     const __m512 t = _mm512_min_ps(d, _mm512_load_ps(T + i));  // skipped points stay -1
     _mm512_store_ps(T + i, t);
     const __mmask16 gt = _mm512_cmp_ps_mask(t, best, _CMP_GT_OQ);
@@ -67,10 +41,9 @@ inline Best update_range(const float* X, const float* Y, const float* Z, float* 
     bidx = _mm512_mask_mov_epi32(bidx, gt, idx);
     idx = _mm512_add_epi32(idx, step);
   }
-  const float m = _mm512_reduce_max_ps(best);
-  const __mmask16 eq = _mm512_cmp_ps_mask(best, _mm512_set1_ps(m), _CMP_EQ_OQ);
-  const int i = _mm512_mask_reduce_min_epi32(eq, bidx);
-  return {m, i};
+  Best r;
+  pointops::first_max16(best, bidx, &r.v, &r.i);
+  return r;
 #else
   Best r{-std::numeric_limits<float>::infinity(), 0};
   for (int i = b; i < e; ++i) {
@@ -88,14 +61,14 @@ inline Best update_range(const float* X, const float* Y, const float* Z, float* 
 void init_planes(const float* xyz, int stride, int n, float* scratch, float*& X, float*& Y, float*& Z,
                  float*& T) {
   const int np = round_up(n, kLanes);
-  float* base = reinterpret_cast<float*>((reinterpret_cast<uintptr_t>(scratch) + 63) & ~uintptr_t(63));
+  float* base = pointops::align64(scratch);
   X = base, Y = X + np, Z = Y + np, T = Z + np;
   for (int i = 0; i < n; ++i) {
     const float* p = xyz + int64_t(i) * stride;
     X[i] = p[0];
     Y[i] = p[1];
     Z[i] = p[2];
-    T[i] = skipped(p[0], p[1], p[2]) ? -1.f : 1e10f;
+    T[i] = fps_skipped(p[0], p[1], p[2]) ? -1.f : 1e10f;
   }
   for (int i = n; i < np; ++i) X[i] = Y[i] = Z[i] = 0.f, T[i] = -1.f;
 }
@@ -143,11 +116,7 @@ void furthest_point_sample(const float* xyz, int stride, int n, int npoint, int3
   Best slots[2][64];
 #pragma omp parallel num_threads(nt)
   {
-#ifdef _OPENMP
-    const int t = omp_get_thread_num(), team = omp_get_num_threads();
-#else
-    const int t = 0, team = 1;
-#endif
+    const int t = pointops::thread_index(), team = pointops::team_size();
     const int chunk = round_up((np + team - 1) / team, kLanes);
     const int b = std::min(np, t * chunk), e = std::min(np, b + chunk);
     int old = 0;
@@ -173,7 +142,7 @@ void furthest_point_sample_naive(const float* xyz, int stride, int n, int npoint
   std::vector<char> active(n);
   for (int i = 0; i < n; ++i) {
     const float* p = xyz + int64_t(i) * stride;
-    active[i] = !skipped(p[0], p[1], p[2]);
+    active[i] = !fps_skipped(p[0], p[1], p[2]);
     temp[i] = 1e10f;
   }
   out[0] = 0;

@@ -4,33 +4,16 @@
 #include <cmath>
 #include <limits>
 
-#ifdef __AVX512F__
-// GCC 12 flags the undefined-vector idiom inside its own AVX-512 headers (false positive).
-#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
-#pragma GCC diagnostic ignored "-Wuninitialized"
-#include <immintrin.h>
-#endif
+#include "backbones/pointnet2_common.h"
 
 namespace mmism {
 namespace {
 
+using pointops::fps_skipped;
+using pointops::sq_dist;
+
 constexpr int kCellsPerAxis = 20;  // <= 8000 dense cells; ~30-60 points per non-empty cell
 constexpr float kInf = std::numeric_limits<float>::infinity();
-
-inline bool skipped(float x, float y, float z) {
-  float m = x * x;
-  m = m + y * y;
-  m = m + z * z;
-  return double(m) <= 1e-3;
-}
-
-inline float sq_dist(float ax, float ay, float az, float bx, float by, float bz) {
-  const float dx = ax - bx, dy = ay - by, dz = az - bz;
-  float s = dx * dx;
-  s = s + dy * dy;
-  s = s + dz * dz;
-  return s;
-}
 
 }  // namespace
 
@@ -53,7 +36,7 @@ void FpsGrid::build(const float* xyz, int stride, int n) {
   int active = 0;
   for (int i = 0; i < n; ++i) {
     const float* p = xyz + int64_t(i) * stride;
-    if (skipped(p[0], p[1], p[2])) {
+    if (fps_skipped(p[0], p[1], p[2])) {
       cell_of_[i] = -1;
       continue;
     }
@@ -112,7 +95,7 @@ void FpsGrid::build(const float* xyz, int stride, int n) {
     cidx_[c] = id_[start_[c]];
   }
   // Padding cells: never visited (infinitely far), never the argmax.
-  for (int c = ncell_; c < (ncell_ + 15) / 16 * 16; ++c) {
+  for (int c = ncell_; c < pointops::round_up(ncell_, pointops::kLanes); ++c) {
     lox_[c] = loy_[c] = loz_[c] = kInf, hix_[c] = hiy_[c] = hiz_[c] = kInf;
     cmax_[c] = -kInf, cidx_[c] = std::numeric_limits<int32_t>::max();
   }
@@ -128,7 +111,7 @@ void FpsGrid::run(const float* xyz, int stride, int n, int npoint, int32_t* out,
     if (progress) progress->store(npoint, std::memory_order_release);
     return;
   }
-  [[maybe_unused]] const int cells16 = (ncell_ + 15) / 16 * 16;
+  [[maybe_unused]] const int cells16 = pointops::round_up(ncell_, pointops::kLanes);
   // The first sample is index 0 even when it is itself skipped (distances from it still count).
   float px = xyz[0], py = xyz[1], pz = xyz[2];
   float D = kInf;  // every T <= D: the value of the sample just taken
@@ -147,9 +130,7 @@ void FpsGrid::run(const float* xyz, int stride, int n, int npoint, int32_t* out,
                                                     _mm512_sub_ps(vy, _mm512_loadu_ps(&hiy_[c0]))), z0);
       const __m512 ez = _mm512_max_ps(_mm512_max_ps(_mm512_sub_ps(_mm512_loadu_ps(&loz_[c0]), vz),
                                                     _mm512_sub_ps(vz, _mm512_loadu_ps(&hiz_[c0]))), z0);
-      __m512 b = _mm512_mul_ps(ex, ex);
-      b = _mm512_add_ps(b, _mm512_mul_ps(ey, ey));
-      b = _mm512_add_ps(b, _mm512_mul_ps(ez, ez));
+      const __m512 b = pointops::sq_norm16(ex, ey, ez);
       unsigned visit = _mm512_cmp_ps_mask(b, vlim, _CMP_LE_OQ);
       if (c0 + 16 > ncell_) visit &= (1u << (ncell_ - c0)) - 1u;  // never the padding cells
       while (visit) {
@@ -158,15 +139,12 @@ void FpsGrid::run(const float* xyz, int stride, int n, int npoint, int32_t* out,
         const int s = start_[c], e = start_[c + 1];
         __m512 best = _mm512_set1_ps(-kInf);
         __m512i bpos = _mm512_setzero_si512();
-        __m512i pos = _mm512_add_epi32(_mm512_set1_epi32(s), _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15));
+        __m512i pos = pointops::lane_indices(s);
         for (int k = s; k < e; k += 16) {
           const __mmask16 live = __mmask16(e - k >= 16 ? 0xFFFFu : (1u << (e - k)) - 1u);
-          const __m512 dx = _mm512_sub_ps(_mm512_loadu_ps(&x_[k]), vx);
-          const __m512 dy = _mm512_sub_ps(_mm512_loadu_ps(&y_[k]), vy);
-          const __m512 dz = _mm512_sub_ps(_mm512_loadu_ps(&z_[k]), vz);
-          __m512 d = _mm512_mul_ps(dx, dx);
-          d = _mm512_add_ps(d, _mm512_mul_ps(dy, dy));
-          d = _mm512_add_ps(d, _mm512_mul_ps(dz, dz));
+          const __m512 d = pointops::sq_norm16(_mm512_sub_ps(_mm512_loadu_ps(&x_[k]), vx),
+                                               _mm512_sub_ps(_mm512_loadu_ps(&y_[k]), vy),
+                                               _mm512_sub_ps(_mm512_loadu_ps(&z_[k]), vz));
           const __m512 t = _mm512_min_ps(d, _mm512_loadu_ps(&t_[k]));
           _mm512_mask_storeu_ps(&t_[k], live, t);
           const __mmask16 gt = _mm512_mask_cmp_ps_mask(live, t, best, _CMP_GT_OQ);
@@ -174,10 +152,9 @@ void FpsGrid::run(const float* xyz, int stride, int n, int npoint, int32_t* out,
           bpos = _mm512_mask_mov_epi32(bpos, gt, pos);
           pos = _mm512_add_epi32(pos, _mm512_set1_epi32(16));
         }
-        const float m = _mm512_reduce_max_ps(best);
-        const __mmask16 eq = _mm512_cmp_ps_mask(best, _mm512_set1_ps(m), _CMP_EQ_OQ);
-        cmax_[c] = m;
-        cidx_[c] = id_[_mm512_mask_reduce_min_epi32(eq, bpos)];
+        int bp;
+        pointops::first_max16(best, bpos, &cmax_[c], &bp);
+        cidx_[c] = id_[bp];
       }
     }
     // Global argmax over the cells: max value, lowest point index among ties.
@@ -191,17 +168,15 @@ void FpsGrid::run(const float* xyz, int stride, int n, int npoint, int32_t* out,
       bv = _mm512_mask_mov_ps(bv, gt | eq, v);
       bi = _mm512_mask_mov_epi32(bi, gt | eq, i);
     }
-    const float m = _mm512_reduce_max_ps(bv);
-    const int old = _mm512_mask_reduce_min_epi32(_mm512_cmp_ps_mask(bv, _mm512_set1_ps(m), _CMP_EQ_OQ), bi);
+    float m;
+    int old;
+    pointops::first_max16(bv, bi, &m, &old);
 #else
     for (int c = 0; c < ncell_; ++c) {
       const float ex = std::max(std::max(lox_[c] - px, px - hix_[c]), 0.f);
       const float ey = std::max(std::max(loy_[c] - py, py - hiy_[c]), 0.f);
       const float ez = std::max(std::max(loz_[c] - pz, pz - hiz_[c]), 0.f);
-      float b = ex * ex;
-      b = b + ey * ey;
-      b = b + ez * ez;
-      if (!(b <= lim)) continue;
+      if (!(pointops::sq_norm(ex, ey, ez) <= lim)) continue;
       float best = -kInf;
       int bp = start_[c];
       for (int k = start_[c]; k < start_[c + 1]; ++k) {

@@ -4,15 +4,9 @@
 #include <cstring>
 #include <stdexcept>
 
+#include "backbones/pointnet2_common.h"
 #include "kernels/conv2d.h"
 #include "weights/load_layers.h"
-
-#ifdef __AVX512F__
-// GCC 12 flags the undefined-vector idiom inside its own AVX-512 headers (false positive).
-#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
-#pragma GCC diagnostic ignored "-Wuninitialized"
-#include <immintrin.h>
-#endif
 
 namespace mmism {
 namespace {
@@ -20,44 +14,92 @@ namespace {
 constexpr int S = PointLinear::kStrip;
 
 #ifdef __AVX512F__
-// 8 rows x 32 columns: 16 accumulators, per k two weight loads and eight broadcasts.
+constexpr int V = 16;  // floats per vector; a strip holds S / V = 2 of them
+
+// 8 rows x NV*16 columns (NV <= 3: 8*NV accumulators, NV weight registers, one broadcast).
+// Wider than one 32-column strip, a tile takes its columns from consecutive strips: W[v] is
+// the k = 0 row of its 16 columns, next rows S floats apart. Each output is still the bias
+// followed by one FMA per k in order, so the tile shape does not change a bit of the result.
 // Accumulators start from the bias (init) or, when init is null, from C (a later K chunk).
 // kMode 0: store (ReLU if relu); 1: running max into C (ReLU implied by C starting at 0).
-template <int kMode>
-inline void tile8(const float* A, int64_t lda, int K, const float* W, const float* init, bool relu,
+template <int kMode, int NV>
+inline void tile8(const float* A, int64_t lda, int K, const float* const* W, const float* init, bool relu,
                   float* C, int64_t ldc) {
-  __m512 c[8][2];
+  __m512 c[8][NV];
   if (init) {
-    const __m512 b0 = _mm512_loadu_ps(init), b1 = _mm512_loadu_ps(init + 16);
-    for (int r = 0; r < 8; ++r) c[r][0] = b0, c[r][1] = b1;
+#pragma GCC unroll 3
+    for (int v = 0; v < NV; ++v) {
+      const __m512 b = _mm512_loadu_ps(init + v * V);
+      for (int r = 0; r < 8; ++r) c[r][v] = b;
+    }
   } else {
-    for (int r = 0; r < 8; ++r) c[r][0] = _mm512_loadu_ps(C + r * ldc), c[r][1] = _mm512_loadu_ps(C + r * ldc + 16);
+    for (int r = 0; r < 8; ++r)
+#pragma GCC unroll 3
+      for (int v = 0; v < NV; ++v) c[r][v] = _mm512_loadu_ps(C + r * ldc + v * V);
   }
   const float* a[8];
   for (int r = 0; r < 8; ++r) a[r] = A + r * lda;
+  const float* w[NV];
+  for (int v = 0; v < NV; ++v) w[v] = W[v];
   for (int k = 0; k < K; ++k) {
-    const __m512 w0 = _mm512_load_ps(W + k * S), w1 = _mm512_load_ps(W + k * S + 16);
+    __m512 wv[NV];
+#pragma GCC unroll 3
+    for (int v = 0; v < NV; ++v) wv[v] = _mm512_load_ps(w[v] + k * S);
 #pragma GCC unroll 8
     for (int r = 0; r < 8; ++r) {
       const __m512 x = _mm512_set1_ps(a[r][k]);
-      c[r][0] = _mm512_fmadd_ps(x, w0, c[r][0]);
-      c[r][1] = _mm512_fmadd_ps(x, w1, c[r][1]);
+#pragma GCC unroll 3
+      for (int v = 0; v < NV; ++v) c[r][v] = _mm512_fmadd_ps(x, wv[v], c[r][v]);
     }
   }
   if (kMode == 0) {
     const __m512 z = _mm512_setzero_ps();
-    for (int r = 0; r < 8; ++r) {
-      __m512 y0 = c[r][0], y1 = c[r][1];
-      if (relu) y0 = _mm512_max_ps(y0, z), y1 = _mm512_max_ps(y1, z);
-      _mm512_storeu_ps(C + r * ldc, y0);
-      _mm512_storeu_ps(C + r * ldc + 16, y1);
-    }
+    for (int r = 0; r < 8; ++r)
+#pragma GCC unroll 3
+      for (int v = 0; v < NV; ++v)
+        _mm512_storeu_ps(C + r * ldc + v * V, relu ? _mm512_max_ps(c[r][v], z) : c[r][v]);
   } else {
-    __m512 m0 = _mm512_loadu_ps(C), m1 = _mm512_loadu_ps(C + 16);
-    for (int r = 0; r < 8; ++r) m0 = _mm512_max_ps(m0, c[r][0]), m1 = _mm512_max_ps(m1, c[r][1]);
-    _mm512_storeu_ps(C, m0);
-    _mm512_storeu_ps(C + 16, m1);
+#pragma GCC unroll 3
+    for (int v = 0; v < NV; ++v) {
+      __m512 m = _mm512_loadu_ps(C + v * V);
+      for (int r = 0; r < 8; ++r) m = _mm512_max_ps(m, c[r][v]);
+      _mm512_storeu_ps(C + v * V, m);
+    }
   }
+}
+
+// Column groups of a layer: its out_pad / 16 vectors split into as few groups of <= 3 as
+// possible, as even as possible (4 vectors -> 2 + 2, 8 -> 3 + 3 + 2).
+struct ColGroups {
+  int n = 0;
+  int first[32], size[32];
+  explicit ColGroups(int nvec) {
+    n = (nvec + 2) / 3;
+    for (int g = 0, at = 0; g < n; ++g) {
+      size[g] = nvec / n + (g < nvec % n ? 1 : 0);
+      first[g] = at;
+      at += size[g];
+    }
+  }
+};
+
+// One 8-row tile over column group g (vectors first..first+size) of K rows k0.. of packed P.
+template <int kMode>
+inline void tile8_group(const float* A, int64_t lda, int K, const float* P, int in, int k0, int first,
+                        int size, const float* bias, bool relu, float* C, int64_t ldc) {
+  const float* W[3];
+  for (int v = 0; v < size; ++v) {
+    const int q = first + v;
+    W[v] = P + (int64_t(q / 2) * in + k0) * S + (q % 2) * V;
+  }
+  const float* init = bias ? bias + first * V : nullptr;
+  float* Cg = C + first * V;
+  if (size == 3)
+    tile8<kMode, 3>(A, lda, K, W, init, relu, Cg, ldc);
+  else if (size == 2)
+    tile8<kMode, 2>(A, lda, K, W, init, relu, Cg, ldc);
+  else
+    tile8<kMode, 1>(A, lda, K, W, init, relu, Cg, ldc);
 }
 #endif
 
@@ -79,7 +121,7 @@ inline void row_strip(const float* a, int K, const float* W, const float* b, flo
 
 PointLinear::PointLinear(int in, int out, const std::vector<float>& weight,
                          const std::vector<float>& bias, bool relu)
-    : in_(in), out_(out), out_pad_((out + S - 1) / S * S), relu_(relu) {
+    : in_(in), out_(out), out_pad_(pointops::round_up(out, S)), relu_(relu) {
   if (in < 0 || out <= 0 || weight.size() != size_t(in) * out || (!bias.empty() && bias.size() != size_t(out)))
     throw std::invalid_argument("PointLinear: inconsistent sizes (in " + std::to_string(in) + ", out " +
                                 std::to_string(out) + ", weight " + std::to_string(weight.size()) + ")");
@@ -97,22 +139,22 @@ void PointLinear::run(const float* X, int64_t ldx, int rows, float* Y, int64_t l
   const float* P = packed_.data();
   const int tiled = rows / 8 * 8;
 #ifdef __AVX512F__
+  const ColGroups cg(out_pad_ / V);
   if (small_weights()) {  // all of W fits L1 next to an A tile: tile outer
     for (int r0 = 0; r0 < tiled; r0 += 8)
-      for (int s = 0; s < strips; ++s)
-        tile8<0>(X + r0 * ldx, ldx, in_, P + int64_t(s) * in_ * S, bias_.data() + s * S, relu_,
-                 Y + r0 * ldy + s * S, ldy);
+      for (int g = 0; g < cg.n; ++g)
+        tile8_group<0>(X + r0 * ldx, ldx, in_, P, in_, 0, cg.first[g], cg.size[g], bias_.data(), relu_,
+                       Y + r0 * ldy, ldy);
   } else {
-  // Strip outer, K chunk, then row tiles; later chunks continue from the partial sums in Y
-  // (the same sequence of FMAs as one pass, so the result does not depend on the chunking).
-  for (int s = 0; s < strips; ++s)
+  // Column group outer, K chunk, then row tiles; later chunks continue from the partial sums
+  // in Y (the same sequence of FMAs as one pass, so the result does not depend on the chunking).
+  for (int g = 0; g < cg.n; ++g)
     for (int k0 = 0; k0 < in_; k0 += kKChunk) {
       const int kl = std::min(kKChunk, in_ - k0);
       const bool last = k0 + kl >= in_;
-      const float* W = P + (int64_t(s) * in_ + k0) * S;
       for (int r0 = 0; r0 < tiled; r0 += 8)
-        tile8<0>(X + r0 * ldx + k0, ldx, kl, W, k0 == 0 ? bias_.data() + s * S : nullptr, last && relu_,
-                 Y + r0 * ldy + s * S, ldy);
+        tile8_group<0>(X + r0 * ldx + k0, ldx, kl, P, in_, k0, cg.first[g], cg.size[g],
+                       k0 == 0 ? bias_.data() : nullptr, last && relu_, Y + r0 * ldy, ldy);
     }
   }
   int r0 = tiled;
@@ -148,15 +190,15 @@ void PointLinear::run_maxpool(const float* X, int64_t ldx, int rows, int group, 
                               int64_t ldp) const {
   if (!relu_ || group <= 0 || group % kRows != 0 || rows % group != 0)
     throw std::invalid_argument("PointLinear::run_maxpool: needs a ReLU layer and whole groups of 8k rows");
-  const int strips = out_pad_ / S;
+  [[maybe_unused]] const int strips = out_pad_ / S;
   const float* P = packed_.data();
   for (int g = 0; g < rows / group; ++g) std::memset(pooled + g * ldp, 0, sizeof(float) * out_pad_);
 #ifdef __AVX512F__
+  const ColGroups cg(out_pad_ / V);
   for (int r0 = 0; r0 < rows; r0 += 8) {
     float* dst = pooled + (r0 / group) * ldp;
-    for (int s = 0; s < strips; ++s)
-      tile8<1>(X + r0 * ldx, ldx, in_, P + int64_t(s) * in_ * S, bias_.data() + s * S, true,
-               dst + s * S, 0);
+    for (int g = 0; g < cg.n; ++g)
+      tile8_group<1>(X + r0 * ldx, ldx, in_, P, in_, 0, cg.first[g], cg.size[g], bias_.data(), true, dst, 0);
   }
 #else
   float acc[S];
@@ -173,14 +215,15 @@ void PointLinear::run_maxpool(const float* X, int64_t ldx, int rows, int group, 
 void PointLinear::run_maxpool_tiles(const float* X, int64_t ldx, int tiles, const int32_t* owner,
                                     float* pooled, int64_t ldp) const {
   if (!relu_) throw std::invalid_argument("PointLinear::run_maxpool_tiles: needs a ReLU layer");
-  const int strips = out_pad_ / S;
+  [[maybe_unused]] const int strips = out_pad_ / S;
   const float* P = packed_.data();
 #ifdef __AVX512F__
-  if (!small_weights() && in_ <= kKChunk) {  // strip outer: the strip stays in L1 for all tiles
-    for (int s = 0; s < strips; ++s)
+  const ColGroups cg(out_pad_ / V);
+  if (!small_weights() && in_ <= kKChunk) {  // group outer: its weights stay in L1 for all tiles
+    for (int g = 0; g < cg.n; ++g)
       for (int t = 0; t < tiles; ++t)
-        tile8<1>(X + int64_t(t) * 8 * ldx, ldx, in_, P + int64_t(s) * in_ * S, bias_.data() + s * S, true,
-                 pooled + owner[t] * ldp + s * S, 0);
+        tile8_group<1>(X + int64_t(t) * 8 * ldx, ldx, in_, P, in_, 0, cg.first[g], cg.size[g], bias_.data(),
+                       true, pooled + owner[t] * ldp, 0);
     return;
   }
 #endif
@@ -188,8 +231,8 @@ void PointLinear::run_maxpool_tiles(const float* X, int64_t ldx, int tiles, cons
     float* dst = pooled + owner[t] * ldp;
     const float* A = X + int64_t(t) * 8 * ldx;
 #ifdef __AVX512F__
-    for (int s = 0; s < strips; ++s)
-      tile8<1>(A, ldx, in_, P + int64_t(s) * in_ * S, bias_.data() + s * S, true, dst + s * S, 0);
+    for (int g = 0; g < cg.n; ++g)
+      tile8_group<1>(A, ldx, in_, P, in_, 0, cg.first[g], cg.size[g], bias_.data(), true, dst, 0);
 #else
     float acc[S];
     for (int r = 0; r < 8; ++r)

@@ -5,18 +5,9 @@
 #include <chrono>
 #include <thread>
 
+#include "backbones/pointnet2_common.h"
 #include "backbones/pointnet2_fps.h"
 #include "runtime/stage_timer.h"
-
-#ifdef __AVX512F__
-// GCC 12 flags the undefined-vector idiom inside its own AVX-512 headers (false positive).
-#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
-#pragma GCC diagnostic ignored "-Wuninitialized"
-#include <immintrin.h>
-#endif
-#ifdef _OPENMP
-#include <omp.h>
-#endif
 
 namespace mmism {
 namespace {
@@ -46,7 +37,7 @@ SetAbstraction::SetAbstraction(const WeightsFile& w, const std::string& prefix, 
   std::vector<float> wt, b;
   const int in1 = 3 + spec.in_features;
   load_folded_conv1x1(w, m + "0.conv", m + "0.bn.bn", in1, spec.c1, wt, b);
-  c1_pad_ = (spec.c1 + PointLinear::kStrip - 1) / PointLinear::kStrip * PointLinear::kStrip;
+  c1_pad_ = pointops::round_up(spec.c1, PointLinear::kStrip);
   w1x_.assign(size_t(3) * c1_pad_, 0.f);
   b1_.assign(c1_pad_, 0.f);
   std::vector<float> wf(size_t(spec.c1) * spec.in_features);
@@ -151,7 +142,7 @@ void SetAbstraction::process_block(const float* xyz, int xs, int blk, SAWork& wk
     const int32_t* ids = wk.ball.data() + int64_t(j) * s.nsample;
     int cnt = 1;  // distinct hits: the slots after them repeat slot 0
     while (cnt < s.nsample && ids[cnt] != ids[0]) ++cnt;
-    const int nrows = std::min(s.nsample, (cnt + 7) / 8 * 8);
+    const int nrows = std::min(s.nsample, pointops::round_up(cnt, PointLinear::kRows));
     gather_rows(xyz, xs, wk.new_xyz.data() + j * 3, ids, nrows, wk.pf.data(), H1 + int64_t(rows) * ld1);
     for (int t = 0; t < nrows / 8; ++t) owner[rows / 8 + t] = j - j0;
     rows += nrows;
@@ -220,11 +211,7 @@ void SetAbstraction::run(const float* xyz, int xs, int n, const float* feat, int
     std::atomic<int> ready{0}, prepared{0}, next{0};
 #pragma omp parallel num_threads(threads)
     {
-#ifdef _OPENMP
-      const int tid = omp_get_thread_num(), team = omp_get_num_threads();
-#else
-      const int tid = 0, team = 1;
-#endif
+      const int tid = pointops::thread_index(), team = pointops::team_size();
       double* my = ms[std::min(tid, 63)];
       if (tid == 0) {
         const double t0 = now_ms();

@@ -4,23 +4,14 @@
 #include <cmath>
 #include <limits>
 
-#ifdef __AVX512F__
-// GCC 12 flags the undefined-vector idiom inside its own AVX-512 headers (false positive).
-#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
-#pragma GCC diagnostic ignored "-Wuninitialized"
-#include <immintrin.h>
-#endif
+#include "backbones/pointnet2_common.h"
 
 namespace mmism {
 namespace {
 
-inline float sq_dist(float ax, float ay, float az, float bx, float by, float bz) {
-  const float dx = ax - bx, dy = ay - by, dz = az - bz;
-  float s = dx * dx;
-  s = s + dy * dy;
-  s = s + dz * dz;
-  return s;
-}
+using pointops::kLanes;
+using pointops::round_up;
+using pointops::sq_dist;
 
 struct Top3 {
   float d[3];
@@ -43,15 +34,13 @@ struct Top3 {
   }
 };
 
-inline int round16(int n) { return (n + 15) / 16 * 16; }
-
 }  // namespace
 
-size_t three_nn_scratch_floats(int m) { return size_t(3) * round16(std::max(m, 1)) + 16; }
+size_t three_nn_scratch_floats(int m) { return size_t(3) * round_up(std::max(m, 1), kLanes) + 16; }
 
 void three_nn_prepare(const float* known, int ks, int m, float* scratch) {
-  const int mp = round16(m);
-  float* base = reinterpret_cast<float*>((reinterpret_cast<uintptr_t>(scratch) + 63) & ~uintptr_t(63));
+  const int mp = round_up(m, kLanes);
+  float* base = pointops::align64(scratch);
   float *X = base, *Y = X + mp, *Z = Y + mp;
   for (int k = 0; k < m; ++k) {
     const float* p = known + int64_t(k) * ks;
@@ -63,9 +52,8 @@ void three_nn_prepare(const float* known, int ks, int m, float* scratch) {
 
 void three_nn_rows(const float* unknown, int us, int j0, int j1, int m, const float* scratch,
                    int32_t* idx, float* dist) {
-  const int mp = round16(m);
-  const float* base =
-      reinterpret_cast<const float*>((reinterpret_cast<uintptr_t>(scratch) + 63) & ~uintptr_t(63));
+  const int mp = round_up(m, kLanes);
+  const float* base = pointops::align64(scratch);
   const float *X = base, *Y = X + mp, *Z = Y + mp;
   for (int j = j0; j < j1; ++j) {
     const float* u = unknown + int64_t(j) * us;
@@ -75,13 +63,10 @@ void three_nn_rows(const float* unknown, int us, int j0, int j1, int m, const fl
 #ifdef __AVX512F__
     const __m512 vx = _mm512_set1_ps(ux), vy = _mm512_set1_ps(uy), vz = _mm512_set1_ps(uz);
     alignas(64) float d[16];
-    for (int k = 0; k < mp; k += 16) {
-      const __m512 dx = _mm512_sub_ps(vx, _mm512_load_ps(X + k));
-      const __m512 dy = _mm512_sub_ps(vy, _mm512_load_ps(Y + k));
-      const __m512 dz = _mm512_sub_ps(vz, _mm512_load_ps(Z + k));
-      __m512 s = _mm512_mul_ps(dx, dx);
-      s = _mm512_add_ps(s, _mm512_mul_ps(dy, dy));
-      s = _mm512_add_ps(s, _mm512_mul_ps(dz, dz));
+    for (int k = 0; k < mp; k += kLanes) {
+      const __m512 s = pointops::sq_norm16(_mm512_sub_ps(vx, _mm512_load_ps(X + k)),
+                                           _mm512_sub_ps(vy, _mm512_load_ps(Y + k)),
+                                           _mm512_sub_ps(vz, _mm512_load_ps(Z + k)));
       unsigned mask = _mm512_cmp_ps_mask(s, _mm512_set1_ps(t.d[2]), _CMP_LT_OQ);
       if (!mask) continue;
       _mm512_store_ps(d, s);

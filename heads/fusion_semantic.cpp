@@ -5,14 +5,8 @@
 #include <cmath>
 #include <cstring>
 
+#include "backbones/pointnet2_common.h"
 #include "runtime/stage_timer.h"
-
-#ifdef __AVX512F__
-// GCC 12 flags the undefined-vector idiom inside its own AVX-512 headers (false positive).
-#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
-#pragma GCC diagnostic ignored "-Wuninitialized"
-#include <immintrin.h>
-#endif
 
 namespace mmism {
 namespace {
@@ -88,7 +82,7 @@ void sample_semantics(const float* xyz, int n, ConstCHW prob, const PinholeK& K,
 
 SemanticFusion::SemanticFusion(const WeightsFile& w, const std::string& prefix, int seed_c, int sem_c)
     : seed_c_(seed_c), sem_c_(sem_c) {
-  in_pad_ = (seed_c + sem_c + 15) / 16 * 16;
+  in_pad_ = pointops::round_up(seed_c + sem_c, pointops::kLanes);
   conv_ = load_point_linear(w, prefix + ".conv", prefix + ".bn", seed_c + sem_c, seed_c, true);
 }
 
