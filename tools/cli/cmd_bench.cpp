@@ -29,6 +29,12 @@ namespace mmism::cli {
 
 namespace {
 
+bool is_overlapped_part(const std::string& stage) {
+  const std::string suffix = " cpu";
+  return stage.size() > suffix.size() && stage.compare(stage.size() - suffix.size(), suffix.size(), suffix) == 0;
+}
+
+
 using json = nlohmann::json;
 
 struct SynthFrame {
@@ -180,7 +186,10 @@ int cmd_bench(const BenchOptions& o, std::ostream& out, std::ostream& err) {
     const double mean = std::accumulate(ms.begin(), ms.end(), 0.0) / ms.size();
     const double median = ms[ms.size() / 2], best = ms.front(), p90 = ms[std::min(ms.size() - 1, ms.size() * 9 / 10)];
     double gflop = 0;
-    for (const auto& [n, v] : st.stage) gflop += v.second / o.iters;
+    // Entries ending in " cpu" are thread time of parts overlapped inside a stage
+    // (detector3d.h); their FLOPs are already in the stage's own entry.
+    for (const auto& [n, v] : st.stage)
+      if (!is_overlapped_part(n)) gflop += v.second / o.iters;
     std::snprintf(line, sizeof line,
                   "\n%d thread(s): frame mean %.2f ms, median %.2f, min %.2f, p90 %.2f; %.2f GFLOP, %.1f GFLOP/s\n",
                   st.threads, mean, median, best, p90, gflop, mean > 0 ? gflop / mean * 1e3 : 0);
