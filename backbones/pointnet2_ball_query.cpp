@@ -214,7 +214,14 @@ void BallQueryGrid::query(const float* centres, int cstride, int m, int nsample,
     reserve(int(cell_of_.size()), nsample, int(thread_scratch_.size() / (4 * max_nsample_ + 64)));
   const int per = 4 * max_nsample_ + 64;
   const int nt = std::max(1, std::min(threads, int(thread_scratch_.size() / per)));
-#pragma omp parallel num_threads(nt) if (nt > 1 && m >= 64)
+  if (nt <= 1 || m < 64) {  // no omp region at all: a one-thread region makes libgomp allocate
+    for (int j = 0; j < m; ++j) {
+      const float* c = centres + int64_t(j) * cstride;
+      query_one(c[0], c[1], c[2], nsample, idx + int64_t(j) * nsample, thread_scratch_.data());
+    }
+    return;
+  }
+#pragma omp parallel num_threads(nt)
   {
     int32_t* scratch = thread_scratch_.data() + size_t(pointops::thread_index()) * per;
 #pragma omp for schedule(dynamic, 32)

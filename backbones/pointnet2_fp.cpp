@@ -70,12 +70,11 @@ void FeaturePropagation::run(const float* unknown_xyz, int n, const float* known
   auto t = timer.scope(name, flops(n) * 1e-9);
   prepare(known_xyz, m, wk);
   const int nt = std::max(1, std::min(threads, n / 64));
-#pragma omp parallel for num_threads(nt) schedule(static) if (nt > 1)
-  for (int i = 0; i < nt; ++i) {
-    const int per = (n / 8 + nt - 1) / nt * 8;  // whole 8-row tiles per thread
+  kern::parallel(nt, [&](int i, int team) {  // no omp pragma: one-thread regions allocate
+    const int per = (n / 8 + team - 1) / team * 8;  // whole 8-row tiles per thread
     run_rows(unknown_xyz, m, unknown_feat, ldu, known_feat, ldk, wk, std::min(n, i * per),
              std::min(n, (i + 1) * per), nullptr);
-  }
+  });
 }
 
 }  // namespace mmism

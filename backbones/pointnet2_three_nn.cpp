@@ -90,11 +90,10 @@ void three_nn(const float* unknown, int us, int n, const float* known, int ks, i
               float* dist, float* scratch, int threads) {
   three_nn_prepare(known, ks, m, scratch);
   const int nt = (threads > 1 && int64_t(n) * m >= (1 << 16)) ? threads : 1;
-#pragma omp parallel for num_threads(nt) schedule(static) if (nt > 1)
-  for (int t = 0; t < nt; ++t) {
-    const int per = (n + nt - 1) / nt;
+  kern::parallel(nt, [&](int t, int team) {  // no omp pragma: one-thread regions allocate
+    const int per = (n + team - 1) / team;
     three_nn_rows(unknown, us, std::min(n, t * per), std::min(n, (t + 1) * per), m, scratch, idx, dist);
-  }
+  });
 }
 
 void three_nn_naive(const float* unknown, int us, int n, const float* known, int ks, int m,
@@ -126,8 +125,9 @@ void interpolation_weights(const float* dist, int n, float* weight) {
 
 void three_interpolate(const float* feat, int64_t ldf, int C, const int32_t* idx,
                        const float* weight, int n, float* out, int64_t ldo, int threads) {
-#pragma omp parallel for num_threads(threads) schedule(static) if (threads > 1 && int64_t(n) * C >= (1 << 16))
-  for (int j = 0; j < n; ++j) {
+  const int nt = (threads > 1 && int64_t(n) * C >= (1 << 16)) ? threads : 1;
+  kern::parallel_for(nt, n, [&](int64_t jj) {  // no omp pragma: one-thread regions allocate
+    const int j = int(jj);
     const float* f0 = feat + idx[j * 3 + 0] * ldf;
     const float* f1 = feat + idx[j * 3 + 1] * ldf;
     const float* f2 = feat + idx[j * 3 + 2] * ldf;
@@ -138,7 +138,7 @@ void three_interpolate(const float* feat, int64_t ldf, int C, const int32_t* idx
       s = s + f1[c] * w1;
       o[c] = s + f2[c] * w2;
     }
-  }
+  });
 }
 
 }  // namespace mmism

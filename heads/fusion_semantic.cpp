@@ -116,12 +116,11 @@ void SemanticFusion::run(const float* seed_xyz, int n, const float* seed_feat, i
   StageTimer timer(timings);
   auto t = timer.scope("fusion", conv_.flops(n) * 1e-9);
   const int nt = std::max(1, std::min(threads, n / 64));
-#pragma omp parallel for num_threads(nt) schedule(static) if (nt > 1)
-  for (int i = 0; i < nt; ++i) {
-    const int per = (n / 8 + nt - 1) / nt * 8;
+  kern::parallel(nt, [&](int i, int team) {  // no omp pragma: one-thread regions allocate
+    const int per = (n / 8 + team - 1) / team * 8;
     run_rows(seed_xyz, seed_feat, ld, prob, K, frame, wk, std::min(n, i * per), std::min(n, (i + 1) * per),
              nullptr);
-  }
+  });
 }
 
 }  // namespace mmism

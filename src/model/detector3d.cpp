@@ -19,6 +19,7 @@
 #include "heads/proposal_decode.h"
 #include "heads/proposal_module.h"
 #include "heads/vote_module.h"
+#include "kernels/parallel.h"
 #include "runtime/stage_timer.h"
 
 #ifdef _OPENMP
@@ -287,19 +288,16 @@ void Detector3D::run(const Det3DInput& in, Detector3DState& s, int threads,
     const int kRows = ((S + nt - 1) / nt + 7) / 8 * 8;
     const int nblocks = (S + kRows - 1) / kRows;
     double ms[64][4] = {};
-#pragma omp parallel for num_threads(nt) schedule(static, 1) if (nt > 1)
-    for (int b = 0; b < nblocks; ++b) {
-#ifdef _OPENMP
-      const int tid = omp_get_thread_num();
-#else
-      const int tid = 0;
-#endif
+    // kern::parallel, not an omp pragma: a one-thread region would make libgomp allocate.
+    kern::parallel(nt, [&](int tid, int team) {
       double* my = ms[std::min(tid, 63)];
-      const int r0 = b * kRows, r1 = std::min(S, r0 + kRows);
-      m.backbone.fp2_rows(s.bb, r0, r1, my);  // my[0] interpolate, my[1] mlp
-      if (m.fusion_on) m.fusion.run_rows(seed_xyz, fp2, fp2_ld, in.seg_prob, K, s.frame, s.fu, r0, r1, my + 2);
-      m.vgen.run_rows(seed_xyz, s.seed_feat, s.seed_ld, s.vw, r0, r1, my + 3);
-    }
+      for (int b = tid; b < nblocks; b += team) {
+        const int r0 = b * kRows, r1 = std::min(S, r0 + kRows);
+        m.backbone.fp2_rows(s.bb, r0, r1, my);  // my[0] interpolate, my[1] mlp
+        if (m.fusion_on) m.fusion.run_rows(seed_xyz, fp2, fp2_ld, in.seg_prob, K, s.frame, s.fu, r0, r1, my + 2);
+        m.vgen.run_rows(seed_xyz, s.seed_feat, s.seed_ld, s.vw, r0, r1, my + 3);
+      }
+    });
     if (timings) {
       double sum[4] = {0, 0, 0, 0};
       for (int t = 0; t < nt; ++t)

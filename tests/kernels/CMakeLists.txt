@@ -5,4 +5,4 @@ foreach(t conv2d elementwise sampling topk)
 endforeach()
 mmism_add_gtest(NAME kernels_gemm SOURCES test_gemm.cpp LIBS mmism_runtime)
 # Interposes malloc: its own binary, no goldens needed.
-mmism_add_gtest(NAME kernels_no_alloc SOURCES test_no_alloc.cpp LIBS mmism_runtime)
+mmism_add_gtest(NAME kernels_no_alloc SOURCES test_no_alloc.cpp ${CMAKE_SOURCE_DIR}/tests/common/alloc_counter.cpp LIBS mmism_runtime)

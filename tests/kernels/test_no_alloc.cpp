@@ -1,11 +1,8 @@
 // Kernel run() calls allocate nothing once warmed up (COMMON.md: hot paths allocate nothing):
 // every Conv2d path, the GEMM and the element-wise / sampling kernels, with 1 and 2 threads,
-// second call. This binary interposes glibc's malloc family and counts calls on every thread
-// (std containers, operator new, Eigen's heap blocks and libgomp's team structures alike).
+// second call. Allocations are counted on every thread by tests/common/alloc_counter.
 #include <gtest/gtest.h>
 
-#include <atomic>
-#include <cerrno>
 #include <cstddef>
 #include <functional>
 #include <random>
@@ -13,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "common/alloc_counter.h"
 #include "kernels/activation.h"
 #include "kernels/conv2d.h"
 #include "kernels/conv2d_impl.h"
@@ -21,49 +19,6 @@
 #include "kernels/pool.h"
 #include "kernels/resize.h"
 #include "runtime/tensor.h"
-
-extern "C" {
-void* __libc_malloc(size_t);
-void* __libc_calloc(size_t, size_t);
-void* __libc_realloc(void*, size_t);
-void* __libc_memalign(size_t, size_t);
-}
-
-namespace {
-std::atomic<bool> g_counting{false};
-std::atomic<long> g_allocs{0};
-inline void count() {
-  if (g_counting.load(std::memory_order_relaxed)) g_allocs.fetch_add(1, std::memory_order_relaxed);
-}
-}  // namespace
-
-extern "C" {
-void* malloc(size_t n) {
-  count();
-  return __libc_malloc(n);
-}
-void* calloc(size_t a, size_t b) {
-  count();
-  return __libc_calloc(a, b);
-}
-void* realloc(void* p, size_t n) {
-  count();
-  return __libc_realloc(p, n);
-}
-void* memalign(size_t a, size_t n) {
-  count();
-  return __libc_memalign(a, n);
-}
-void* aligned_alloc(size_t a, size_t n) {
-  count();
-  return __libc_memalign(a, n);
-}
-int posix_memalign(void** p, size_t a, size_t n) {
-  count();
-  *p = __libc_memalign(a, n);
-  return *p ? 0 : ENOMEM;
-}
-}
 
 namespace mmism {
 namespace {
@@ -82,11 +37,9 @@ CHW chw(float* data, int c, int h, int w) { return CHW{data, c, h, w}; }
 long allocs_in_second_call(const std::function<void()>& f) {
   f();
   f();
-  g_allocs = 0;
-  g_counting = true;
+  test::alloc_count_start();
   f();
-  g_counting = false;
-  return g_allocs.load();
+  return test::alloc_count_stop();
 }
 
 struct ConvCase {
@@ -188,12 +141,11 @@ TEST(KernelsNoAlloc, ElementwiseAndSampling) {
     EXPECT_EQ(allocs_in_second_call([&] { resize_nearest(av, chw(out.data(), C, 2 * H, 2 * W), threads); }), 0);
   }
   // The counter works: a fresh allocation is seen.
-  g_allocs = 0;
-  g_counting = true;
+  test::alloc_count_start();
   std::vector<float>* v = new std::vector<float>(10);
-  g_counting = false;
+  const long seen = test::alloc_count_stop();
   delete v;
-  EXPECT_GE(g_allocs.load(), 2);
+  EXPECT_GE(seen, 2);
 }
 
 }  // namespace

@@ -4,4 +4,4 @@ mmism_add_gtest(NAME net2d_regnet SOURCES test_regnet.cpp LIBS mmism_net2d FIXTU
 mmism_add_gtest(NAME net2d_modules SOURCES test_modules.cpp LIBS mmism_net2d FIXTURES net2d)
 mmism_add_gtest(NAME net2d_pose_decode SOURCES test_pose_decode.cpp LIBS mmism_net2d FIXTURES net2d)
 mmism_add_gtest(NAME net2d_network SOURCES test_network2d.cpp LIBS mmism_net2d FIXTURES net2d)
-mmism_add_gtest(NAME net2d_no_alloc SOURCES test_no_alloc.cpp LIBS mmism_net2d FIXTURES net2d)
+mmism_add_gtest(NAME net2d_no_alloc SOURCES test_no_alloc.cpp ${CMAKE_SOURCE_DIR}/tests/common/alloc_counter.cpp LIBS mmism_net2d FIXTURES net2d)

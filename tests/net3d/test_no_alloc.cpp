@@ -1,33 +1,16 @@
-// run() of the 3D branch allocates nothing once the state is planned (operator new counted
-// around a run; OpenMP's own team memory is malloc'ed once by libgomp and not counted).
+// run() of the 3D branch allocates nothing once the state is planned: every malloc-family call
+// on every thread is counted around a second run (tests/common/alloc_counter).
 #include <gtest/gtest.h>
 
-#include <atomic>
 #include <cstring>
-#include <cstdlib>
-#include <new>
 #include <vector>
+
+#include "common/alloc_counter.h"
 
 #include "model/detector3d.h"
 #include "runtime/npy.h"
 #include "weights/config.h"
 #include "weights/weights_file.h"
-
-namespace {
-std::atomic<bool> g_counting{false};
-std::atomic<long> g_news{0};
-}  // namespace
-
-void* operator new(std::size_t n) {
-  if (g_counting.load(std::memory_order_relaxed)) g_news.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(n ? n : 1)) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t n) { return operator new(n); }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
 
 namespace mmism {
 namespace {
@@ -57,11 +40,9 @@ TEST(Det3dRun, AllocatesNothingAfterPlanning) {
     det.run(in, *state, threads, &times);  // warm-up (thread teams)
     for (bool with_times : {false, true}) {
       times.clear();
-      g_news = 0;
-      g_counting = true;
+      test::alloc_count_start();
       det.run(in, *state, threads, with_times ? &times : nullptr);
-      g_counting = false;
-      EXPECT_EQ(g_news.load(), 0) << threads << " threads, timings " << with_times;
+      EXPECT_EQ(test::alloc_count_stop(), 0) << threads << " threads, timings " << with_times;
     }
   }
   EXPECT_FALSE(Detector3D::boxes(*state).empty());
