@@ -26,6 +26,12 @@ Conv2d::Spec conv_spec(int in_c, int out_c, int k, int groups) {
   return s;
 }
 
+// Threads for the work of one level: levels below 2^15 activations (P4, P5 at 192x256) run
+// on the calling thread.
+int level_threads(int h, int w, int threads) {
+  return int64_t(C) * h * w >= (int64_t(1) << 15) ? threads : 1;
+}
+
 }  // namespace
 
 BiFPN::BiFPN(const WeightsFile& w, const std::string& prefix, const std::array<int, kLevels>& in_c,
@@ -116,14 +122,24 @@ void BiFPN::run_node(const Node& n, std::initializer_list<Source> srcs, CHW out,
             for (int x = 0; x < W; ++x) drow[x] = wi * row[x >> 1];
           else
             for (int x = 0; x < W; ++x) drow[x] += wi * row[x >> 1];
-        } else {  // max_pool2d(3, stride 2, padding 1): out-of-range cells are skipped
-          const int sw = s.x.w, sh = s.x.h;
-          const int y0 = std::max(2 * y - 1, 0), y1 = std::min(2 * y + 1, sh - 1);
-          for (int x = 0; x < W; ++x) {
-            const int x0 = std::max(2 * x - 1, 0), x1 = std::min(2 * x + 1, sw - 1);
-            float m = sp[int64_t(y0) * sw + x0];
-            for (int yy = y0; yy <= y1; ++yy)
-              for (int xx = x0; xx <= x1; ++xx) m = std::max(m, sp[int64_t(yy) * sw + xx]);
+        } else {
+          // max_pool2d(3, stride 2, padding 1) with s.x = 2H x 2W: output (y, x) reads rows
+          // 2y-1 .. 2y+1 and columns 2x-1 .. 2x+1, only row / column -1 is out of range, and a
+          // padded cell never wins; reading row (column) 0 in its place leaves the max
+          // unchanged, so the loop runs without bounds tests and vectorises.
+          const int sw = s.x.w;
+          const float* r1 = sp + int64_t(2 * y) * sw;
+          const float* r0 = y > 0 ? r1 - sw : r1;
+          const float* r2 = r1 + sw;
+          float m0 = std::max(std::max(r0[0], r0[1]), std::max(std::max(r1[0], r1[1]), std::max(r2[0], r2[1])));
+          if (i == 0)
+            drow[0] = wi * m0;
+          else
+            drow[0] += wi * m0;
+          for (int x = 1; x < W; ++x) {
+            const int j = 2 * x;
+            const float m = std::max(std::max(std::max(r0[j - 1], r0[j]), std::max(r0[j + 1], r1[j - 1])),
+                                     std::max(std::max(r1[j], r1[j + 1]), std::max(std::max(r2[j - 1], r2[j]), r2[j + 1])));
             if (i == 0)
               drow[x] = wi * m;
             else
@@ -131,20 +147,25 @@ void BiFPN::run_node(const Node& n, std::initializer_list<Source> srcs, CHW out,
           }
         }
       }
+      // swish on the row while it is in L1 (bitwise the same as one pass over the map:
+      // apply_act is element-wise with a padded-packet tail).
+      apply_act(Act::SiLU, drow, W, 1);
     }
   };
   // No OpenMP region at all with one thread: libgomp allocates a team for every region that
   // runs single-threaded, and run() must not allocate.
-  if (threads > 1 && fused.numel() >= (int64_t(1) << 15)) {  // threads pay only on big levels
-#pragma omp parallel for num_threads(threads) schedule(static)
+  // Threads pay only on the big levels: on P4 / P5 a whole node is a few tens of
+  // microseconds, less than what a fork/join costs when the machine is busy.
+  const int nt = level_threads(H, W, threads);
+  if (nt > 1) {
+#pragma omp parallel for num_threads(nt) schedule(static)
     for (int c = 0; c < C; ++c) fuse_channel(c);
   } else {
     for (int c = 0; c < C; ++c) fuse_channel(c);
   }
-  apply_act(Act::SiLU, fused.data, fused.numel(), threads);
   CHW dwv{work.dw.data(), C, H, W};
-  n.dw.run(fused, dwv, scratch, threads);
-  n.pw.run(dwv, out, scratch, threads);
+  n.dw.run(fused, dwv, scratch, nt);
+  n.pw.run(dwv, out, scratch, nt);
 }
 
 void BiFPN::run_cell(const Cell& cell, const std::array<ConstCHW, kLevels>& p,
@@ -177,7 +198,8 @@ void BiFPN::run(const std::array<ConstCHW, kLevels>& in, const std::array<CHW, k
   };
   std::array<CHW, kLevels> a = set(work.pa), b = set(work.pb);
   std::array<CHW, kLevels> cur = kCells == 0 ? out : a;
-  for (int l = 0; l < kLevels; ++l) lateral_[l].run(in[l], cur[l], scratch, threads);
+  for (int l = 0; l < kLevels; ++l)
+    lateral_[l].run(in[l], cur[l], scratch, level_threads(h_[l], w_[l], threads));
   for (int r = 0; r < kCells; ++r) {
     std::array<CHW, kLevels> dst = r == kCells - 1 ? out : (cur[0].data == a[0].data ? b : a);
     std::array<ConstCHW, kLevels> src;

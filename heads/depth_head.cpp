@@ -14,6 +14,9 @@ namespace mmism {
 namespace {
 
 constexpr int kDec[5] = {16, 32, 64, 128, 256};
+// Levels with at most this many pixels before the upsample run the phases as four convs (at
+// 192x256: upconv4 6x8, upconv3 12x16, upconv2 24x32); larger ones as one joint conv.
+constexpr int kSplitMaxPixels = 24 * 32;
 
 Conv2d::Spec spec(int in_c, int out_c, int k, int pad, PadMode mode, Act act) {
   Conv2d::Spec s;
@@ -47,8 +50,69 @@ void pad_replicate(ConstCHW src, CHW dst) {
   }
 }
 
-// out[o][2y+a][2x+b] (+)= q[(2a+b)*d + o][y+a][x+b] for o < d (q is 4d x (h+1) x (w+1)).
-void interleave_phases(ConstCHW q, CHW out, int d, bool accumulate, int threads) {
+// dst[ab] (c x (h+1) x (w+1), four of them back to back) = window at offset (a, b) of src padded
+// by one edge-replicated pixel: dst[ab][u][v] = src[clamp(u+a-1)][clamp(v+b-1)].
+void phase_windows(ConstCHW src, float* dst) {
+  const int h = src.h, w = src.w, W = w + 1;
+  const int64_t win = int64_t(src.c) * (h + 1) * W;
+  for (int a = 0; a < 2; ++a)
+    for (int b = 0; b < 2; ++b) {
+      float* d0 = dst + (2 * a + b) * win;
+      for (int c = 0; c < src.c; ++c) {
+        const float* s = src.channel(c);
+        float* d = d0 + int64_t(c) * (h + 1) * W;
+        for (int u = 0; u <= h; ++u) {
+          const float* row = s + int64_t(std::min(std::max(u + a - 1, 0), h - 1)) * w;
+          float* o = d + int64_t(u) * W;
+          if (b == 0) {
+            o[0] = row[0];
+            std::copy(row, row + w, o + 1);
+          } else {
+            std::copy(row, row + w, o);
+            o[w] = row[w - 1];
+          }
+        }
+      }
+    }
+}
+
+// Split form: out[o][2y+a][2x+b] = elu(out (if accumulate) + q[ab][o][y][x]), q = 4 x d x h x w.
+void interleave_split_elu(const float* q, CHW out, int d, bool accumulate, int threads) {
+  const int h = out.h / 2, w = out.w / 2;
+  const int64_t phase = int64_t(d) * h * w;
+  auto one = [&](int o) {
+    float* oc = out.channel(o);
+    for (int y = 0; y < h; ++y)
+      for (int a = 0; a < 2; ++a) {
+        float* orow = oc + int64_t(2 * y + a) * out.w;
+        const float* q0 = q + (2 * a) * phase + (int64_t(o) * h + y) * w;
+        const float* q1 = q0 + phase;
+        if (accumulate) {
+          for (int x = 0; x < w; ++x) {
+            orow[2 * x] += q0[x];
+            orow[2 * x + 1] += q1[x];
+          }
+        } else {
+          for (int x = 0; x < w; ++x) {
+            orow[2 * x] = q0[x];
+            orow[2 * x + 1] = q1[x];
+          }
+        }
+        apply_act(Act::ELU, orow, out.w, 1);
+      }
+  };
+  if (threads > 1 && out.numel() >= (int64_t(1) << 15)) {
+#pragma omp parallel for num_threads(threads) schedule(static)
+    for (int o = 0; o < d; ++o) one(o);
+  } else {
+    for (int o = 0; o < d; ++o) one(o);
+  }
+}
+
+// out[o][2y+a][2x+b] = elu(out[o][2y+a][2x+b] (if accumulate) + q[(2a+b)*d + o][y+a][x+b]) for
+// o < d (q is 4d x (h+1) x (w+1)). The ELU runs on each row while it is in L1 instead of as a
+// separate pass over the full-size map (bitwise the same: apply_act is element-wise).
+void interleave_phases_elu(ConstCHW q, CHW out, int d, bool accumulate, int threads) {
   const int h = out.h / 2, w = out.w / 2, qw = q.w;
   auto one = [&](int o) {
     float* oc = out.channel(o);
@@ -68,6 +132,7 @@ void interleave_phases(ConstCHW q, CHW out, int d, bool accumulate, int threads)
             orow[2 * x + 1] = q1[x];
           }
         }
+        apply_act(Act::ELU, orow, out.w, 1);
       }
   };
   if (threads > 1 && out.numel() >= (int64_t(1) << 15)) {
@@ -124,7 +189,16 @@ DepthHead::DepthHead(const WeightsFile& w, const std::string& prefix,
                 wp[((size_t(po) * d + c) * 2 + r) * 2 + s] = float(acc);
               }
         }
-    L.phase = Conv2d(spec(d, 4 * d, 2, 0, PadMode::Zero, Act::None), wp, bp);
+    L.split = L.h * L.w <= kSplitMaxPixels;
+    if (L.split) {
+      const size_t per = size_t(d) * d * 4;
+      for (int ab = 0; ab < 4; ++ab)
+        L.phase_ab[ab] = Conv2d(spec(d, d, 2, 0, PadMode::Zero, Act::None),
+                                std::vector<float>(wp.begin() + ab * per, wp.begin() + (ab + 1) * per),
+                                std::vector<float>(bp.begin() + ab * d, bp.begin() + (ab + 1) * d));
+    } else {
+      L.phase = Conv2d(spec(d, 4 * d, 2, 0, PadMode::Zero, Act::None), wp, bp);
+    }
     if (L.skip_c > 0) {
       std::vector<float> ws(size_t(d) * L.skip_c * 9);
       for (int o = 0; o < d; ++o)
@@ -133,13 +207,18 @@ DepthHead::DepthHead(const WeightsFile& w, const std::string& prefix,
       L.skip = Conv2d(spec(L.skip_c, d, 3, 1, PadMode::Reflect, Act::None), ws, {});
     }
     const int H = 2 * L.h, W = 2 * L.w;
-    flops_ += L.up0.flops(L.h, L.w) + L.phase.flops(L.h + 2, L.w + 2) +
-              (L.skip_c > 0 ? L.skip.flops(H, W) : 0.0);
-    scratch_ = std::max({scratch_, L.up0.scratch_floats(L.h, L.w), L.phase.scratch_floats(L.h + 2, L.w + 2),
+    const double phase_flops = L.split ? 4 * L.phase_ab[0].flops(L.h + 1, L.w + 1)
+                                       : L.phase.flops(L.h + 2, L.w + 2);
+    const size_t phase_scratch = L.split ? L.phase_ab[0].scratch_floats(L.h + 1, L.w + 1)
+                                         : L.phase.scratch_floats(L.h + 2, L.w + 2);
+    flops_ += L.up0.flops(L.h, L.w) + phase_flops + (L.skip_c > 0 ? L.skip.flops(H, W) : 0.0);
+    scratch_ = std::max({scratch_, L.up0.scratch_floats(L.h, L.w), phase_scratch,
                          L.skip_c > 0 ? L.skip.scratch_floats(H, W) : size_t(0)});
     x0_floats_ = std::max(x0_floats_, size_t(d) * L.h * L.w);
-    pad_floats_ = std::max(pad_floats_, size_t(d) * (L.h + 2) * (L.w + 2));
-    q_floats_ = std::max(q_floats_, size_t(4) * d * (L.h + 1) * (L.w + 1));
+    pad_floats_ = std::max(pad_floats_, L.split ? size_t(4) * d * (L.h + 1) * (L.w + 1)
+                                                : size_t(d) * (L.h + 2) * (L.w + 2));
+    q_floats_ = std::max(q_floats_, L.split ? size_t(4) * d * L.h * L.w
+                                            : size_t(4) * d * (L.h + 1) * (L.w + 1));
     x1_floats_ = std::max(x1_floats_, size_t(d) * H * W);
   }
   disp_ = load_conv(w, prefix + "dispconv0.conv", "", spec(dec_c_[0], 1, 3, 1, PadMode::Reflect, Act::Sigmoid));
@@ -171,14 +250,23 @@ void DepthHead::run(const std::array<ConstCHW, kLevels>& e, Work& work, CHW disp
     const Level& L = lv_[i];
     CHW x0{work.x0.data(), L.d, L.h, L.w};
     L.up0.run(x, x0, scratch, threads);
-    CHW pad{work.pad.data(), L.d, L.h + 2, L.w + 2};
-    pad_replicate(x0, pad);
-    CHW q{work.q.data(), 4 * L.d, L.h + 1, L.w + 1};
-    L.phase.run(pad, q, scratch, threads);
     CHW x1{work.x1.data(), L.d, 2 * L.h, 2 * L.w};
-    if (L.skip_c > 0) L.skip.run(e[i - 1], x1, scratch, threads);
-    interleave_phases(q, x1, L.d, L.skip_c > 0, threads);
-    apply_act(Act::ELU, x1.data, x1.numel(), threads);
+    if (L.split) {
+      phase_windows(x0, work.pad.data());
+      const int64_t win = int64_t(L.d) * (L.h + 1) * (L.w + 1), ph = int64_t(L.d) * L.h * L.w;
+      for (int ab = 0; ab < 4; ++ab)
+        L.phase_ab[ab].run(ConstCHW(work.pad.data() + ab * win, L.d, L.h + 1, L.w + 1),
+                           CHW{work.q.data() + ab * ph, L.d, L.h, L.w}, scratch, threads);
+      if (L.skip_c > 0) L.skip.run(e[i - 1], x1, scratch, threads);
+      interleave_split_elu(work.q.data(), x1, L.d, L.skip_c > 0, threads);
+    } else {
+      CHW pad{work.pad.data(), L.d, L.h + 2, L.w + 2};
+      pad_replicate(x0, pad);
+      CHW q{work.q.data(), 4 * L.d, L.h + 1, L.w + 1};
+      L.phase.run(pad, q, scratch, threads);
+      if (L.skip_c > 0) L.skip.run(e[i - 1], x1, scratch, threads);
+      interleave_phases_elu(q, x1, L.d, L.skip_c > 0, threads);
+    }
     x = x1;
   }
   disp_.run(x, disp0, scratch, threads);

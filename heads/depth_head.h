@@ -26,8 +26,8 @@ class DepthHead {
   static constexpr int kLevels = 5;
   struct Work {
     Tensor x0;   // upconv{i}_0 output (low resolution)
-    Tensor pad;  // x0 with a 1-pixel edge-replicated border
-    Tensor q;    // the four phase outputs, 4*D x (h+1) x (w+1)
+    Tensor pad;  // x0 with a 1-pixel edge-replicated border (or its four phase windows)
+    Tensor q;    // the four phase outputs, 4*D x (h+1) x (w+1) (or 4 x D x h x w)
     Tensor x1;   // upconv{i}_1 output (full resolution)
   };
 
@@ -55,6 +55,12 @@ class DepthHead {
     int h = 0, w = 0;       // size of upconv{i}_0's input / output (before the upsample)
     Conv2d up0;             // upconv{i}_0
     Conv2d phase;           // 2x2 conv on the padded x0, 4*d outputs, carries the bias
+    // Small levels (split): one 2x2 conv of d outputs per phase (a, b) on the (h+1) x (w+1)
+    // window of the padded x0 at offset (a, b), so each phase computes exactly h x w pixels
+    // (the joint conv's (h+1) x (w+1) output is ~30% waste at 6x8, and its odd width fills
+    // the kernels' 8-wide pixel tiles badly).
+    bool split = false;
+    std::array<Conv2d, 4> phase_ab;
     Conv2d skip;            // 3x3 reflection-padded conv on E{i-1}, no bias (i > 0)
   };
   std::array<int, kLevels> enc_c_{}, enc_h_{}, enc_w_{}, dec_c_{};

@@ -226,8 +226,21 @@ void SegHead::run(const std::array<ConstCHW, 4>& p, Work& work, CHW logits, CHW 
     throw std::invalid_argument("SegHead::run: logits / prob have the wrong size");
   if (work.s.numel() < int64_t(C) * h2_ * w2_) throw std::logic_error("SegHead: work not planned");
   CHW s{work.s.data(), C, h2_, w2_};
-  std::memcpy(s.data, p[0].data, sizeof(float) * size_t(s.numel()));
-  for (int l = 1; l < 4; ++l) add_resize_bilinear(p[l], s, threads);
+  // s = P2' + up(P3') + up(P4') + up(P5'), one channel at a time: the channel stays in L1 over
+  // the four terms and the whole sum is one parallel region instead of three (the per-element
+  // order of the additions is unchanged).
+  auto sum_channel = [&](int c) {
+    CHW sc{s.channel(c), 1, h2_, w2_};
+    std::memcpy(sc.data, p[0].channel(c), sizeof(float) * size_t(sc.numel()));
+    for (int l = 1; l < 4; ++l)
+      add_resize_bilinear(ConstCHW(p[l].channel(c), 1, p[l].h, p[l].w), sc, 1);
+  };
+  if (threads > 1) {  // no OpenMP region with one thread (libgomp would allocate a team)
+#pragma omp parallel for num_threads(threads) schedule(static)
+    for (int c = 0; c < C; ++c) sum_channel(c);
+  } else {
+    for (int c = 0; c < C; ++c) sum_channel(c);
+  }
   CHW t{work.t.data(), C, h2_, w2_};
   conv0_.run(s, t, scratch, threads);
   CHW u{work.conv1.data(), C, h2_, w2_};

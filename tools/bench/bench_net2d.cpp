@@ -199,9 +199,14 @@ const std::vector<ConvCase>& conv_cases() {
       {"depth_up2_0_3x3r_128-64@24x32", 128, 64, 3, 1, 1, 24, 32, 1, PadMode::Reflect},
       {"depth_up1_0_3x3r_64-32@48x64", 64, 32, 3, 1, 1, 48, 64, 1, PadMode::Reflect},
       {"depth_up0_0_3x3r_32-16@96x128", 32, 16, 3, 1, 1, 96, 128, 1, PadMode::Reflect},
-      {"depth_ph4_2x2_256-1024@8x10", 256, 1024, 2, 1, 1, 8, 10, 1},
-      {"depth_ph3_2x2_128-512@14x18", 128, 512, 2, 1, 1, 14, 18, 1},
-      {"depth_ph2_2x2_64-256@26x34", 64, 256, 2, 1, 1, 26, 34, 1},
+      // levels 4..2 run the phases split (one conv per phase on a (h+1) x (w+1) window);
+      // the joint form of those levels is kept for comparison (uses 0)
+      {"depth_ph4_2x2_256-1024@8x10", 256, 1024, 2, 1, 1, 8, 10, 0},
+      {"depth_ph3_2x2_128-512@14x18", 128, 512, 2, 1, 1, 14, 18, 0},
+      {"depth_ph2_2x2_64-256@26x34", 64, 256, 2, 1, 1, 26, 34, 0},
+      {"depth_ph4split_2x2_256-256@7x9", 256, 256, 2, 1, 1, 7, 9, 4},
+      {"depth_ph3split_2x2_128-128@13x17", 128, 128, 2, 1, 1, 13, 17, 4},
+      {"depth_ph2split_2x2_64-64@25x33", 64, 64, 2, 1, 1, 25, 33, 4},
       {"depth_ph1_2x2_32-128@50x66", 32, 128, 2, 1, 1, 50, 66, 1},
       {"depth_ph0_2x2_16-64@98x130", 16, 64, 2, 1, 1, 98, 130, 1},
       {"depth_sk4_3x3r_224-256@12x16", 224, 256, 3, 1, 1, 12, 16, 1, PadMode::Reflect},
