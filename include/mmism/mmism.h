@@ -36,10 +36,15 @@ struct Tasks {
 
 enum class LogLevel { Debug, Info, Warn, Error };
 using LogCallback = std::function<void(LogLevel, const std::string&)>;
+// Called by Model::run between its parts with the part just finished ("network2d",
+// "detector3d") and the fraction of the frame done (0..1]. Return false to abort the run:
+// run() then throws mmism::Error("run: aborted ..."). Called on the thread that calls run().
+using ProgressCallback = std::function<bool(const std::string& part, double fraction)>;
 
 struct Options {
-  int threads = 0;      // 0 = std::thread::hardware_concurrency(); honoured by every kernel
-  LogCallback log;      // optional; nothing is printed without it
+  int threads = 0;            // 0 = std::thread::hardware_concurrency(); honoured by every kernel
+  LogCallback log;            // optional; nothing is printed without it
+  ProgressCallback progress;  // optional
 };
 
 // One input frame. Images are row-major; rgb is interleaved 8-bit RGB of width x height, which

@@ -24,11 +24,17 @@ struct Model::Impl {
   Tasks available;
   int threads = 1;
   LogCallback log;
+  ProgressCallback progress;
   std::unique_ptr<Network2D> net2d;
   std::unique_ptr<Detector3D> det3d;  // only when the file holds "det"
 
   void say(LogLevel level, const std::string& msg) const {
     if (log) log(level, msg);
+  }
+  // Reports a finished part; throws Error when the callback asks to abort.
+  void report(const char* part, double fraction) const {
+    if (progress && !progress(part, fraction))
+      throw Error(std::string("run: aborted by the progress callback after ") + part);
   }
 };
 
@@ -65,6 +71,7 @@ std::unique_ptr<Model::Impl> build(WeightsFile weights, const Options& opts) {
   auto impl = std::make_unique<Model::Impl>();
   impl->source = weights.source();
   impl->log = opts.log;
+  impl->progress = opts.progress;
   impl->checksum = weights.checksum();
   impl->config_text = weights.config_json();
   impl->cfg = parse_config(impl->config_text, weights.source());
@@ -296,6 +303,7 @@ Result Model::run(const Frame& frame, const Tasks& tasks, State& state) const {
       throw Error("run: weights file " + m.source + " cannot compute this request: " + why);
     m.net2d->run(as_chw(s.rgb), as_chw(s.sparse), req, *s.s2d, threads, &r.timings);
     s.ran_2d = true;
+    m.report("network2d", tasks.det ? 0.5 : 1.0);
 
     if (req.depth) {
       const Tensor* depth = Network2D::depth(*s.s2d);
@@ -348,6 +356,7 @@ Result Model::run(const Frame& frame, const Tasks& tasks, State& state) const {
       m.det3d->run(in, *s.s3d, threads, &r.timings);
       s.ran_3d = true;
       r.boxes = Detector3D::boxes(*s.s3d);
+      m.report("detector3d", 1.0);
     }
   } catch (const Error&) {
     throw;

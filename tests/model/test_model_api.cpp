@@ -301,3 +301,37 @@ TEST(ModelRun, TwoThreadsShareOneModel) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST(ModelRun, ProgressCallbackReportsPartsAndCanAbort) {
+  std::vector<std::pair<std::string, double>> seen;
+  mmism::Options o;
+  o.threads = 1;
+  o.progress = [&](const std::string& part, double f) {
+    seen.emplace_back(part, f);
+    return true;
+  };
+  auto m = mmism::Model::load(kAll, o);
+  auto s = m->new_state();
+  TestFrame a = make_frame(0);
+  m->run(a.frame, mmism::Tasks::all(), *s);
+  ASSERT_EQ(seen.size(), 2u);
+  EXPECT_EQ(seen[0].first, "network2d");
+  EXPECT_DOUBLE_EQ(seen[0].second, 0.5);
+  EXPECT_EQ(seen[1].first, "detector3d");
+  EXPECT_DOUBLE_EQ(seen[1].second, 1.0);
+
+  // Returning false aborts with a clear Error, and the State stays usable.
+  o.progress = [](const std::string&, double) { return false; };
+  auto aborting = mmism::Model::load(kAll, o);
+  auto s2 = aborting->new_state();
+  try {
+    aborting->run(a.frame, mmism::Tasks::parse("depth"), *s2);
+    FAIL() << "expected an abort";
+  } catch (const mmism::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("aborted"), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
