@@ -4,11 +4,8 @@
 #include <stdexcept>
 
 #include "kernels/activation.h"
+#include "kernels/parallel.h"
 #include "weights/load_layers.h"
-
-#ifdef _OPENMP
-#include <omp.h>
-#endif
 
 namespace mmism {
 namespace {
@@ -77,36 +74,41 @@ void phase_windows(ConstCHW src, float* dst) {
 }
 
 // Split form: out[o][2y+a][2x+b] = elu(out (if accumulate) + q[ab][o][y][x]), q = 4 x d x h x w.
+// orow[2x] (+)= q0[x], orow[2x+1] (+)= q1[x] for x < w, then ELU over the whole row.
+void write_interleaved_row_elu(float* orow, const float* q0, const float* q1, int w, int out_w,
+                               bool accumulate) {
+  if (accumulate) {
+    for (int x = 0; x < w; ++x) {
+      orow[2 * x] += q0[x];
+      orow[2 * x + 1] += q1[x];
+    }
+  } else {
+    for (int x = 0; x < w; ++x) {
+      orow[2 * x] = q0[x];
+      orow[2 * x + 1] = q1[x];
+    }
+  }
+  apply_act(Act::ELU, orow, out_w, 1);
+}
+
+// one(o) for every output channel o < d, split over threads when the map is large enough.
+template <class PerChannel>
+void for_each_channel(int d, const CHW& out, int threads, PerChannel&& one) {
+  const int nt = threads > 1 && out.numel() >= (int64_t(1) << 15) ? threads : 1;
+  kern::parallel_for(nt, d, [&](int64_t o) { one(int(o)); });
+}
+
 void interleave_split_elu(const float* q, CHW out, int d, bool accumulate, int threads) {
   const int h = out.h / 2, w = out.w / 2;
   const int64_t phase = int64_t(d) * h * w;
-  auto one = [&](int o) {
+  for_each_channel(d, out, threads, [&](int o) {
     float* oc = out.channel(o);
     for (int y = 0; y < h; ++y)
       for (int a = 0; a < 2; ++a) {
-        float* orow = oc + int64_t(2 * y + a) * out.w;
         const float* q0 = q + (2 * a) * phase + (int64_t(o) * h + y) * w;
-        const float* q1 = q0 + phase;
-        if (accumulate) {
-          for (int x = 0; x < w; ++x) {
-            orow[2 * x] += q0[x];
-            orow[2 * x + 1] += q1[x];
-          }
-        } else {
-          for (int x = 0; x < w; ++x) {
-            orow[2 * x] = q0[x];
-            orow[2 * x + 1] = q1[x];
-          }
-        }
-        apply_act(Act::ELU, orow, out.w, 1);
+        write_interleaved_row_elu(oc + int64_t(2 * y + a) * out.w, q0, q0 + phase, w, out.w, accumulate);
       }
-  };
-  if (threads > 1 && out.numel() >= (int64_t(1) << 15)) {
-#pragma omp parallel for num_threads(threads) schedule(static)
-    for (int o = 0; o < d; ++o) one(o);
-  } else {
-    for (int o = 0; o < d; ++o) one(o);
-  }
+  });
 }
 
 // out[o][2y+a][2x+b] = elu(out[o][2y+a][2x+b] (if accumulate) + q[(2a+b)*d + o][y+a][x+b]) for
@@ -114,33 +116,15 @@ void interleave_split_elu(const float* q, CHW out, int d, bool accumulate, int t
 // separate pass over the full-size map (bitwise the same: apply_act is element-wise).
 void interleave_phases_elu(ConstCHW q, CHW out, int d, bool accumulate, int threads) {
   const int h = out.h / 2, w = out.w / 2, qw = q.w;
-  auto one = [&](int o) {
+  for_each_channel(d, out, threads, [&](int o) {
     float* oc = out.channel(o);
     for (int y = 0; y < h; ++y)
       for (int a = 0; a < 2; ++a) {
-        float* orow = oc + int64_t(2 * y + a) * out.w;
         const float* q0 = q.channel((2 * a) * d + o) + int64_t(y + a) * qw;
         const float* q1 = q.channel((2 * a + 1) * d + o) + int64_t(y + a) * qw + 1;
-        if (accumulate) {
-          for (int x = 0; x < w; ++x) {
-            orow[2 * x] += q0[x];
-            orow[2 * x + 1] += q1[x];
-          }
-        } else {
-          for (int x = 0; x < w; ++x) {
-            orow[2 * x] = q0[x];
-            orow[2 * x + 1] = q1[x];
-          }
-        }
-        apply_act(Act::ELU, orow, out.w, 1);
+        write_interleaved_row_elu(oc + int64_t(2 * y + a) * out.w, q0, q1, w, out.w, accumulate);
       }
-  };
-  if (threads > 1 && out.numel() >= (int64_t(1) << 15)) {
-#pragma omp parallel for num_threads(threads) schedule(static)
-    for (int o = 0; o < d; ++o) one(o);
-  } else {
-    for (int o = 0; o < d; ++o) one(o);
-  }
+  });
 }
 
 }  // namespace
