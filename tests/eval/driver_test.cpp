@@ -12,6 +12,7 @@
 
 #include "src/eval/evaluate.h"
 #include "src/eval/frame_gt.h"
+#include "common/text_file.h"
 #include "src/io/scene.h"
 #include "src/io/synth.h"
 #include "tools/cli/commands.h"
@@ -23,16 +24,8 @@ namespace {
 
 fs::path g_root;
 
-std::string read_text(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-void write_text(const fs::path& p, const std::string& s) {
-  std::ofstream out(p, std::ios::binary | std::ios::trunc);
-  out << s;
-}
+using mmism::test::read_text;
+using mmism::test::write_text;
 
 // Per-frame GT boxes of one frame by the rule under test (used to write "perfect" predictions).
 std::vector<io::GtBox> frame_boxes(const io::Scene& s, const io::FrameRef& f, const io::Trajectory& traj,

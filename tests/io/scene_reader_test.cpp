@@ -9,6 +9,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "common/text_file.h"
 #include "src/io/scene.h"
 #include "src/io/synth.h"
 
@@ -19,16 +20,8 @@ namespace {
 
 fs::path g_root;
 
-std::string read_text(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-void write_text(const fs::path& p, const std::string& s) {
-  std::ofstream out(p, std::ios::binary | std::ios::trunc);
-  out << s;
-}
+using mmism::test::read_text;
+using mmism::test::write_text;
 
 // A fresh copy of synthetic scene 41000001 under g_root/<name>/41000001.
 fs::path copy_scene(const std::string& name) {
