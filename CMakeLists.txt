@@ -27,7 +27,7 @@ if(NOT MMISM_PORTABLE)
   add_compile_options(-march=native)
 endif()
 # The point ops (FPS, ball query, three-NN) must reproduce float32 distances bit for bit
-# (ARCHITECTURE.md §8.5): no fused multiply-add contraction anywhere in the project.
+# (docs/model.md §8.5): no fused multiply-add contraction anywhere in the project.
 # Eigen's GEMM uses explicit FMA intrinsics, so this costs the conv kernels nothing.
 add_compile_options(-ffp-contract=off -Wall -Wextra -Wno-unused-parameter)
 

@@ -10,7 +10,7 @@ namespace mmism {
 namespace {
 
 constexpr int C = BiFPN::kChannels;
-// Node names in evaluation order and their number of fused inputs (ARCHITECTURE.md §3).
+// Node names in evaluation order and their number of fused inputs (docs/model.md §3).
 constexpr const char* kNodeNames[6] = {"up4", "up3", "up2", "down3", "down4", "down5"};
 constexpr int kNodeInputs[6] = {2, 2, 2, 3, 3, 2};
 constexpr float kFuseEps = 1e-4f;

@@ -1,4 +1,4 @@
-// BiFPN neck (ARCHITECTURE.md §3): lateral 1x1 conv + BN (eps 1e-3) on C2..C5 -> P2..P5
+// BiFPN neck (docs/model.md §3): lateral 1x1 conv + BN (eps 1e-3) on C2..C5 -> P2..P5
 // (64 channels), then 3 cells of fast normalised fusion. Each node is
 // bn(pw(dw(swish(fuse(w, inputs))))): dw 3x3 depthwise without bias, pw 1x1 with bias, BN folded
 // into pw. Fusion weights are relu-normalised once at load: w_i' = relu(w_i) / (sum relu + 1e-4).

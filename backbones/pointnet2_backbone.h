@@ -1,4 +1,4 @@
-// VoteNet's Pointnet2Backbone (ARCHITECTURE.md §8.5): sa1..sa4, fp1 (sa4 -> sa3), fp2
+// VoteNet's Pointnet2Backbone (docs/model.md §8.5): sa1..sa4, fp1 (sa4 -> sa3), fp2
 // (sa3 -> sa2). Seeds = sa2 points with the fp2 features. Keys under `backbone_pc.`.
 #pragma once
 #include <string>

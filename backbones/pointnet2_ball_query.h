@@ -1,4 +1,4 @@
-// Ball query with the exact semantics of ARCHITECTURE.md §8.5 / point_ops.py: for each centre,
+// Ball query with the exact semantics of docs/model.md §8.5 / point_ops.py: for each centre,
 // scan the points in index order, accept d2 < r2 (d2 = ((dx*dx + dy*dy) + dz*dz) in float32,
 // r2 = float(r)*float(r)), stop after nsample hits; the first hit fills every slot, later hits
 // overwrite slots 1, 2, ...; no hit -> all slots 0.

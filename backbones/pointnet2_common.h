@@ -1,5 +1,5 @@
 // Pieces shared by the point ops of the 3D branch (FPS, ball query, three-NN, shared MLP,
-// set abstraction, semantic fusion). The float32 squared distance of ARCHITECTURE.md §8.5,
+// set abstraction, semantic fusion). The float32 squared distance of docs/model.md §8.5,
 // ((dx*dx + dy*dy) + dz*dz) as separate multiplies and adds (never fused; the project also
 // builds with -ffp-contract=off), is written here once, scalar and 16-lane, and everything
 // that needs it calls these.

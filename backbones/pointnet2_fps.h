@@ -1,4 +1,4 @@
-// Furthest point sampling with the exact semantics of ARCHITECTURE.md §8.5 / point_ops.py:
+// Furthest point sampling with the exact semantics of docs/model.md §8.5 / point_ops.py:
 // first index 0; running minimum of d2 = ((dx*dx + dy*dy) + dz*dz) in float32 (no FMA),
 // initialised to 1e10; points whose float32 (x*x + y*y) + z*z <= 0.001 (compared in double)
 // are never updated or selected (value -1 in the argmax); next = argmax, ties -> lowest index.

@@ -1,4 +1,4 @@
-// Three nearest neighbours and VoteNet's inverse-distance interpolation (ARCHITECTURE.md §8.5,
+// Three nearest neighbours and VoteNet's inverse-distance interpolation (docs/model.md §8.5,
 // point_ops.py): the three smallest d2 = ((dx*dx + dy*dy) + dz*dz) in float32 scanning the
 // known points in index order with strict '<' (earlier index wins ties); fewer than three known
 // points leave index 0 and d2 = inf. dist = sqrt(d2); r = 1/(dist + 1e-8f);

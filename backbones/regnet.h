@@ -1,4 +1,4 @@
-// RGB backbone (ARCHITECTURE.md §1): torchvision 0.14 regnet_x_400mf() without avgpool / fc,
+// RGB backbone (docs/model.md §1): torchvision 0.14 regnet_x_400mf() without avgpool / fc,
 // state_dict names unchanged under a prefix ("backbone_rgb."). Outputs C1 (stem) .. C5 (block4).
 //
 // Block = ResBottleneckBlock: f.a 1x1+BN+ReLU, f.b 3x3 grouped (group width 16, stride in the

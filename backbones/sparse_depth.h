@@ -1,4 +1,4 @@
-// Sparse-depth backbone (ARCHITECTURE.md §2): four stages of two ConvBNReLU(3x3) on the
+// Sparse-depth backbone (docs/model.md §2): four stages of two ConvBNReLU(3x3) on the
 // 2 x 48 x 64 sparse grid (depth, validity); the first conv of stages 2-4 has stride 2.
 // Outputs S2 (16ch, 48x64), S3 (32, 24x32), S4 (64, 12x16), S5 (128, 6x8).
 #pragma once

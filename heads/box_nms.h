@@ -1,4 +1,4 @@
-// Greedy per-class NMS of det3d.py nms_same_class (ARCHITECTURE.md §8.9): candidates ordered
+// Greedy per-class NMS of det3d.py nms_same_class (docs/model.md §8.9): candidates ordered
 // by objectness descending (ties -> lower index); a kept box suppresses later boxes of the same
 // class whose IoU of the axis-aligned bounds of the 8 oriented corners exceeds the threshold;
 // IoU = inter / ((volA + volB) - inter), inter = (ix*iy)*iz, float64.

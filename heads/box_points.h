@@ -1,4 +1,4 @@
-// Counting input points inside decoded boxes (ARCHITECTURE.md §8.9 "drop boxes with < 5
+// Counting input points inside decoded boxes (docs/model.md §8.9 "drop boxes with < 5
 // sampled points inside"): the inclusive float64 test of det3d.py along the box's rotated axes.
 // A coarse uniform grid over the points limits each box to the cells its corner bounds touch,
 // and counting stops at the cap (only count >= min_points matters).

@@ -1,4 +1,4 @@
-// Depth-completion head (ARCHITECTURE.md §4), Monodepth2 DepthDecoder layout, scale 0 only.
+// Depth-completion head (docs/model.md §4), Monodepth2 DepthDecoder layout, scale 0 only.
 // ConvBlock = reflection-padded 3x3 conv + bias + ELU; per level i = 4..0:
 //   x = upconv{i}_0(x); x = nearest_x2(x); if i > 0: x = cat(x, E{i-1}); x = upconv{i}_1(x)
 // then disp0 = sigmoid(dispconv0(x)) and depth = 1 / (1/max + (1/min - 1/max) * disp0).

@@ -1,4 +1,4 @@
-// Ego-motion head (ARCHITECTURE.md §5): squeeze Conv1x1(528,256)+ReLU on F_t and F_{t+1}
+// Ego-motion head (docs/model.md §5): squeeze Conv1x1(528,256)+ReLU on F_t and F_{t+1}
 // (F = C5‖S5), concat [F_t ; F_{t+1}], pose0 Conv3x3(512,256)+ReLU, pose1 Conv3x3(256,256)+ReLU,
 // pose2 Conv1x1(256,6), mean over H,W, x0.01 -> axis-angle (3), translation (3) of T_{t->t+1}.
 // squeeze is per frame, so the state keeps the previous frame's squeezed 256 x 6 x 8 map, not

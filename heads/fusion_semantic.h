@@ -1,4 +1,4 @@
-// Semantic fusion (ARCHITECTURE.md §8.6, det3d.py sample_semantics / SemanticFusion): each seed
+// Semantic fusion (docs/model.md §8.6, det3d.py sample_semantics / SemanticFusion): each seed
 // is taken back to the camera, projected, and the 48x64 softmax of the seg head is sampled
 // bilinearly with border clamp at gx = (u+0.5)/4 - 0.5, gy = (v+0.5)/4 - 0.5 (float64, NaN -> 0,
 // +-inf clamped); then fusion = ConvBNReLU1d(256 + 150 -> 256, no bias) over [seed || sem].

@@ -1,4 +1,4 @@
-// CenterNet multi_pose_decode (ARCHITECTURE.md §7), batch 1, one class, exactly as the reference
+// CenterNet multi_pose_decode (docs/model.md §7), batch 1, one class, exactly as the reference
 // tools/mmism_ref/pose_decode.py: sigmoid on hm / hm_hp, 3x3 max-pool peak NMS (plateaus keep
 // every tied cell), top-K with ties to the lower flat index, hps offsets from the integer centre,
 // reg sub-pixel centre, wh box; joints snap to the nearest hm_hp peak (top-K per joint, peaks with

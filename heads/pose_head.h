@@ -1,4 +1,4 @@
-// Human-pose head (ARCHITECTURE.md §7): six CenterNet heads on P2' (64ch, 48x64), each
+// Human-pose head (docs/model.md §7): six CenterNet heads on P2' (64ch, 48x64), each
 // Conv3x3(64,64)+bias, ReLU, Conv1x1(64,out)+bias. The six first convs read the same input, so
 // they run as one Conv2d of 6 x 64 output channels (one GEMM); each head's 1x1 conv then reads
 // its 64-channel slice of that buffer.

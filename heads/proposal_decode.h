@@ -1,4 +1,4 @@
-// Decoding of the proposal channels (ARCHITECTURE.md §8.9, det3d.py decode_proposals), in
+// Decoding of the proposal channels (docs/model.md §8.9, det3d.py decode_proposals), in
 // float64 from the float32 scores. Layout (VoteNet decode_scores): [0:2] objectness logits,
 // [2:5] centre offset, NH heading scores, NH normalised heading residuals, NS size scores,
 // 3*NS normalised size residuals (cluster-major), NC class scores.

@@ -1,4 +1,4 @@
-// VoteNet's ProposalModule with vote_fps sampling (ARCHITECTURE.md §8.8, proposal.py):
+// VoteNet's ProposalModule with vote_fps sampling (docs/model.md §8.8, proposal.py):
 // vote_aggregation SA (num_proposal, 0.3, 16, [C, 128, 128, 128]) on the votes, then
 // conv1/bn1/ReLU, conv2/bn2/ReLU, conv3 -> 5 + 2*NH + 4*NS + NC channels per proposal.
 #pragma once

@@ -1,4 +1,4 @@
-// Semantic-segmentation head (ARCHITECTURE.md §6): s = P2' + bilinear(P3', P4', P5' -> P2 size),
+// Semantic-segmentation head (docs/model.md §6): s = P2' + bilinear(P3', P4', P5' -> P2 size),
 // two ConvBNReLU(3x3), cls 1x1 -> logits (num_classes x 48 x 64); softmax over classes (kept for
 // the 3D branch's semantic fusion); labels = argmax of the bilinear upsample of the logits to the
 // input size (align_corners false).

@@ -1,4 +1,4 @@
-// VoteNet's VotingModule (vote_factor 1) and the L2 normalisation after it (ARCHITECTURE.md
+// VoteNet's VotingModule (vote_factor 1) and the L2 normalisation after it (docs/model.md
 // §8.7, voting.py): conv1/bn1/ReLU, conv2/bn2/ReLU, conv3 -> 3 + C channels; vote_xyz = seed +
 // offset, vote_feat = (seed_feat + residual) / ||.||_2 over channels (no epsilon).
 #pragma once

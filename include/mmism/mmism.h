@@ -53,7 +53,7 @@ struct Frame {
   const uint8_t* rgb = nullptr;
   int width = 256, height = 192;
   // Sparse LiDAR: either a full-resolution depth map in metres (width x height; 0, NaN,
-  // negative or > max_depth = missing), sub-sampled to the 64x48 grid as ARCHITECTURE.md §0 ...
+  // negative or > max_depth = missing), sub-sampled to the 64x48 grid as docs/model.md §0 ...
   const float* depth = nullptr;
   // ... or the 48x64 grid directly (metres). Exactly one of depth / sparse_grid.
   const float* sparse_grid = nullptr;
@@ -76,7 +76,7 @@ struct Person {
 struct Box3D {
   int label = 0;             // index into Model::det_class_names()
   float score = 0;           // objectness
-  // Upright frame (ARCHITECTURE.md §8.2): centre, size (dx, dy, dz), CCW heading about +z.
+  // Upright frame (docs/model.md §8.2): centre, size (dx, dy, dz), CCW heading about +z.
   std::array<float, 3> center{}, size{};
   float heading = 0;
   // World frame, ARKitScenes annotation form: centroid, axes as rows of R, full lengths.
@@ -140,7 +140,7 @@ class State {
   // streams with different thread budgets (and `mmism bench` compare 1 and N threads).
   void set_threads(int threads);
   // Any stage tensor of the last run by its `mmism dump` name; false if not computed.
-  // Besides the stage names of INTERFACES.md: input.rgb (H x W x 3, the uint8 values),
+  // Besides the stage names of docs/interfaces.md: input.rgb (H x W x 3, the uint8 values),
   // input.sparse (1 x 2 x 48 x 64), input.K (fx, fy, cx, cy), input.pose (4 x 4, camera->world;
   // only when the frame had one).
   bool tensor(const std::string& name, std::vector<float>& data, std::vector<int64_t>& shape) const;

@@ -49,7 +49,7 @@ DetectionResult evaluate_detections(const std::vector<ScoredBox>& dets,
                                     const std::vector<std::string>& classes,
                                     double iou_threshold = 0.25);
 
-// The 17 ARKitScenes 3DOD classes in their order (ARCHITECTURE.md §8).
+// The 17 ARKitScenes 3DOD classes in their order (docs/model.md §8).
 const std::vector<std::string>& arkitscenes_classes();
 
 }  // namespace mmism::eval

@@ -1,4 +1,4 @@
-// Oriented 3D IoU of ARKitScenes boxes (ARKITSCENES.md, eval_utils.py / box_utils.py): the
+// Oriented 3D IoU of ARKitScenes boxes (docs/data.md, eval_utils.py / box_utils.py): the
 // bird's-eye footprints intersected by Sutherland–Hodgman clipping, times the z overlap.
 #pragma once
 #include <vector>

@@ -1,5 +1,5 @@
 // The evaluation driver behind `mmism eval --pred DIR --gt SCENE_OR_ROOT`: walks the ground-truth
-// frames and reads the predictions `mmism run` wrote (INTERFACES.md):
+// frames and reads the predictions `mmism run` wrote (docs/interfaces.md):
 //   PRED/<id>/depth/<id>_<ts>.png   uint16 mm       vs lowres_depth         -> AbsRel, RMS, δ<1.25
 //   PRED/<id>/boxes/<id>_<ts>.json  world boxes     vs per-frame GT boxes   -> mAP@0.25 (VOC)
 //   PRED/<id>/seg/<id>_<ts>.png     uint8 ADE index vs seg_teacher/ if any  -> accuracy, mIoU

@@ -1,4 +1,4 @@
-// Per-frame 3D ground truth (ARKITSCENES.md; ARKitScenes data_prepare_online.py, pts_cnt > 20):
+// Per-frame 3D ground truth (docs/data.md; ARKitScenes data_prepare_online.py, pts_cnt > 20):
 // the scene boxes holding more than `min_points` points of the frame's ground-truth depth,
 // back-projected at every `stride`-th pixel (u, v = 0, stride, 2·stride, ...), depth > 0 only,
 // into world coordinates with the frame's camera->world pose.

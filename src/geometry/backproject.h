@@ -1,4 +1,4 @@
-// Back-projection of sampled depth pixels into the upright frame (ARCHITECTURE.md §8.1-2):
+// Back-projection of sampled depth pixels into the upright frame (docs/model.md §8.1-2):
 // x = (u - cx) d / fx, y = (v - cy) d / fy, z = d with integer pixel coordinates, in float64
 // from the float32 depth and intrinsics, then the upright transform, then cast to float32.
 #pragma once

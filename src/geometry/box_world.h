@@ -1,4 +1,4 @@
-// Upright-frame boxes back to the world frame (ARCHITECTURE.md §8.9, ARKITSCENES.md annotation
+// Upright-frame boxes back to the world frame (docs/model.md §8.9, docs/data.md annotation
 // form): centroid, box axes as the rows of R (axis 2 vertical), full lengths.
 #pragma once
 #include <array>

@@ -1,4 +1,4 @@
-// Yaw-only boxes of the upright frame (ARCHITECTURE.md §8.9): centre, full sizes (dx, dy, dz)
+// Yaw-only boxes of the upright frame (docs/model.md §8.9): centre, full sizes (dx, dy, dz)
 // along the box's own axes, heading = CCW yaw of the box x-axis about +z. Float64 helpers.
 #pragma once
 #include <array>

@@ -1,4 +1,4 @@
-// Per-point input features of ARCHITECTURE.md §8.4: colour float32(rgb)/255 - 0.5 and height
+// Per-point input features of docs/model.md §8.4: colour float32(rgb)/255 - 0.5 and height
 // above the floor estimate, z - percentile(z, 0.99) (numpy's linear percentile at q = 0.99
 // percent, computed in float64 on the float32 z values; height = float32(z - p)).
 #pragma once

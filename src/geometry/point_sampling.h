@@ -1,4 +1,4 @@
-// Steps 1 and 3 of ARCHITECTURE.md §8: the valid pixels of the predicted depth in raster order
+// Steps 1 and 3 of docs/model.md §8: the valid pixels of the predicted depth in raster order
 // and the fixed-size sample of them (index i of N takes valid pixel floor(i*M/N)).
 #pragma once
 #include <cstdint>

@@ -1,4 +1,4 @@
-// The upright frame of ARCHITECTURE.md §8.2: world translated so the camera sits above the
+// The upright frame of docs/model.md §8.2: world translated so the camera sits above the
 // origin and rotated about +z so the camera looks along +y; z stays world height.
 //   p_w = R_cw p_c + t,   p_u = Rz(zrot) (p_w - [t_x, t_y, 0]),   zrot = pi/2 - atan2(f_y, f_x)
 // with f = R_cw [0,0,1] the viewing direction. Everything here is float64.

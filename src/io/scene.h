@@ -1,4 +1,4 @@
-// ARKitScenes-style scene reading (ARKITSCENES.md): both layouts (3DOD `<id>/<id>_frames/...`
+// ARKitScenes-style scene reading (docs/data.md): both layouts (3DOD `<id>/<id>_frames/...`
 // and raw `<id>/...`), frame list from the RGB files, .pincam lookup (ts, ts-0.001, ts+0.001),
 // .traj inverted to camera->world and matched by timestamp, 16-bit depth in mm, optional
 // confidence, the 3DOD annotation JSON. No OpenCV types in this header.
@@ -50,7 +50,7 @@ struct Pose { bool valid = false; std::array<double, 16> cam_to_world{}; };
 // ts is unreadable and no good line matches). Every other frame of the scene still gets its pose.
 // load() itself throws FrameError only when the file cannot be read at all.
 //
-// Matching (ARKITSCENES.md, tenFpsDataLoader.py): the line whose ts rounds to the frame's ts in
+// Matching (docs/data.md, tenFpsDataLoader.py): the line whose ts rounds to the frame's ts in
 // milliseconds wins; else, if good lines lie on both sides within 0.005 s, the pose is
 // interpolated between those two neighbours (rotation slerp, camera-centre lerp, in
 // camera->world form); else the single neighbour within 0.005 s; else no pose (valid = false).

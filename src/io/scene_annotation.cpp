@@ -1,4 +1,4 @@
-// `<id>_3dod_annotation.json` (ARKITSCENES.md) and the prediction box files of `mmism run`,
+// `<id>_3dod_annotation.json` (docs/data.md) and the prediction box files of `mmism run`,
 // which use the same schema plus "score".
 #include <nlohmann/json.hpp>
 

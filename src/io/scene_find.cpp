@@ -1,4 +1,4 @@
-// Finding scenes and frames on disk (ARKITSCENES.md): 3DOD layout `<id>/<id>_frames/lowres_wide`,
+// Finding scenes and frames on disk (docs/data.md): 3DOD layout `<id>/<id>_frames/lowres_wide`,
 // raw layout `<id>/lowres_wide`; a path is one scene folder or a folder of scene folders.
 #include <algorithm>
 #include <cctype>

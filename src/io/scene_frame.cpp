@@ -35,7 +35,7 @@ cv::Mat read_image(const std::string& path, const char* what) {
   return m;
 }
 
-// Shrinking uses INTER_AREA (no aliasing), enlarging bilinear (ARCHITECTURE.md §0).
+// Shrinking uses INTER_AREA (no aliasing), enlarging bilinear (docs/model.md §0).
 cv::Mat resize_image(const cv::Mat& m, int w, int h) {
   if (m.cols == w && m.rows == h) return m;
   const bool shrink = w <= m.cols && h <= m.rows;
@@ -161,7 +161,7 @@ LoadedFrame load_frame(const Scene& scene, const FrameRef& f, const Trajectory& 
     std::copy(rgb.ptr<uint8_t>(r), rgb.ptr<uint8_t>(r) + width * 3, out.rgb.data() + static_cast<size_t>(r) * width * 3);
 
   // K refers to the .pincam's own width x height. Scaling maps pixel centres onto pixel centres
-  // (centres at integer coordinates, ARCHITECTURE.md §0): u' + 0.5 = (u + 0.5)·s, hence
+  // (centres at integer coordinates, docs/model.md §0): u' + 0.5 = (u + 0.5)·s, hence
   // cx' = (cx + 0.5)·sx − 0.5 and fx' = fx·sx — the same geometry as cv::resize's sampling.
   const Intrinsics k = read_pincam(scene, f);
   const double sx = static_cast<double>(width) / k.width, sy = static_cast<double>(height) / k.height;

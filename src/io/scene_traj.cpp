@@ -1,4 +1,4 @@
-// `.traj` reading (ARKITSCENES.md): `ts rx ry rz tx ty tz`, world->camera angle-axis (radians)
+// `.traj` reading (docs/data.md): `ts rx ry rz tx ty tz`, world->camera angle-axis (radians)
 // and translation (metres), inverted to camera->world; pose lookup by timestamp.
 #include <Eigen/Geometry>
 #include <algorithm>

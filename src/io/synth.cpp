@@ -76,7 +76,7 @@ namespace {
 
 struct ClassInfo {
   const char* name;
-  double dx, dy, dz;  // ARCHITECTURE.md §8 mean sizes
+  double dx, dy, dz;  // docs/model.md §8 mean sizes
   int ade;            // ADE20K-150 index (0-based objectInfo150 order)
   double r, g, b;     // base colour
 };
@@ -401,7 +401,7 @@ FrameImages render(const Room& room, const Eigen::Matrix3d& R, const V3& c, Rng&
   const V3 light(room.lx / 2, room.ly / 2, room.h - 0.2);
   for (int v = 0; v < kH; ++v) {
     for (int u = 0; u < kW; ++u) {
-      // pixel centres at integer coordinates (ARCHITECTURE.md §0); camera z = ray parameter t
+      // pixel centres at integer coordinates (docs/model.md §0); camera z = ray parameter t
       const V3 dir = R * V3((u - kCx) / kFx, (v - kCy) / kFy, 1.0);
       Hit h;
       hit_room(room, c, dir, &h);

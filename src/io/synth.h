@@ -1,4 +1,4 @@
-// Synthetic ARKitScenes-style scenes (3DOD layout, ARKITSCENES.md) for tests and the demo:
+// Synthetic ARKitScenes-style scenes (3DOD layout, docs/data.md) for tests and the demo:
 // a room with furniture boxes of the 17 classes and a standing person, ray cast at 256x192 into
 // RGB, LiDAR-like depth, confidence, ADE20K-150 teacher labels, with .pincam, .traj and the
 // 3DOD annotation. Deterministic per seed on every platform (mt19937 with hand-written

@@ -1,6 +1,6 @@
 // The four-tile panel of vis.h. Boxes are drawn from their world fields (corners =
 // R^T (+-l/2) + centroid) projected through the frame's pose; without a pose the model's default
-// camera->world rotation (ARCHITECTURE.md §8.2) is used, as the 3D branch does.
+// camera->world rotation (docs/model.md §8.2) is used, as the 3D branch does.
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -167,7 +167,7 @@ cv::Mat label_tile(const PanelInput& in, const cv::Mat& rgb_big) {
   return out;
 }
 
-// Upright frame of ARCHITECTURE.md §8.2: camera at the origin looking along +y, z up.
+// Upright frame of docs/model.md §8.2: camera at the origin looking along +y, z up.
 cv::Mat bev_tile(const PanelInput& in) {
   const int W = in.width * kScale, H = in.height * kScale;
   cv::Mat t(H, W, CV_8UC3, cv::Scalar(24, 24, 24));

@@ -1,4 +1,4 @@
-// Output writers of `mmism run` (INTERFACES.md "Outputs"). Every file is written atomically:
+// Output writers of `mmism run` (docs/interfaces.md "Outputs"). Every file is written atomically:
 // into a temporary file beside the target, then renamed over it, so a reader (or --resume)
 // never sees half a file. Each writer throws std::runtime_error naming the path on failure.
 // No OpenCV/PCL types in this header.

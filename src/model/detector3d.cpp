@@ -1,4 +1,4 @@
-// The 3D branch end to end (ARCHITECTURE.md §8, reference tools/mmism_ref/det3d.py).
+// The 3D branch end to end (docs/model.md §8, reference tools/mmism_ref/det3d.py).
 #include "model/detector3d.h"
 
 #include <algorithm>

@@ -1,4 +1,4 @@
-// The 3D branch (ARCHITECTURE.md §8): back-projection, upright frame, sampling and features,
+// The 3D branch (docs/model.md §8): back-projection, upright frame, sampling and features,
 // PointNet++, semantic fusion, VoteNet voting and proposals, decoding and NMS. Immutable after
 // construction; per-run buffers live in Detector3DState, planned once and reused.
 #pragma once

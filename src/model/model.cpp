@@ -1,5 +1,5 @@
 // The public Model: reads a weights file, builds the 2D network and (for "det") the 3D branch,
-// validates frames, prepares the inputs of ARCHITECTURE.md §0 and fills Result.
+// validates frames, prepares the inputs of docs/model.md §0 and fills Result.
 #include <algorithm>
 #include <cmath>
 #include <new>
@@ -43,7 +43,7 @@ struct State::Impl {
   int threads = 0;  // 0 = model default
   std::unique_ptr<Network2DState> s2d;
   std::unique_ptr<Detector3DState> s3d;
-  // Inputs of the last run, planned once (ARCHITECTURE.md §0).
+  // Inputs of the last run, planned once (docs/model.md §0).
   Tensor rgb;     // [1, 3, H, W] normalised
   Tensor sparse;  // [1, 2, H/4, W/4]
   Tensor rgb_u8;  // [H, W, 3] the raw values, for dump

@@ -1,4 +1,4 @@
-// The 2D network (ARCHITECTURE.md §1-7): RegNetX-400MF and sparse-depth backbones, BiFPN neck,
+// The 2D network (docs/model.md §1-7): RegNetX-400MF and sparse-depth backbones, BiFPN neck,
 // depth / segmentation / pose / ego-motion heads. Immutable after construction; all per-run
 // buffers live in Network2DState, planned once by make_state() and reused by every run.
 #pragma once
@@ -62,7 +62,7 @@ class Network2D {
   // Ego-motion T_{t-1 -> t} (axis-angle 3, translation 3); false on the first frame.
   static bool ego(const Network2DState& s, std::array<double, 6>& out);
   static void reset_sequence(Network2DState& s);  // forget the previous frame's features
-  // Stage tensor by its `mmism dump` name (INTERFACES.md), nullptr if not computed by the last
+  // Stage tensor by its `mmism dump` name (docs/interfaces.md), nullptr if not computed by the last
   // run: backbone_rgb.c1..c5, backbone_spd.s2..s5, neck.p2..p5, head_depth.disp0 / .depth,
   // head_seg.logits / .prob / .labels ([1,H,W], class indices as floats), head_pose.<head> (raw),
   // head_pose.detections (K x 40, input pixels), head_pose.joint_scores (K x 17),

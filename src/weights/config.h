@@ -1,4 +1,4 @@
-// Model configuration carried in the weights file (ARCHITECTURE.md §9). The JSON keys are
+// Model configuration carried in the weights file (docs/model.md §9). The JSON keys are
 // documented in weights_format/SPEC.md; parse_config validates every field and throws
 // WeightsError naming the file and the key.
 #pragma once
@@ -9,7 +9,7 @@
 namespace mmism {
 
 // Defaults of the class-name and mean-size keys (ADE20K-150 order; ARKitScenes 3DOD order and the
-// mean sizes of ARCHITECTURE.md §8).
+// mean sizes of docs/model.md §8).
 const std::vector<std::string>& ade20k_class_names();
 const std::vector<std::string>& arkitscenes_class_names();
 const std::vector<std::array<float, 3>>& arkitscenes_mean_sizes();

@@ -1,5 +1,5 @@
 """Parity of the `mmism` CLI with the PyTorch reference (tools/mmism_ref MMISM forward) on a
-synthetic ARKitScenes frame, same weights file, bounds of ARCHITECTURE.md §10.
+synthetic ARKitScenes frame, same weights file, bounds of docs/model.md §10.
 
   --mmism BIN --weights FILE --work DIR
 

@@ -1,5 +1,5 @@
 // Helpers shared by the 2D network tests: golden files (tests/net2d/make_golden.py) and the
-// ARCHITECTURE.md §10 comparisons.
+// docs/model.md §10 comparisons.
 #pragma once
 #include <gtest/gtest.h>
 

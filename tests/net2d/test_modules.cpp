@@ -1,5 +1,5 @@
 // Each 2D module fed the reference's own inputs (so errors do not accumulate across modules),
-// compared with the reference's outputs: ARCHITECTURE.md §10 bounds.
+// compared with the reference's outputs: docs/model.md §10 bounds.
 #include <gtest/gtest.h>
 
 #include <cstring>

@@ -1,4 +1,4 @@
-// Network2D end to end against the reference model (ARCHITECTURE.md §10): every stage by its
+// Network2D end to end against the reference model (docs/model.md §10): every stage by its
 // dump name, fp16 weights, task subsets, sub-graph selection, bad inputs and missing tensors.
 #include <gtest/gtest.h>
 

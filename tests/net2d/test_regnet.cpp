@@ -47,7 +47,7 @@ TEST(RegNet, MatchesReferenceBackbone) {
 TEST(RegNet, GflopIsRegnetX400MF) {
   WeightsFile w = WeightsFile::open(test::golden("tv_regnet.safetensors"));
   RegNetX400MF net(w, "backbone_rgb.", 192, 256);
-  // ANCHORS.md: 0.81 GFLOP at 192x256 (2 x MACs).
+  // docs/performance.md: 0.81 GFLOP at 192x256 (2 x MACs).
   EXPECT_NEAR(net.gflop(), 0.81, 0.02);
 }
 

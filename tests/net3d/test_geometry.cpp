@@ -1,5 +1,5 @@
 // Geometry of the 3D branch: upright frame, back-projection, sampling, features, oriented boxes,
-// world transforms, point counting and NMS (ARCHITECTURE.md §8.1-4, §8.9).
+// world transforms, point counting and NMS (docs/model.md §8.1-4, §8.9).
 #include <gtest/gtest.h>
 
 #include <cmath>

@@ -1,4 +1,4 @@
-// Point ops of the 3D branch against their plain oracles (same semantics, ARCHITECTURE.md §8.5)
+// Point ops of the 3D branch against their plain oracles (same semantics, docs/model.md §8.5)
 // on random and crafted point sets: FPS, ball query (grid vs full scan), three-NN, the point MLP.
 #include <gtest/gtest.h>
 

@@ -1,4 +1,4 @@
-"""preprocess() per ARCHITECTURE.md §0, and the model in training mode (multi-scale disparities,
+"""preprocess() per docs/model.md §0, and the model in training mode (multi-scale disparities,
 ego-motion between two frames, gradients everywhere)."""
 import unittest
 

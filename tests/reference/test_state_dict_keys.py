@@ -1,4 +1,4 @@
-"""state_dict key names and shapes follow ARCHITECTURE.md (spot checks of every key family),
+"""state_dict key names and shapes follow docs/model.md (spot checks of every key family),
 and forward() returns the `mmism dump` names with the documented shapes."""
 import unittest
 

@@ -1,4 +1,4 @@
-"""The 3D branch of the reference model (tools/mmism_ref/det3d.py, ARCHITECTURE.md §8):
+"""The 3D branch of the reference model (tools/mmism_ref/det3d.py, docs/model.md §8):
 geometry, sampling, features, semantic sampling, decoding, NMS, state_dict names, and the whole
 branch with random weights on a synthetic room."""
 import math

@@ -1,5 +1,5 @@
 """tools/mmism_ref/point_ops.py against naive one-point-at-a-time loops of the rules in
-ARCHITECTURE.md §8.5 (float32 scalar arithmetic through numpy float32 scalars)."""
+docs/model.md §8.5 (float32 scalar arithmetic through numpy float32 scalars)."""
 import sys
 import unittest
 

@@ -188,7 +188,7 @@ std::vector<ConvShape> regnet_shapes() {
   return v;
 }
 
-// Other heavy convs of the frame (ARCHITECTURE.md §4-7), for comparison with the RegNet ones.
+// Other heavy convs of the frame (docs/model.md §4-7), for comparison with the RegNet ones.
 std::vector<ConvShape> other_shapes() {
   return {
       {"depth_upconv0_1_16-16_192x256", 16, 16, 3, 1, 1, 192, 256, Act::ELU, PadMode::Reflect},

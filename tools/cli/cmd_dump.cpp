@@ -1,7 +1,7 @@
 // `mmism dump`: one frame through the model, named stage tensors written as <out>/<name>.npy
 // (float32; index tensors and labels as int32). The frame comes from a scene (--scene, --ts:
 // read exactly as `mmism run` reads it, pose included) or from files (--rgb, --depth, --pincam:
-// no pose). Other image sizes are resized to the model input as ARCHITECTURE.md §0 says.
+// no pose). Other image sizes are resized to the model input as docs/model.md §0 says.
 #include <cmath>
 #include <fstream>
 #include <set>

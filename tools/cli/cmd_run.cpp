@@ -1,5 +1,5 @@
 // `mmism run`: the model over every frame of one or many scenes, outputs per scene
-// (INTERFACES.md "Outputs of mmism run"):
+// (docs/interfaces.md "Outputs of mmism run"):
 //   OUT/<video_id>/depth/<id>_<ts>.png   seg/<id>_<ts>.png   boxes/<id>_<ts>.json
 //   vis/<id>_<ts>.jpg   points/<id>_<ts>.ply   poses.json   egomotion.traj   summary.json
 //   meta/<id>_<ts>.json — the per-frame record (people, ego-motion, input pose, timings), written

@@ -1,7 +1,7 @@
 // `mmism verify FILE`: runs the self-test vector that `tools/export.py --selftest` stores in the
 // weights file (selftest.rgb / .sparse / .K / .pose and reference outputs selftest.<dump name>,
 // made by the PyTorch reference) and compares every stored output with the bounds of
-// ARCHITECTURE.md §10:
+// docs/model.md §10:
 //   stage tensors        max|ref - ours| <= 1e-4 * max(1, max|ref|)
 //   head_depth.depth     max |ref - ours| / |ref| <= 1e-3
 //   head_seg.labels      equal on >= 99.9% of pixels

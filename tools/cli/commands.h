@@ -5,7 +5,7 @@
 
 namespace mmism::cli {
 
-// Exit codes (INTERFACES.md): 0 all done, 1 some frames failed, 2 usage / unusable input.
+// Exit codes (docs/interfaces.md): 0 all done, 1 some frames failed, 2 usage / unusable input.
 constexpr int kOk = 0, kSomeFailed = 1, kUsage = 2;
 
 // `mmism info FILE`: config, tasks, tensor count, dtypes, size, checksum. (cmd_info.cpp)
@@ -25,7 +25,7 @@ int cmd_synth(const std::string& out_dir, int scenes, int frames, unsigned seed,
 #include <vector>
 
 namespace mmism::cli {
-// `mmism run` (cmd_run.cpp). Options as INTERFACES.md; shard_index in [0, shard_count).
+// `mmism run` (cmd_run.cpp). Options as docs/interfaces.md; shard_index in [0, shard_count).
 struct RunOptions {
   std::string weights, out, tasks;  // tasks "" = every task the weights file holds
   std::vector<std::string> inputs;  // scene folders or roots

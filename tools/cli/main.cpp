@@ -1,5 +1,5 @@
 // `mmism` command line: parses with CLI11 and hands each subcommand to its cmd_<name>.cpp.
-// Exit codes (INTERFACES.md): 0 all done, 1 some frames failed / check failed, 2 usage error or
+// Exit codes (docs/interfaces.md): 0 all done, 1 some frames failed / check failed, 2 usage error or
 // unusable weights / input.
 #include <exception>
 #include <iostream>
@@ -86,7 +86,7 @@ int main(int argc, char** argv) {
   c_dump->add_option("--depth", dump.depth, "16-bit depth PNG in millimetres");
   c_dump->add_option("--pincam", dump.pincam, ".pincam intrinsics (width height fx fy cx cy)");
   c_dump->add_option("--points", dump.points, "(N, 3+d) float .npy fed straight to the 3D branch");
-  c_dump->add_option("--tensor", dump.tensors, "tensor names (INTERFACES.md; also input.rgb, input.sparse, input.K, input.pose)")
+  c_dump->add_option("--tensor", dump.tensors, "tensor names (docs/interfaces.md; also input.rgb, input.sparse, input.K, input.pose)")
       ->required();
   c_dump->add_option("--tasks", dump.tasks, "tasks to run (default: every task in the file)");
   c_dump->add_option("--threads", dump.threads, "threads (0 = all cores)")->check(CLI::NonNegativeNumber);

@@ -1,4 +1,4 @@
-"""PyTorch reference model of mmism (ARCHITECTURE.md). Public API:
+"""PyTorch reference model of mmism (docs/model.md). Public API:
 
     MMISM(config)            the model; forward(...) returns {mmism dump name: tensor}
     preprocess(rgb, depth, cfg)

@@ -1,4 +1,4 @@
-"""RGB backbone (ARCHITECTURE.md §1): torchvision's own regnet_x_400mf, avgpool and fc removed."""
+"""RGB backbone (docs/model.md §1): torchvision's own regnet_x_400mf, avgpool and fc removed."""
 import torchvision
 
 

@@ -1,4 +1,4 @@
-"""Sparse-depth backbone (ARCHITECTURE.md §2): 4 stages of two ConvBNReLU, S2..S5."""
+"""Sparse-depth backbone (docs/model.md §2): 4 stages of two ConvBNReLU, S2..S5."""
 import torch.nn as nn
 
 from .layers import conv_bn_relu

@@ -24,7 +24,7 @@ ADE20K_CLASSES = [
 ]
 assert len(ADE20K_CLASSES) == 150
 
-# ARKitScenes 3DOD class order and mean box sizes (dx, dy, dz metres), ARCHITECTURE.md §8.
+# ARKitScenes 3DOD class order and mean box sizes (dx, dy, dz metres), docs/model.md §8.
 ARKIT_CLASSES = [
     'cabinet', 'refrigerator', 'shelf', 'stove', 'bed', 'sink', 'washer', 'toilet', 'bathtub',
     'oven', 'dishwasher', 'fireplace', 'stool', 'chair', 'table', 'tv_monitor', 'sofa',

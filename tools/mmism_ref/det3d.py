@@ -1,4 +1,4 @@
-"""The 3D detection branch of the MMISM reference model (ARCHITECTURE.md §8).
+"""The 3D detection branch of the MMISM reference model (docs/model.md §8).
 
 PRECISION AND SEMANTIC DECISIONS (a C++ port must do exactly this):
   Inputs: depth float32; K = float32(fx, fy, cx, cy); pose float64 camera->world (or None).
@@ -368,7 +368,7 @@ def box_to_world(centre, size, heading, frame):
 
 def world_box_to_upright(centroid, normalized_axes, lengths, frame):
     """ARKitScenes box -> (centre (3,), size (3,), heading) in the upright frame. The box's
-    vertical axis must be axis 2 (yaw-only boxes, as ARKITSCENES.md)."""
+    vertical axis must be axis 2 (yaw-only boxes, as docs/data.md)."""
     w = np.asarray(centroid, dtype=np.float64) - np.array([frame.t[0], frame.t[1], 0.0])
     centre = frame.rotate_to_upright(w)
     ax0 = frame.rotate_to_upright(np.asarray(normalized_axes, dtype=np.float64).reshape(3, 3)[0])

@@ -1,4 +1,4 @@
-"""Depth-completion head (ARCHITECTURE.md §4), Monodepth2 DepthDecoder layout."""
+"""Depth-completion head (docs/model.md §4), Monodepth2 DepthDecoder layout."""
 import torch
 import torch.nn as nn
 import torch.nn.functional as F

@@ -1,4 +1,4 @@
-"""Ego-motion head (ARCHITECTURE.md §5), Monodepth2 PoseDecoder layout for two frames."""
+"""Ego-motion head (docs/model.md §5), Monodepth2 PoseDecoder layout for two frames."""
 import torch
 import torch.nn as nn
 import torch.nn.functional as F

@@ -1,4 +1,4 @@
-"""Human-pose head (ARCHITECTURE.md §7): CenterNet multi_pose heads on P2'."""
+"""Human-pose head (docs/model.md §7): CenterNet multi_pose heads on P2'."""
 import torch.nn as nn
 
 POSE_HEADS = (("hm", 1), ("wh", 2), ("reg", 2), ("hps", 34), ("hm_hp", 17), ("hp_offset", 2))

@@ -1,4 +1,4 @@
-"""Semantic-segmentation head (ARCHITECTURE.md §6)."""
+"""Semantic-segmentation head (docs/model.md §6)."""
 import torch
 import torch.nn as nn
 import torch.nn.functional as F

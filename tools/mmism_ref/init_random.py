@@ -1,4 +1,4 @@
-"""Deterministic random test weights (ARCHITECTURE.md §10).
+"""Deterministic random test weights (docs/model.md §10).
 
 Pure RNG (no data-dependent calibration), so a seed gives bit-identical weights on any machine.
 Every top-level part (backbone_rgb, neck, head_pose, ...) draws from its own generator seeded by

@@ -1,4 +1,4 @@
-"""The reference model MMISM (ARCHITECTURE.md): attribute names are the state_dict prefixes."""
+"""The reference model MMISM (docs/model.md): attribute names are the state_dict prefixes."""
 import copy
 
 import torch

@@ -1,4 +1,4 @@
-"""BiFPN neck (ARCHITECTURE.md §3): lateral 1x1 conv+BN, then 3 cells over P2..P5, 64 channels."""
+"""BiFPN neck (docs/model.md §3): lateral 1x1 conv+BN, then 3 cells over P2..P5, 64 channels."""
 import torch
 import torch.nn as nn
 import torch.nn.functional as F

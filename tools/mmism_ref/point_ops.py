@@ -1,4 +1,4 @@
-"""CPU point operations of PointNet++ with the exact semantics of ARCHITECTURE.md §8.5.
+"""CPU point operations of PointNet++ with the exact semantics of docs/model.md §8.5.
 
 VoteNet's versions are CUDA kernels (pointnet2/_ext_src). These are vectorised torch versions
 whose results a C++ port can reproduce bit for bit:

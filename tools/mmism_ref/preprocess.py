@@ -1,4 +1,4 @@
-"""Frame preprocessing (ARCHITECTURE.md §0): RGB normalisation and the 4x sub-sampled LiDAR grid."""
+"""Frame preprocessing (docs/model.md §0): RGB normalisation and the 4x sub-sampled LiDAR grid."""
 import numpy as np
 import torch
 
