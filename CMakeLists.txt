@@ -45,88 +45,50 @@ endif()
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(OpenMP REQUIRED COMPONENTS CXX)
-find_package(flann QUIET)
 
-# Inference core: Eigen, FLANN (headers) and nlohmann-json only ---------------
-# Split into part libraries so each area builds and tests on its own; `mmism` is the whole core.
+# Inference core: Eigen, nlohmann-json and OpenMP only ---------------------------
+# Every folder is one static library with its own CMakeLists.txt, linking only the folders below
+# it (tests/layout checks that every #include points down this graph):
+#   src/runtime <- src/kernels, src/weights, src/geometry; src/kernels + src/weights <- src/layers
+#   <- backbones, neck <- heads (+ src/geometry) <- src/model (mmism) <- src/io <- src/eval <- tools/cli
+# One include root for all of them: the repository root ("src/kernels/gemm.h", "heads/...");
+# the public headers as <mmism/...>.
 set(MMISM_CORE_DEFS EIGEN_DONT_PARALLELIZE EIGEN_NO_DEBUG)
-function(mmism_core_part name)
-  file(GLOB srcs CONFIGURE_DEPENDS ${ARGN})
-  if(NOT srcs)  # an area not written yet
-    set(srcs ${CMAKE_CURRENT_BINARY_DIR}/empty_${name}.cpp)
-    file(WRITE ${srcs} "")
-  endif()
+set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})  # the libraries side by side (tools/cross-arm64)
+
+# mmism_folder_library(name [DEPS lib...]): the library of the calling folder's own .cpp files;
+# DEPS are the folder libraries it may use.
+function(mmism_folder_library name)
+  cmake_parse_arguments(L "" "" "DEPS" ${ARGN})
+  file(GLOB srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
   add_library(${name} STATIC ${srcs})
-  target_include_directories(${name}
-    PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>
-    PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src ${CMAKE_CURRENT_SOURCE_DIR})
+  target_include_directories(${name} PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
+    $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
   target_compile_definitions(${name} PRIVATE ${MMISM_CORE_DEFS})
-  target_link_libraries(${name} PRIVATE Eigen3::Eigen nlohmann_json::nlohmann_json)
-  target_link_libraries(${name} PUBLIC OpenMP::OpenMP_CXX)
+  target_link_libraries(${name} PUBLIC ${L_DEPS} OpenMP::OpenMP_CXX
+                        PRIVATE Eigen3::Eigen nlohmann_json::nlohmann_json)
 endfunction()
 
-# tensors, threads, npy, kernels
-mmism_core_part(mmism_runtime src/runtime/*.cpp src/kernels/*.cpp)
-# weights reader and config
-mmism_core_part(mmism_weights src/weights/*.cpp)
-target_link_libraries(mmism_weights PUBLIC mmism_runtime)
-# 2D network: RegNetX, sparse-depth, BiFPN; depth, seg, pose, ego-motion heads
-mmism_core_part(mmism_net2d backbones/regnet*.cpp backbones/sparse_depth*.cpp backbones/bifpn*.cpp
-  heads/depth*.cpp heads/seg*.cpp heads/pose*.cpp heads/egomotion*.cpp src/model/network2d*.cpp)
-target_link_libraries(mmism_net2d PUBLIC mmism_weights mmism_runtime)
-# 3D branch: geometry, PointNet++, fusion, VoteNet voting/proposals, box decoding and NMS
-mmism_core_part(mmism_net3d src/geometry/*.cpp backbones/pointnet2*.cpp heads/vote*.cpp
-  heads/proposal*.cpp heads/box*.cpp heads/fusion*.cpp src/model/detector3d*.cpp)
-target_link_libraries(mmism_net3d PUBLIC mmism_weights mmism_runtime)
-if(flann_FOUND)
-  target_compile_definitions(mmism_net3d PRIVATE MMISM_HAVE_FLANN)
-endif()
-# the public Model over all parts
-mmism_core_part(mmism src/model/model*.cpp src/model/tasks*.cpp)
-target_link_libraries(mmism PUBLIC mmism_net2d mmism_net3d mmism_weights mmism_runtime)
+set(MMISM_CORE_FOLDERS src/runtime src/kernels src/weights src/layers src/geometry backbones neck heads
+    src/model)
+set(MMISM_CORE_TARGETS mmism_runtime mmism_kernels mmism_weights mmism_layers mmism_geometry
+    mmism_backbones mmism_neck mmism_heads mmism)
+foreach(dir ${MMISM_CORE_FOLDERS})
+  add_subdirectory(${dir})
+endforeach()
 add_library(mmism::mmism ALIAS mmism)
-set(MMISM_CORE_TARGETS mmism mmism_net2d mmism_net3d mmism_weights mmism_runtime)
 
-# Internal interface for tests, benchmarks and the I/O library: the core's private headers.
+# Internal interface for tests and benchmarks: the core's private headers and their libraries.
 add_library(mmism_internal INTERFACE)
-target_include_directories(mmism_internal INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/src ${CMAKE_CURRENT_SOURCE_DIR})
+target_include_directories(mmism_internal INTERFACE ${PROJECT_SOURCE_DIR})
 target_link_libraries(mmism_internal INTERFACE Eigen3::Eigen nlohmann_json::nlohmann_json OpenMP::OpenMP_CXX)
 target_compile_definitions(mmism_internal INTERFACE ${MMISM_CORE_DEFS})
 
-# I/O, drawing and CLI: OpenCV and PCL live only here ---------------------------
+# I/O, drawing, metrics and CLI: OpenCV and PCL live only here ---------------------
 if(MMISM_BUILD_IO)
-  find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
-  # PCL's own CMake config drags in VTK (and MPI on Debian); we need only its PLY I/O,
-  # so find the headers and the two libraries directly.
-  find_path(PCL_INCLUDE_DIR pcl/io/ply_io.h PATH_SUFFIXES pcl-1.13 pcl-1.12 pcl-1.14)
-  find_library(PCL_IO_LIB pcl_io)
-  find_library(PCL_COMMON_LIB pcl_common)
-  if(PCL_INCLUDE_DIR AND PCL_IO_LIB AND PCL_COMMON_LIB)
-    set(PCL_FOUND TRUE)
-    set(PCL_INCLUDE_DIRS ${PCL_INCLUDE_DIR} ${EIGEN3_INCLUDE_DIR})
-    set(PCL_LIBRARIES ${PCL_IO_LIB} ${PCL_COMMON_LIB})
-  endif()
-  find_package(CLI11 REQUIRED)
-  file(GLOB MMISM_IO_SOURCES CONFIGURE_DEPENDS src/io/*.cpp src/eval/*.cpp)
-  if(NOT MMISM_IO_SOURCES)  # the I/O library is still empty early in the project's life
-    set(MMISM_IO_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/src/io/io_placeholder.cpp)
-    file(WRITE ${MMISM_IO_SOURCES} "")
-  endif()
-  add_library(mmism_io ${MMISM_IO_SOURCES})
-  target_link_libraries(mmism_io PUBLIC mmism mmism_internal PRIVATE ${OpenCV_LIBS})
-  target_include_directories(mmism_io PRIVATE ${OpenCV_INCLUDE_DIRS})
-  if(PCL_FOUND)
-    target_include_directories(mmism_io PRIVATE ${PCL_INCLUDE_DIRS})
-    target_link_libraries(mmism_io PRIVATE ${PCL_LIBRARIES})
-    target_compile_definitions(mmism_io PRIVATE MMISM_HAVE_PCL)
-  endif()
-
-  file(GLOB MMISM_CLI_SOURCES CONFIGURE_DEPENDS tools/cli/*.cpp)
-  if(MMISM_CLI_SOURCES)
-    add_executable(mmism_cli ${MMISM_CLI_SOURCES})
-    set_target_properties(mmism_cli PROPERTIES OUTPUT_NAME mmism RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
-    target_link_libraries(mmism_cli PRIVATE mmism_io CLI11::CLI11)
-  endif()
+  add_subdirectory(src/io)
+  add_subdirectory(src/eval)
+  add_subdirectory(tools/cli)
 endif()
 
 if(MMISM_BUILD_TESTS)

@@ -4,9 +4,10 @@
 #include <chrono>
 #include <cstring>
 
-#include "backbones/pointnet2_common.h"
-#include "backbones/pointnet2_three_nn.h"
-#include "runtime/stage_timer.h"
+#include "src/kernels/point_common.h"
+#include "src/kernels/three_nn.h"
+#include "src/layers/load_layers.h"
+#include "src/runtime/stage_timer.h"
 
 namespace mmism {
 

@@ -5,9 +5,10 @@
 #include <chrono>
 #include <thread>
 
-#include "backbones/pointnet2_common.h"
-#include "backbones/pointnet2_fps.h"
-#include "runtime/stage_timer.h"
+#include "src/kernels/fps.h"
+#include "src/kernels/point_common.h"
+#include "src/layers/load_layers.h"
+#include "src/runtime/stage_timer.h"
 
 namespace mmism {
 namespace {

@@ -17,12 +17,12 @@
 #include <string>
 #include <vector>
 
-#include "backbones/pointnet2_ball_query.h"
-#include "backbones/pointnet2_fps_grid.h"
-#include "backbones/pointnet2_mlp.h"
-#include "mmism/mmism.h"
-#include "runtime/tensor.h"
-#include "weights/weights_file.h"
+#include <mmism/mmism.h>
+#include "src/kernels/ball_query.h"
+#include "src/kernels/fps_grid.h"
+#include "src/kernels/point_linear.h"
+#include "src/runtime/tensor.h"
+#include "src/weights/weights_file.h"
 
 namespace mmism {
 

@@ -12,9 +12,9 @@
 #include <string>
 #include <vector>
 
-#include "kernels/conv2d.h"
-#include "runtime/tensor.h"
-#include "weights/weights_file.h"
+#include "src/kernels/conv2d.h"
+#include "src/runtime/tensor.h"
+#include "src/weights/weights_file.h"
 
 namespace mmism {
 

@@ -3,9 +3,9 @@
 #include <algorithm>
 #include <stdexcept>
 
-#include "kernels/activation.h"
-#include "kernels/parallel.h"
-#include "weights/load_layers.h"
+#include "src/kernels/activation.h"
+#include "src/layers/load_layers.h"
+#include "src/runtime/parallel.h"
 
 namespace mmism {
 namespace {

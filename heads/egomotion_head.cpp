@@ -4,8 +4,8 @@
 #include <cstring>
 #include <stdexcept>
 
-#include "kernels/elementwise.h"
-#include "weights/load_layers.h"
+#include "src/kernels/elementwise.h"
+#include "src/layers/load_layers.h"
 
 namespace mmism {
 namespace {

@@ -5,8 +5,9 @@
 #include <cmath>
 #include <cstring>
 
-#include "backbones/pointnet2_common.h"
-#include "runtime/stage_timer.h"
+#include "src/kernels/point_common.h"
+#include "src/layers/load_layers.h"
+#include "src/runtime/stage_timer.h"
 
 namespace mmism {
 namespace {

@@ -7,12 +7,12 @@
 #include <string>
 #include <vector>
 
-#include "backbones/pointnet2_mlp.h"
-#include "geometry/backproject.h"
-#include "geometry/upright_frame.h"
-#include "mmism/mmism.h"
-#include "runtime/tensor.h"
-#include "weights/weights_file.h"
+#include <mmism/mmism.h>
+#include "src/geometry/backproject.h"
+#include "src/geometry/upright_frame.h"
+#include "src/kernels/point_linear.h"
+#include "src/runtime/tensor.h"
+#include "src/weights/weights_file.h"
 
 namespace mmism {
 

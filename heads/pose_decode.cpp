@@ -5,8 +5,8 @@
 #include <stdexcept>
 #include <string>
 
-#include "kernels/activation.h"
-#include "kernels/topk.h"
+#include "src/kernels/activation.h"
+#include "src/kernels/topk.h"
 
 namespace mmism {
 namespace {

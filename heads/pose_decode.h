@@ -5,13 +5,22 @@
 // score <= threshold ignored) unless that peak lies outside the box, its score < threshold, or it
 // is farther than snap_ratio * max(box w, h). Boxes and joints x output_stride.
 #pragma once
+#include <array>
 #include <cstddef>
 #include <vector>
 
-#include "model/network2d.h"
-#include "runtime/tensor.h"
+#include "src/runtime/tensor.h"
 
 namespace mmism {
+
+// One CenterNet multi_pose detection in input pixels (output-stride coordinates x 4):
+// the 40 values of CenterNet's decode (bbox 4, score 1, keypoints 17x2, class 1) plus a score
+// per joint: the hm_hp peak score where the joint was snapped to a peak, else 0.
+struct PoseDetection {
+  float x1 = 0, y1 = 0, x2 = 0, y2 = 0, score = 0;
+  std::array<float, 34> kps{};
+  std::array<float, 17> kp_scores{};
+};
 
 struct PoseDecodeParams {
   int top_k = 100;

@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <stdexcept>
 
-#include "weights/load_layers.h"
+#include "src/layers/load_layers.h"
 
 namespace mmism {
 namespace {

@@ -7,7 +7,7 @@
 #include <cstdint>
 #include <vector>
 
-#include "geometry/oriented_box.h"
+#include "src/geometry/oriented_box.h"
 
 namespace mmism {
 

@@ -1,6 +1,7 @@
 #include "heads/proposal_module.h"
 
-#include "runtime/stage_timer.h"
+#include "src/layers/load_layers.h"
+#include "src/runtime/stage_timer.h"
 
 namespace mmism {
 

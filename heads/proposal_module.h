@@ -5,11 +5,11 @@
 #include <string>
 #include <vector>
 
-#include "backbones/pointnet2_mlp.h"
+#include <mmism/mmism.h>
 #include "backbones/pointnet2_sa.h"
-#include "mmism/mmism.h"
-#include "runtime/tensor.h"
-#include "weights/weights_file.h"
+#include "src/kernels/point_linear.h"
+#include "src/runtime/tensor.h"
+#include "src/weights/weights_file.h"
 
 namespace mmism {
 

@@ -10,9 +10,9 @@
 #include <omp.h>
 #endif
 
-#include "kernels/elementwise.h"
-#include "kernels/resize.h"
-#include "weights/load_layers.h"
+#include "src/kernels/elementwise.h"
+#include "src/kernels/resize.h"
+#include "src/layers/load_layers.h"
 
 namespace mmism {
 namespace {

@@ -4,8 +4,9 @@
 #include <chrono>
 #include <cmath>
 
-#include "kernels/parallel.h"
-#include "runtime/stage_timer.h"
+#include "src/layers/load_layers.h"
+#include "src/runtime/parallel.h"
+#include "src/runtime/stage_timer.h"
 
 namespace mmism {
 

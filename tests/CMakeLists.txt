@@ -8,10 +8,9 @@ set(MMISM_GOLDEN_DIR ${CMAKE_BINARY_DIR}/golden)
 function(mmism_add_gtest)
   cmake_parse_arguments(T "" "NAME" "SOURCES;LIBS;FIXTURES" ${ARGN})
   add_executable(${T_NAME} ${T_SOURCES})
-  # LIBS: the part libraries the test needs (mmism_runtime, mmism_weights, mmism_net2d, mmism_net3d,
-  # mmism, mmism_io), so an area builds and tests without the others.
+  # LIBS: the folder libraries the test needs (mmism_kernels, mmism_weights, mmism_geometry, mmism,
+  # mmism_io, mmism_eval, ...), so an area builds and tests without the ones above it.
   target_link_libraries(${T_NAME} PRIVATE ${T_LIBS} mmism_internal GTest::gtest GTest::gtest_main)
-  target_include_directories(${T_NAME} PRIVATE ${CMAKE_SOURCE_DIR}/tests)  # tests/common helpers
   target_compile_definitions(${T_NAME} PRIVATE MMISM_GOLDEN_DIR="${MMISM_GOLDEN_DIR}"
     MMISM_SOURCE_DIR="${CMAKE_SOURCE_DIR}" MMISM_BINARY_DIR="${CMAKE_BINARY_DIR}")
   add_test(NAME ${T_NAME} COMMAND ${T_NAME})

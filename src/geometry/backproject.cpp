@@ -1,4 +1,4 @@
-#include "geometry/backproject.h"
+#include "src/geometry/backproject.h"
 
 namespace mmism {
 

@@ -4,7 +4,7 @@
 #pragma once
 #include <cstdint>
 
-#include "geometry/upright_frame.h"
+#include "src/geometry/upright_frame.h"
 
 namespace mmism {
 

@@ -1,4 +1,4 @@
-#include "geometry/box_world.h"
+#include "src/geometry/box_world.h"
 
 #include <cmath>
 

@@ -3,8 +3,8 @@
 #pragma once
 #include <array>
 
-#include "geometry/oriented_box.h"
-#include "geometry/upright_frame.h"
+#include "src/geometry/oriented_box.h"
+#include "src/geometry/upright_frame.h"
 
 namespace mmism {
 

@@ -1,4 +1,4 @@
-#include "geometry/oriented_box.h"
+#include "src/geometry/oriented_box.h"
 
 #include <algorithm>
 #include <cmath>

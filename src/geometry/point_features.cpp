@@ -1,4 +1,4 @@
-#include "geometry/point_features.h"
+#include "src/geometry/point_features.h"
 
 #include <algorithm>
 #include <cmath>

@@ -1,4 +1,4 @@
-#include "geometry/point_sampling.h"
+#include "src/geometry/point_sampling.h"
 
 namespace mmism {
 

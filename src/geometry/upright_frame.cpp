@@ -1,4 +1,4 @@
-#include "geometry/upright_frame.h"
+#include "src/geometry/upright_frame.h"
 
 #include <cmath>
 

@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "mmism/mmism.h"
+#include <mmism/mmism.h>
 
 namespace mmism::io {
 

@@ -9,8 +9,8 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "io/vis.h"
-#include "io/write.h"
+#include "src/io/vis.h"
+#include "src/io/write.h"
 
 namespace mmism::io {
 

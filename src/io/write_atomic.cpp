@@ -10,7 +10,7 @@
 
 #include <Eigen/Geometry>
 
-#include "io/write.h"
+#include "src/io/write.h"
 
 namespace mmism::io {
 

@@ -6,7 +6,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
-#include "io/write.h"
+#include "src/io/write.h"
 
 namespace mmism::io {
 

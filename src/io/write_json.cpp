@@ -5,7 +5,7 @@
 #include <Eigen/Geometry>
 #include <nlohmann/json.hpp>
 
-#include "io/write.h"
+#include "src/io/write.h"
 
 namespace mmism::io {
 

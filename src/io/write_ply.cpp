@@ -6,7 +6,7 @@
 #include <cstring>
 #include <stdexcept>
 
-#include "io/write.h"
+#include "src/io/write.h"
 
 #ifdef MMISM_HAVE_PCL
 #include <pcl/io/ply_io.h>

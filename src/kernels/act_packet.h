@@ -7,7 +7,7 @@
 #include <cstdint>
 #include <cstring>
 
-#include "kernels/activation.h"
+#include "src/kernels/activation.h"
 
 namespace mmism {
 namespace kern {

@@ -1,11 +1,11 @@
 // Activations in place on SIMD packets (see act_packet.h): Eigen's vectorised exp and
 // logistic, never a scalar libm call.
-#include "kernels/activation.h"
+#include "src/kernels/activation.h"
 
 #include <algorithm>
 
-#include "kernels/act_packet.h"
-#include "kernels/parallel.h"
+#include "src/kernels/act_packet.h"
+#include "src/runtime/parallel.h"
 
 namespace mmism {
 

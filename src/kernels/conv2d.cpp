@@ -1,11 +1,11 @@
 // Conv2d: construction (validation, BN folding) and dispatch to the kernels in conv2d_impl.
-#include "kernels/conv2d.h"
+#include "src/kernels/conv2d.h"
 
 #include <cmath>
 #include <stdexcept>
 #include <string>
 
-#include "kernels/conv2d_impl.h"
+#include "src/kernels/conv2d_impl.h"
 
 namespace mmism {
 

@@ -7,8 +7,8 @@
 #include <cstddef>
 #include <vector>
 
-#include "kernels/activation.h"
-#include "runtime/tensor.h"
+#include "src/kernels/activation.h"
+#include "src/runtime/tensor.h"
 
 namespace mmism {
 

@@ -12,9 +12,9 @@
 #include <algorithm>
 #include <cstring>
 
-#include "kernels/act_packet.h"
-#include "kernels/conv2d_impl.h"
-#include "kernels/parallel.h"
+#include "src/kernels/act_packet.h"
+#include "src/kernels/conv2d_impl.h"
+#include "src/runtime/parallel.h"
 
 namespace mmism {
 namespace conv_impl {

@@ -1,15 +1,15 @@
 // Conv2d path choice and dispatch, weight packing, the im2col paths and the plain direct
 // kernel (the test oracle). Bias and activation are applied to each block right after it is
 // computed, while it is still in cache.
-#include "kernels/conv2d_impl.h"
+#include "src/kernels/conv2d_impl.h"
 
 #include <algorithm>
 #include <cstring>
 
-#include "kernels/act_packet.h"
-#include "kernels/gemm.h"
-#include "kernels/pointwise_kernel.h"
-#include "kernels/parallel.h"
+#include "src/kernels/act_packet.h"
+#include "src/kernels/gemm.h"
+#include "src/kernels/pointwise_kernel.h"
+#include "src/runtime/parallel.h"
 
 namespace mmism {
 namespace conv_impl {

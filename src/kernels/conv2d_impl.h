@@ -5,7 +5,7 @@
 #include <cstddef>
 #include <vector>
 
-#include "kernels/conv2d.h"
+#include "src/kernels/conv2d.h"
 
 namespace mmism {
 namespace conv_impl {

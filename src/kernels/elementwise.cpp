@@ -1,7 +1,7 @@
 // Channel-wise and element-wise kernels. Per-pixel reductions over channels walk the planes in
 // blocks of pixels with a small stack buffer so every inner loop is contiguous.
-#include "kernels/elementwise.h"
-#include "kernels/parallel.h"
+#include "src/kernels/elementwise.h"
+#include "src/runtime/parallel.h"
 
 #include <algorithm>
 #include <cmath>

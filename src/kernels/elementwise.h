@@ -2,8 +2,8 @@
 #pragma once
 #include <vector>
 
-#include "kernels/conv2d.h"
-#include "runtime/tensor.h"
+#include "src/kernels/conv2d.h"
+#include "src/runtime/tensor.h"
 
 namespace mmism {
 

@@ -5,7 +5,7 @@
 // (general_matrix_matrix_product, the same code the expression runs) with packing buffers kept
 // per thread: they grow on the first call of a size and are reused after that, so repeated
 // calls allocate nothing.
-#include "kernels/gemm.h"
+#include "src/kernels/gemm.h"
 
 #include <algorithm>
 #include <cstring>
@@ -15,7 +15,7 @@
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 #include <Eigen/Core>
 
-#include "kernels/parallel.h"
+#include "src/runtime/parallel.h"
 
 namespace mmism {
 namespace {

@@ -1,7 +1,7 @@
 // Bilinear sampling with border clamp, as F.grid_sample(bilinear, border, align_corners=True)
 // when the grid is the normalised form of pixel coordinates.
-#include "kernels/grid_sample.h"
-#include "kernels/parallel.h"
+#include "src/kernels/grid_sample.h"
+#include "src/runtime/parallel.h"
 
 #include <algorithm>
 #include <cmath>

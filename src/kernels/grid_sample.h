@@ -3,7 +3,7 @@
 // before interpolation. Equals F.grid_sample(mode="bilinear", padding_mode="border",
 // align_corners=True) with grid = 2*x/(W-1) - 1. out is C x n (channel-major).
 #pragma once
-#include "runtime/tensor.h"
+#include "src/runtime/tensor.h"
 
 namespace mmism {
 

@@ -1,11 +1,11 @@
 // Register-tiled pointwise kernel, see pointwise_kernel.h.
-#include "kernels/pointwise_kernel.h"
+#include "src/kernels/pointwise_kernel.h"
 
 #include <algorithm>
 #include <cstring>
 
-#include "kernels/act_packet.h"
-#include "kernels/parallel.h"
+#include "src/kernels/act_packet.h"
+#include "src/runtime/parallel.h"
 
 namespace mmism {
 namespace pointwise {

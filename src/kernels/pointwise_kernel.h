@@ -6,7 +6,7 @@
 #include <cstddef>
 #include <cstdint>
 
-#include "kernels/activation.h"
+#include "src/kernels/activation.h"
 
 namespace mmism {
 namespace pointwise {

@@ -1,6 +1,6 @@
 // Max pooling as F.max_pool2d (floor mode): padded cells never win because they are skipped.
-#include "kernels/pool.h"
-#include "kernels/parallel.h"
+#include "src/kernels/pool.h"
+#include "src/runtime/parallel.h"
 
 #include <algorithm>
 #include <cmath>

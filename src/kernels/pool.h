@@ -1,6 +1,6 @@
 // Max pooling (padding never wins: padded cells are -inf), as F.max_pool2d.
 #pragma once
-#include "runtime/tensor.h"
+#include "src/runtime/tensor.h"
 
 namespace mmism {
 

@@ -1,8 +1,8 @@
 // Resizing with F.interpolate's index arithmetic (float scales computed from the sizes, as torch
 // does when it is given an output size). Source indices and weights are computed per row and
 // per column once, then every channel reuses them.
-#include "kernels/resize.h"
-#include "kernels/parallel.h"
+#include "src/kernels/resize.h"
+#include "src/runtime/parallel.h"
 
 #include <algorithm>
 #include <cmath>

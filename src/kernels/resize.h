@@ -1,7 +1,7 @@
 // Resizing as F.interpolate: "nearest" to a size (src = floor(dst * in / out)) and bilinear
 // with align_corners false or true. out gives the target size.
 #pragma once
-#include "runtime/tensor.h"
+#include "src/runtime/tensor.h"
 
 namespace mmism {
 

@@ -1,6 +1,6 @@
 // Top-k with a total order (value descending, index ascending), so ties resolve to the lower
 // index exactly like a stable descending sort. Selection then a sort of the k winners.
-#include "kernels/topk.h"
+#include "src/kernels/topk.h"
 
 #include <algorithm>
 #include <cmath>

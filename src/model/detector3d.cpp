@@ -1,5 +1,5 @@
 // The 3D branch end to end (docs/model.md §8, reference tools/mmism_ref/det3d.py).
-#include "model/detector3d.h"
+#include "src/model/detector3d.h"
 
 #include <algorithm>
 #include <chrono>
@@ -8,19 +8,19 @@
 #include <thread>
 
 #include "backbones/pointnet2_backbone.h"
-#include "geometry/backproject.h"
-#include "geometry/box_world.h"
-#include "geometry/point_features.h"
-#include "geometry/point_sampling.h"
-#include "geometry/upright_frame.h"
 #include "heads/box_nms.h"
 #include "heads/box_points.h"
 #include "heads/fusion_semantic.h"
 #include "heads/proposal_decode.h"
 #include "heads/proposal_module.h"
 #include "heads/vote_module.h"
-#include "kernels/parallel.h"
-#include "runtime/stage_timer.h"
+#include "src/geometry/backproject.h"
+#include "src/geometry/box_world.h"
+#include "src/geometry/point_features.h"
+#include "src/geometry/point_sampling.h"
+#include "src/geometry/upright_frame.h"
+#include "src/runtime/parallel.h"
+#include "src/runtime/stage_timer.h"
 
 #ifdef _OPENMP
 #include <omp.h>

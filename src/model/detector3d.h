@@ -7,10 +7,10 @@
 #include <string>
 #include <vector>
 
-#include "mmism/mmism.h"
-#include "runtime/tensor.h"
-#include "weights/config.h"
-#include "weights/weights_file.h"
+#include <mmism/mmism.h>
+#include "src/runtime/tensor.h"
+#include "src/weights/config.h"
+#include "src/weights/weights_file.h"
 
 namespace mmism {
 

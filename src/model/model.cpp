@@ -6,13 +6,13 @@
 #include <sstream>
 #include <thread>
 
-#include "mmism/mmism.h"
-#include "model/detector3d.h"
-#include "model/network2d.h"
-#include "runtime/stage_timer.h"
-#include "runtime/tensor.h"
-#include "weights/config.h"
-#include "weights/weights_file.h"
+#include <mmism/mmism.h>
+#include "src/model/detector3d.h"
+#include "src/model/network2d.h"
+#include "src/runtime/stage_timer.h"
+#include "src/runtime/tensor.h"
+#include "src/weights/config.h"
+#include "src/weights/weights_file.h"
 
 namespace mmism {
 

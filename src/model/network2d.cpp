@@ -6,14 +6,13 @@
 // `cat[i]` per level holds [C_i ‖ S_i] and the backbones write C and S straight into it;
 // E4 = C5 ‖ S5 is also the ego-motion head's input. Stage tensors are views into these buffers;
 // Network2D::stage copies a view out on request (dumps and tests only).
-#include "model/network2d.h"
+#include "src/model/network2d.h"
 
 #include <algorithm>
 #include <cstring>
 #include <map>
 #include <sstream>
 
-#include "backbones/bifpn.h"
 #include "backbones/regnet.h"
 #include "backbones/sparse_depth.h"
 #include "heads/depth_head.h"
@@ -21,7 +20,8 @@
 #include "heads/pose_decode.h"
 #include "heads/pose_head.h"
 #include "heads/seg_head.h"
-#include "runtime/stage_timer.h"
+#include "neck/bifpn.h"
+#include "src/runtime/stage_timer.h"
 
 namespace mmism {
 

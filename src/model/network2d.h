@@ -7,24 +7,16 @@
 #include <string>
 #include <vector>
 
-#include "mmism/mmism.h"
-#include "runtime/tensor.h"
-#include "weights/config.h"
-#include "weights/weights_file.h"
+#include <mmism/mmism.h>
+#include "heads/pose_decode.h"
+#include "src/runtime/tensor.h"
+#include "src/weights/config.h"
+#include "src/weights/weights_file.h"
 
 namespace mmism {
 
 struct Net2DRequest {
   bool depth = false, seg = false, pose = false, ego = false;
-};
-
-// One CenterNet multi_pose detection in input pixels (output-stride coordinates x 4):
-// the 40 values of CenterNet's decode (bbox 4, score 1, keypoints 17x2, class 1) plus a score
-// per joint: the hm_hp peak score where the joint was snapped to a peak, else 0.
-struct PoseDetection {
-  float x1 = 0, y1 = 0, x2 = 0, y2 = 0, score = 0;
-  std::array<float, 34> kps{};
-  std::array<float, 17> kp_scores{};
 };
 
 class Network2DState;  // defined in network2d.cpp

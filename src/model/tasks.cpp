@@ -2,7 +2,7 @@
 #include <cctype>
 #include <string>
 
-#include "mmism/mmism.h"
+#include <mmism/mmism.h>
 
 namespace mmism {
 

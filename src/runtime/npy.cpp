@@ -1,4 +1,4 @@
-#include "runtime/npy.h"
+#include "src/runtime/npy.h"
 
 #include <cstdio>
 #include <cstring>

@@ -4,7 +4,7 @@
 #include <string>
 #include <vector>
 
-#include "runtime/tensor.h"
+#include "src/runtime/tensor.h"
 
 namespace mmism {
 

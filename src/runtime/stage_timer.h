@@ -4,7 +4,7 @@
 #include <string>
 #include <vector>
 
-#include "mmism/mmism.h"
+#include <mmism/mmism.h>
 
 namespace mmism {
 

@@ -1,4 +1,4 @@
-#include "runtime/tensor.h"
+#include "src/runtime/tensor.h"
 
 #include <cstdlib>
 #include <cstring>

@@ -1,6 +1,6 @@
 // parse_config: the config JSON of a weights file (weights_format/SPEC.md) -> Config, with every
 // key type- and range-checked. Errors name the file and the key.
-#include "weights/config.h"
+#include "src/weights/config.h"
 
 #include <algorithm>
 #include <cmath>
@@ -11,8 +11,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include "weights/json_strict.h"
-#include "weights/weights_file.h"
+#include "src/weights/json_strict.h"
+#include "src/weights/weights_file.h"
 
 namespace mmism {
 

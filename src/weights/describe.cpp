@@ -1,4 +1,4 @@
-#include "weights/describe.h"
+#include "src/weights/describe.h"
 
 #include <algorithm>
 #include <cstdio>

@@ -4,8 +4,8 @@
 #include <string>
 #include <vector>
 
-#include "weights/config.h"
-#include "weights/weights_file.h"
+#include "src/weights/config.h"
+#include "src/weights/weights_file.h"
 
 namespace mmism {
 

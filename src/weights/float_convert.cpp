@@ -1,4 +1,4 @@
-#include "weights/float_convert.h"
+#include "src/weights/float_convert.h"
 
 #include <cstring>
 

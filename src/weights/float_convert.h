@@ -3,7 +3,7 @@
 #include <cstddef>
 #include <cstdint>
 
-#include "weights/weights_file.h"
+#include "src/weights/weights_file.h"
 
 namespace mmism {
 

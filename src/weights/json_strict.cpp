@@ -1,10 +1,10 @@
-#include "weights/json_strict.h"
+#include "src/weights/json_strict.h"
 
 #include <cstring>
 #include <set>
 #include <vector>
 
-#include "weights/weights_file.h"
+#include "src/weights/weights_file.h"
 
 namespace mmism {
 

@@ -1,7 +1,7 @@
 // Validating safetensors reader (weights_format/SPEC.md). The whole file is read once into a
 // shared buffer; parse() checks every rule of the spec before any tensor is handed out, so the
 // accessors below can trust the entries (offsets inside the buffer, sizes consistent).
-#include "weights/weights_file.h"
+#include "src/weights/weights_file.h"
 
 #include <algorithm>
 #include <cstdio>
@@ -13,8 +13,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include "weights/float_convert.h"
-#include "weights/json_strict.h"
+#include "src/weights/float_convert.h"
+#include "src/weights/json_strict.h"
 
 namespace mmism {
 

@@ -10,7 +10,7 @@
 #include <string>
 #include <vector>
 
-#include "runtime/tensor.h"
+#include "src/runtime/tensor.h"
 
 namespace mmism {
 

@@ -11,9 +11,9 @@
 #include <fstream>
 #include <sstream>
 
-#include "io/scene.h"
-#include "io/vis.h"
-#include "io/write.h"
+#include "src/io/scene.h"
+#include "src/io/vis.h"
+#include "src/io/write.h"
 
 namespace {
 

@@ -1,4 +1,4 @@
-#include "alloc_counter.h"
+#include "tests/common/alloc_counter.h"
 
 #include <atomic>
 #include <cerrno>

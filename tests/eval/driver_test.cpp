@@ -12,9 +12,9 @@
 
 #include "src/eval/evaluate.h"
 #include "src/eval/frame_gt.h"
-#include "common/text_file.h"
 #include "src/io/scene.h"
 #include "src/io/synth.h"
+#include "tests/common/text_file.h"
 #include "tools/cli/commands.h"
 
 namespace fs = std::filesystem;

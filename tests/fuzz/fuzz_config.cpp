@@ -4,8 +4,8 @@
 #include <cstdint>
 #include <string>
 
-#include "weights/config.h"
-#include "weights/weights_file.h"
+#include "src/weights/config.h"
+#include "src/weights/weights_file.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const std::string text(reinterpret_cast<const char*>(data), size);

@@ -5,9 +5,9 @@
 #include <cstddef>
 #include <cstdint>
 
-#include "weights/config.h"
-#include "weights/describe.h"
-#include "weights/weights_file.h"
+#include "src/weights/config.h"
+#include "src/weights/describe.h"
+#include "src/weights/weights_file.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   try {

@@ -9,9 +9,9 @@
 #include <fstream>
 #include <sstream>
 
-#include "common/text_file.h"
 #include "src/io/scene.h"
 #include "src/io/synth.h"
+#include "tests/common/text_file.h"
 
 namespace fs = std::filesystem;
 using namespace mmism::io;

@@ -1,8 +1,8 @@
 # Kernel tests: goldens from torch.nn.functional (golden_kernels.py), compared in gtests.
 mmism_add_golden(NAME kernels SCRIPT tests/kernels/golden_kernels.py)
 foreach(t conv2d elementwise sampling topk)
-  mmism_add_gtest(NAME kernels_${t} SOURCES test_${t}.cpp LIBS mmism_runtime FIXTURES kernels)
+  mmism_add_gtest(NAME kernels_${t} SOURCES test_${t}.cpp LIBS mmism_kernels FIXTURES kernels)
 endforeach()
-mmism_add_gtest(NAME kernels_gemm SOURCES test_gemm.cpp LIBS mmism_runtime)
+mmism_add_gtest(NAME kernels_gemm SOURCES test_gemm.cpp LIBS mmism_kernels)
 # Interposes malloc: its own binary, no goldens needed.
-mmism_add_gtest(NAME kernels_no_alloc SOURCES test_no_alloc.cpp ${CMAKE_SOURCE_DIR}/tests/common/alloc_counter.cpp LIBS mmism_runtime)
+mmism_add_gtest(NAME kernels_no_alloc SOURCES test_no_alloc.cpp ${CMAKE_SOURCE_DIR}/tests/common/alloc_counter.cpp LIBS mmism_kernels)

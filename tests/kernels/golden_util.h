@@ -8,8 +8,8 @@
 #include <string>
 #include <vector>
 
-#include "runtime/npy.h"
-#include "runtime/tensor.h"
+#include "src/runtime/npy.h"
+#include "src/runtime/tensor.h"
 
 namespace mmism::kernel_test {
 

@@ -8,9 +8,9 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "golden_util.h"
-#include "kernels/conv2d.h"
-#include "kernels/conv2d_impl.h"
+#include "src/kernels/conv2d.h"
+#include "src/kernels/conv2d_impl.h"
+#include "tests/kernels/golden_util.h"
 
 namespace mmism {
 namespace {

@@ -3,9 +3,9 @@
 
 #include <cstring>
 
-#include "golden_util.h"
-#include "kernels/activation.h"
-#include "kernels/elementwise.h"
+#include "src/kernels/activation.h"
+#include "src/kernels/elementwise.h"
+#include "tests/kernels/golden_util.h"
 
 namespace mmism {
 namespace {

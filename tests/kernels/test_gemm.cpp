@@ -5,8 +5,8 @@
 #include <random>
 #include <vector>
 
-#include "golden_util.h"
-#include "kernels/gemm.h"
+#include "src/kernels/gemm.h"
+#include "tests/kernels/golden_util.h"
 
 namespace mmism {
 namespace {

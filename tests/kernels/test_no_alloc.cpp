@@ -10,15 +10,15 @@
 #include <string>
 #include <vector>
 
-#include "common/alloc_counter.h"
-#include "kernels/activation.h"
-#include "kernels/conv2d.h"
-#include "kernels/conv2d_impl.h"
-#include "kernels/elementwise.h"
-#include "kernels/gemm.h"
-#include "kernels/pool.h"
-#include "kernels/resize.h"
-#include "runtime/tensor.h"
+#include "src/kernels/activation.h"
+#include "src/kernels/conv2d.h"
+#include "src/kernels/conv2d_impl.h"
+#include "src/kernels/elementwise.h"
+#include "src/kernels/gemm.h"
+#include "src/kernels/pool.h"
+#include "src/kernels/resize.h"
+#include "src/runtime/tensor.h"
+#include "tests/common/alloc_counter.h"
 
 namespace mmism {
 namespace {

@@ -3,10 +3,10 @@
 
 #include <fstream>
 
-#include "golden_util.h"
-#include "kernels/grid_sample.h"
-#include "kernels/pool.h"
-#include "kernels/resize.h"
+#include "src/kernels/grid_sample.h"
+#include "src/kernels/pool.h"
+#include "src/kernels/resize.h"
+#include "tests/kernels/golden_util.h"
 
 namespace mmism {
 namespace {

@@ -1,8 +1,8 @@
 // Top-k against a stable descending sort (ties: lower index first), crafted with many ties.
 #include <gtest/gtest.h>
 
-#include "golden_util.h"
-#include "kernels/topk.h"
+#include "src/kernels/topk.h"
+#include "tests/kernels/golden_util.h"
 
 namespace mmism {
 namespace {

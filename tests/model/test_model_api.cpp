@@ -8,7 +8,7 @@
 #include <limits>
 #include <thread>
 
-#include "mmism/mmism.h"
+#include <mmism/mmism.h>
 
 namespace {
 

@@ -4,15 +4,15 @@
 
 #include <cstring>
 
-#include "backbones/bifpn.h"
 #include "backbones/sparse_depth.h"
 #include "heads/depth_head.h"
 #include "heads/egomotion_head.h"
 #include "heads/pose_decode.h"
 #include "heads/pose_head.h"
 #include "heads/seg_head.h"
-#include "net2d_test_util.h"
-#include "weights/weights_file.h"
+#include "neck/bifpn.h"
+#include "src/weights/weights_file.h"
+#include "tests/net2d/net2d_test_util.h"
 
 namespace mmism {
 namespace {

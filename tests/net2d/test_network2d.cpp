@@ -2,10 +2,10 @@
 // dump name, fp16 weights, task subsets, sub-graph selection, bad inputs and missing tensors.
 #include <gtest/gtest.h>
 
-#include "model/network2d.h"
-#include "net2d_test_util.h"
-#include "weights/config.h"
-#include "weights/weights_file.h"
+#include "src/model/network2d.h"
+#include "src/weights/config.h"
+#include "src/weights/weights_file.h"
+#include "tests/net2d/net2d_test_util.h"
 
 namespace mmism {
 namespace {

@@ -6,12 +6,12 @@
 
 #include <vector>
 
-#include "common/alloc_counter.h"
+#include "tests/common/alloc_counter.h"
 
-#include "model/network2d.h"
-#include "net2d_test_util.h"
-#include "weights/config.h"
-#include "weights/weights_file.h"
+#include "src/model/network2d.h"
+#include "src/weights/config.h"
+#include "src/weights/weights_file.h"
+#include "tests/net2d/net2d_test_util.h"
 
 namespace mmism {
 namespace {

@@ -4,7 +4,7 @@
 #include <gtest/gtest.h>
 
 #include "heads/pose_decode.h"
-#include "net2d_test_util.h"
+#include "tests/net2d/net2d_test_util.h"
 
 namespace mmism {
 namespace {

@@ -3,8 +3,8 @@
 #include <gtest/gtest.h>
 
 #include "backbones/regnet.h"
-#include "net2d_test_util.h"
-#include "weights/weights_file.h"
+#include "src/weights/weights_file.h"
+#include "tests/net2d/net2d_test_util.h"
 
 namespace mmism {
 namespace {

@@ -12,16 +12,16 @@
 #include <string>
 #include <vector>
 
-#include "backbones/pointnet2_ball_query.h"
-#include "backbones/pointnet2_fps.h"
-#include "backbones/pointnet2_fps_grid.h"
-#include "backbones/pointnet2_three_nn.h"
-#include "geometry/oriented_box.h"
 #include "heads/box_nms.h"
-#include "model/detector3d.h"
-#include "runtime/npy.h"
-#include "weights/config.h"
-#include "weights/weights_file.h"
+#include "src/geometry/oriented_box.h"
+#include "src/kernels/ball_query.h"
+#include "src/kernels/fps.h"
+#include "src/kernels/fps_grid.h"
+#include "src/kernels/three_nn.h"
+#include "src/model/detector3d.h"
+#include "src/runtime/npy.h"
+#include "src/weights/config.h"
+#include "src/weights/weights_file.h"
 
 namespace mmism {
 namespace {

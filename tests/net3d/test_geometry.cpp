@@ -6,14 +6,14 @@
 #include <random>
 #include <vector>
 
-#include "geometry/backproject.h"
-#include "geometry/box_world.h"
-#include "geometry/oriented_box.h"
-#include "geometry/point_features.h"
-#include "geometry/point_sampling.h"
-#include "geometry/upright_frame.h"
 #include "heads/box_nms.h"
 #include "heads/box_points.h"
+#include "src/geometry/backproject.h"
+#include "src/geometry/box_world.h"
+#include "src/geometry/oriented_box.h"
+#include "src/geometry/point_features.h"
+#include "src/geometry/point_sampling.h"
+#include "src/geometry/upright_frame.h"
 
 namespace mmism {
 namespace {

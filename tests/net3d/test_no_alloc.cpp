@@ -5,12 +5,12 @@
 #include <cstring>
 #include <vector>
 
-#include "common/alloc_counter.h"
+#include "tests/common/alloc_counter.h"
 
-#include "model/detector3d.h"
-#include "runtime/npy.h"
-#include "weights/config.h"
-#include "weights/weights_file.h"
+#include "src/model/detector3d.h"
+#include "src/runtime/npy.h"
+#include "src/weights/config.h"
+#include "src/weights/weights_file.h"
 
 namespace mmism {
 namespace {

@@ -7,11 +7,11 @@
 #include <random>
 #include <vector>
 
-#include "backbones/pointnet2_ball_query.h"
-#include "backbones/pointnet2_fps.h"
-#include "backbones/pointnet2_fps_grid.h"
-#include "backbones/pointnet2_mlp.h"
-#include "backbones/pointnet2_three_nn.h"
+#include "src/kernels/ball_query.h"
+#include "src/kernels/fps.h"
+#include "src/kernels/fps_grid.h"
+#include "src/kernels/point_linear.h"
+#include "src/kernels/three_nn.h"
 
 namespace mmism {
 namespace {

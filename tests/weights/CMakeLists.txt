@@ -10,7 +10,6 @@ mmism_add_gtest(NAME test_weights
 mmism_add_gtest(NAME test_cmd_info
   SOURCES test_cmd_info.cpp weights_builder.cpp ${CMAKE_SOURCE_DIR}/tools/cli/cmd_info.cpp
   LIBS mmism_weights)
-target_include_directories(test_cmd_info PRIVATE ${CMAKE_SOURCE_DIR}/tools/cli)
 # test_weights writes the hostile and bit-flipped cases the Python reader is checked against.
 set_tests_properties(test_weights PROPERTIES FIXTURES_SETUP weights_cases)
 

@@ -8,8 +8,8 @@
 
 #include <unistd.h>
 
-#include "commands.h"
-#include "weights_builder.h"
+#include "tests/weights/weights_builder.h"
+#include "tools/cli/commands.h"
 
 namespace mmism {
 namespace {

@@ -6,8 +6,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include "weights/config.h"
-#include "weights/weights_file.h"
+#include "src/weights/config.h"
+#include "src/weights/weights_file.h"
 
 namespace mmism {
 namespace {

@@ -1,8 +1,8 @@
 // describe_weights (`mmism info`): the facts it must show, and its error on a bad config.
 #include <gtest/gtest.h>
 
-#include "weights/describe.h"
-#include "weights_builder.h"
+#include "src/weights/describe.h"
+#include "tests/weights/weights_builder.h"
 
 namespace mmism {
 namespace {

@@ -12,9 +12,9 @@
 
 #include <nlohmann/json.hpp>
 
-#include "weights/config.h"
-#include "weights/weights_file.h"
-#include "weights_builder.h"
+#include "src/weights/config.h"
+#include "src/weights/weights_file.h"
+#include "tests/weights/weights_builder.h"
 
 namespace mmism {
 namespace {

@@ -8,10 +8,10 @@
 
 #include <nlohmann/json.hpp>
 
-#include "runtime/npy.h"
-#include "weights/config.h"
-#include "weights/float_convert.h"
-#include "weights/weights_file.h"
+#include "src/runtime/npy.h"
+#include "src/weights/config.h"
+#include "src/weights/float_convert.h"
+#include "src/weights/weights_file.h"
 
 namespace mmism {
 namespace {

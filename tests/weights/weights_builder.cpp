@@ -1,4 +1,4 @@
-#include "weights_builder.h"
+#include "tests/weights/weights_builder.h"
 
 #include <cstring>
 

@@ -8,10 +8,10 @@
 #include <string>
 #include <vector>
 
-#include "kernels/conv2d.h"
-#include "kernels/conv2d_impl.h"
-#include "kernels/gemm.h"
-#include "runtime/tensor.h"
+#include "src/kernels/conv2d.h"
+#include "src/kernels/conv2d_impl.h"
+#include "src/kernels/gemm.h"
+#include "src/runtime/tensor.h"
 
 namespace mmism {
 namespace {

@@ -22,10 +22,10 @@
 #include "backbones/regnet.h"
 #include "heads/pose_decode.h"
 #include "heads/seg_head.h"
-#include "kernels/conv2d.h"
-#include "model/network2d.h"
-#include "weights/config.h"
-#include "weights/weights_file.h"
+#include "src/kernels/conv2d.h"
+#include "src/model/network2d.h"
+#include "src/weights/config.h"
+#include "src/weights/weights_file.h"
 
 namespace mmism {
 namespace {

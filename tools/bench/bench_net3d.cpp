@@ -23,14 +23,14 @@
 #include <string>
 #include <vector>
 
-#include "backbones/pointnet2_ball_query.h"
-#include "backbones/pointnet2_fps.h"
-#include "backbones/pointnet2_fps_grid.h"
-#include "backbones/pointnet2_mlp.h"
-#include "model/detector3d.h"
-#include "runtime/npy.h"
-#include "weights/config.h"
-#include "weights/weights_file.h"
+#include "src/kernels/ball_query.h"
+#include "src/kernels/fps.h"
+#include "src/kernels/fps_grid.h"
+#include "src/kernels/point_linear.h"
+#include "src/model/detector3d.h"
+#include "src/runtime/npy.h"
+#include "src/weights/config.h"
+#include "src/weights/weights_file.h"
 
 #ifdef _OPENMP
 #include <omp.h>

@@ -21,9 +21,9 @@
 
 #include <nlohmann/json.hpp>
 
-#include "commands.h"
-#include "io/write.h"
-#include "mmism/mmism.h"
+#include <mmism/mmism.h>
+#include "src/io/write.h"
+#include "tools/cli/commands.h"
 
 namespace mmism::cli {
 

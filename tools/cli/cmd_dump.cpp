@@ -12,11 +12,11 @@
 #include <cstdlib>
 #include <unistd.h>
 
-#include "commands.h"
-#include "io/scene.h"
-#include "io/write.h"
-#include "mmism/mmism.h"
-#include "runtime/npy.h"
+#include <mmism/mmism.h>
+#include "src/io/scene.h"
+#include "src/io/write.h"
+#include "src/runtime/npy.h"
+#include "tools/cli/commands.h"
 
 namespace mmism::cli {
 

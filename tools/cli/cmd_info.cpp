@@ -2,9 +2,9 @@
 // reader's message when the file is unusable.
 #include <exception>
 
-#include "commands.h"
-#include "weights/describe.h"
-#include "weights/weights_file.h"
+#include "src/weights/describe.h"
+#include "src/weights/weights_file.h"
+#include "tools/cli/commands.h"
 
 namespace mmism::cli {
 

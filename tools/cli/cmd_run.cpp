@@ -29,11 +29,11 @@
 
 #include <nlohmann/json.hpp>
 
-#include "commands.h"
-#include "io/scene.h"
-#include "io/vis.h"
-#include "io/write.h"
-#include "mmism/mmism.h"
+#include <mmism/mmism.h>
+#include "src/io/scene.h"
+#include "src/io/vis.h"
+#include "src/io/write.h"
+#include "tools/cli/commands.h"
 
 namespace mmism::cli {
 

@@ -21,9 +21,9 @@
 
 #include <nlohmann/json.hpp>
 
-#include "commands.h"
-#include "mmism/mmism.h"
-#include "weights/weights_file.h"
+#include <mmism/mmism.h>
+#include "src/weights/weights_file.h"
+#include "tools/cli/commands.h"
 
 namespace mmism::cli {
 

@@ -5,11 +5,9 @@
 // Weights are packed at construction into 32-column strips; run() allocates nothing.
 #pragma once
 #include <cstdint>
-#include <string>
 #include <vector>
 
-#include "runtime/tensor.h"
-#include "weights/weights_file.h"
+#include "src/runtime/tensor.h"
 
 namespace mmism {
 
@@ -50,14 +48,5 @@ class PointLinear {
   Tensor packed_;            // [out_pad/32][in][32]
   std::vector<float> bias_;  // out_pad
 };
-
-// Folded 1x1 conv weights (out x in) and bias from `conv_prefix`.weight ([out, in], [out, in, 1]
-// or [out, in, 1, 1]) and optional `.bias`, with the BatchNorm at `bn_prefix` ("" = none,
-// eps 1e-5) folded in. Throws WeightsError naming the tensor on a shape mismatch.
-void load_folded_conv1x1(const WeightsFile& w, const std::string& conv_prefix,
-                         const std::string& bn_prefix, int in, int out, std::vector<float>& weight,
-                         std::vector<float>& bias);
-PointLinear load_point_linear(const WeightsFile& w, const std::string& conv_prefix,
-                              const std::string& bn_prefix, int in, int out, bool relu);
 
 }  // namespace mmism

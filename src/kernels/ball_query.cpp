@@ -1,10 +1,10 @@
-#include "backbones/pointnet2_ball_query.h"
+#include "src/kernels/ball_query.h"
 
 #include <algorithm>
 #include <climits>
 #include <cmath>
 
-#include "backbones/pointnet2_common.h"
+#include "src/kernels/point_common.h"
 
 namespace mmism {
 namespace {

@@ -16,7 +16,7 @@
 #include <immintrin.h>
 #endif
 
-#include "kernels/parallel.h"
+#include "src/runtime/parallel.h"
 
 namespace mmism {
 namespace pointops {

@@ -1,10 +1,10 @@
-#include "backbones/bifpn.h"
+#include "neck/bifpn.h"
 
 #include <algorithm>
 #include <stdexcept>
 
-#include "kernels/activation.h"
-#include "weights/load_layers.h"
+#include "src/kernels/activation.h"
+#include "src/layers/load_layers.h"
 
 namespace mmism {
 namespace {

@@ -1,4 +1,4 @@
-// Furthest point sampling, same result as furthest_point_sample (pointnet2_fps.h, docs/model.md
+// Furthest point sampling, same result as furthest_point_sample (fps.h, docs/model.md
 // §8.5), with the work cut by a grid: the running minimum T of a point can only drop when the
 // new sample is closer than T, and every T is <= D, the value of the sample just taken (the
 // argmax). So a cell whose bounding box lies farther than sqrt(D) (with a float-safe margin)

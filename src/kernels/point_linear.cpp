@@ -1,12 +1,11 @@
-#include "backbones/pointnet2_mlp.h"
+#include "src/kernels/point_linear.h"
 
 #include <algorithm>
 #include <cstring>
 #include <stdexcept>
 
-#include "backbones/pointnet2_common.h"
-#include "kernels/conv2d.h"
-#include "weights/load_layers.h"
+#include "src/kernels/conv2d.h"
+#include "src/kernels/point_common.h"
 
 namespace mmism {
 namespace {
@@ -242,33 +241,6 @@ void PointLinear::run_maxpool_tiles(const float* X, int64_t ldx, int tiles, cons
       }
 #endif
   }
-}
-
-void load_folded_conv1x1(const WeightsFile& w, const std::string& conv_prefix,
-                         const std::string& bn_prefix, int in, int out, std::vector<float>& weight,
-                         std::vector<float>& bias) {
-  const std::string wn = conv_prefix + ".weight";
-  const TensorEntry& e = w.entry(wn);
-  const Shape& s = e.shape;
-  bool ok = s.size() >= 2 && s.size() <= 4 && s[0] == out && s[1] == in;
-  for (size_t i = 2; ok && i < s.size(); ++i) ok = s[i] == 1;
-  if (!ok)
-    throw WeightsError(w.source() + ": tensor " + wn + " has shape " + shape_str(s) + ", expected [" +
-                       std::to_string(out) + ", " + std::to_string(in) + "(, 1, 1)]");
-  weight = w.floats(wn);
-  bias.clear();
-  if (w.has(conv_prefix + ".bias")) bias = w.floats(conv_prefix + ".bias", Shape{int64_t(out)});
-  if (!bn_prefix.empty()) {
-    const BatchNormParams bn = load_batchnorm(w, bn_prefix, out, 1e-5f);
-    fold_batchnorm(bn, weight, bias, out);
-  }
-}
-
-PointLinear load_point_linear(const WeightsFile& w, const std::string& conv_prefix,
-                              const std::string& bn_prefix, int in, int out, bool relu) {
-  std::vector<float> wt, b;
-  load_folded_conv1x1(w, conv_prefix, bn_prefix, in, out, wt, b);
-  return PointLinear(in, out, wt, b, relu);
 }
 
 }  // namespace mmism

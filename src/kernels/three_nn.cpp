@@ -1,10 +1,10 @@
-#include "backbones/pointnet2_three_nn.h"
+#include "src/kernels/three_nn.h"
 
 #include <algorithm>
 #include <cmath>
 #include <limits>
 
-#include "backbones/pointnet2_common.h"
+#include "src/kernels/point_common.h"
 
 namespace mmism {
 namespace {

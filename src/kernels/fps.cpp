@@ -1,10 +1,10 @@
-#include "backbones/pointnet2_fps.h"
+#include "src/kernels/fps.h"
 
 #include <algorithm>
 #include <limits>
 #include <vector>
 
-#include "backbones/pointnet2_common.h"
+#include "src/kernels/point_common.h"
 
 namespace mmism {
 namespace {

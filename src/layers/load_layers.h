@@ -1,9 +1,11 @@
 // Builds kernel layers from weights-file tensors by their state_dict names, checking shapes.
 #pragma once
 #include <string>
+#include <vector>
 
-#include "kernels/conv2d.h"
-#include "weights/weights_file.h"
+#include "src/kernels/conv2d.h"
+#include "src/kernels/point_linear.h"
+#include "src/weights/weights_file.h"
 
 namespace mmism {
 
@@ -17,5 +19,14 @@ Conv2d load_conv(const WeightsFile& w, const std::string& conv_prefix, const std
 // A BatchNorm's parameters at `prefix` (num_features channels).
 BatchNormParams load_batchnorm(const WeightsFile& w, const std::string& prefix, int num_features,
                                float eps);
+
+// Folded 1x1 conv weights (out x in) and bias from `conv_prefix`.weight ([out, in], [out, in, 1]
+// or [out, in, 1, 1]) and optional `.bias`, with the BatchNorm at `bn_prefix` ("" = none,
+// eps 1e-5) folded in. Throws WeightsError naming the tensor on a shape mismatch.
+void load_folded_conv1x1(const WeightsFile& w, const std::string& conv_prefix,
+                         const std::string& bn_prefix, int in, int out, std::vector<float>& weight,
+                         std::vector<float>& bias);
+PointLinear load_point_linear(const WeightsFile& w, const std::string& conv_prefix,
+                              const std::string& bn_prefix, int in, int out, bool relu);
 
 }  // namespace mmism
