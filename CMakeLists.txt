@@ -7,6 +7,7 @@ option(MMISM_BUILD_IO "Build the OpenCV/PCL I/O library and the mmism CLI" ON)
 option(MMISM_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(MMISM_BUILD_BENCH "Build the Google Benchmark targets" ON)
 option(MMISM_FUZZ "Build the libFuzzer target for the weights reader (needs clang)" OFF)
+option(MMISM_SHARED "Build and install libmmism as a shared library exporting only the public API" OFF)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
@@ -61,7 +62,8 @@ function(mmism_core_part name)
     PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>
     PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_definitions(${name} PRIVATE ${MMISM_CORE_DEFS})
-  target_link_libraries(${name} PRIVATE Eigen3::Eigen nlohmann_json::nlohmann_json)
+  # Header-only: kept out of the installed link interface (a consumer needs neither).
+  target_link_libraries(${name} PRIVATE $<BUILD_INTERFACE:Eigen3::Eigen> $<BUILD_INTERFACE:nlohmann_json::nlohmann_json>)
   target_link_libraries(${name} PUBLIC OpenMP::OpenMP_CXX)
 endfunction()
 
@@ -129,6 +131,10 @@ if(MMISM_BUILD_IO)
   endif()
 endif()
 
+# The public API an app ships: C API, MMISM_SHARED, mmism::io, install and package config.
+include(GNUInstallDirs)
+include(tools/cmake/mmism_api.cmake)
+
 if(MMISM_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
@@ -139,16 +145,3 @@ endif()
 if(MMISM_FUZZ AND NOT MMISM_BUILD_TESTS)  # with the tests on, tests/ picks tests/fuzz up itself
   add_subdirectory(tests/fuzz)
 endif()
-
-# Install + CMake package config so other projects can find_package(mmism) -------
-include(GNUInstallDirs)
-include(CMakePackageConfigHelpers)
-install(TARGETS ${MMISM_CORE_TARGETS} EXPORT mmismTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
-        LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
-install(DIRECTORY include/mmism DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-install(EXPORT mmismTargets NAMESPACE mmism:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/mmism)
-configure_package_config_file(tools/cmake/mmismConfig.cmake.in
-  ${CMAKE_CURRENT_BINARY_DIR}/mmismConfig.cmake INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/mmism)
-write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/mmismConfigVersion.cmake COMPATIBILITY SameMajorVersion)
-install(FILES ${CMAKE_CURRENT_BINARY_DIR}/mmismConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/mmismConfigVersion.cmake
-        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/mmism)

@@ -4,7 +4,8 @@
 //   auto model = mmism::Model::load("mmism.safetensors", {});     // immutable, share freely
 //   auto state = model->new_state();                               // one per thread / stream
 //   mmism::Frame f;  f.rgb = rgb; f.depth = lidar; f.fx = ...; f.has_pose = true; ...
-//   mmism::Result r = model->run(f, mmism::Tasks::parse("depth,seg,pose,det"), *state);
+//   mmism::Result r;                                               // reuse it: no allocation
+//   model->run(f, mmism::Task::Depth | mmism::Task::Det, *state, r);  // after the first frame
 //   // r.depth (metres, 192x256), r.labels, r.people, r.boxes (world frame), r.timings
 //
 // Only standard headers here: no Eigen, OpenCV or PCL leaks into an app that includes this.
@@ -17,22 +18,51 @@
 #include <string>
 #include <vector>
 
+#include "mmism/version.h"
+
 namespace mmism {
 
+// The library's version, "MAJOR.MINOR.PATCH" (compare with MMISM_VERSION_STRING of the headers).
+MMISM_API const char* version();
+
 // Thrown for bad input to the API (wrong sizes, tasks missing from the weights file, ...).
-class Error : public std::runtime_error {
+class MMISM_API Error : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
 };
 
-struct Tasks {
-  bool depth = false, seg = false, pose = false, det = false, ego = false;
-  // "depth,seg,pose,det,ego" (any subset, any order; "all" = every task). Throws Error.
+// One output of the model. The values are the bits of the C API's MMISM_TASK_* masks.
+enum class Task : uint32_t { Depth = 1u << 0, Seg = 1u << 1, Pose = 1u << 2, Det = 1u << 3, Ego = 1u << 4 };
+
+// A set of tasks: `Task::Depth | Task::Seg`, `Tasks::parse("depth,seg")`, `t.has(Task::Det)`.
+class MMISM_API Tasks {
+ public:
+  constexpr Tasks() = default;
+  constexpr Tasks(Task t) : bits_(static_cast<uint32_t>(t)) {}  // NOLINT: a task is a set of one
+  // Bits outside the five tasks are dropped.
+  static constexpr Tasks from_bits(uint32_t bits) { return Tasks(bits & kAllBits); }
+  static constexpr Tasks all() { return Tasks(kAllBits); }
+  // "depth,seg,pose,det,ego" (any subset, any order, case and spaces ignored; "all" = every
+  // task). Throws Error naming an unknown or missing item.
   static Tasks parse(const std::string& list);
-  static Tasks all() { return {true, true, true, true, true}; }
-  std::string str() const;
-  bool any() const { return depth || seg || pose || det || ego; }
+  std::string str() const;  // "depth,seg,..." in that fixed order; "" for no task
+
+  constexpr uint32_t bits() const { return bits_; }
+  constexpr bool has(Task t) const { return (bits_ & static_cast<uint32_t>(t)) != 0; }
+  constexpr bool any() const { return bits_ != 0; }
+  constexpr Tasks without(Tasks other) const { return Tasks(bits_ & ~other.bits_); }
+  constexpr Tasks operator|(Tasks o) const { return Tasks(bits_ | o.bits_); }
+  constexpr Tasks operator&(Tasks o) const { return Tasks(bits_ & o.bits_); }
+  Tasks& operator|=(Tasks o) { bits_ |= o.bits_; return *this; }
+  constexpr bool operator==(Tasks o) const { return bits_ == o.bits_; }
+  constexpr bool operator!=(Tasks o) const { return bits_ != o.bits_; }
+
+ private:
+  static constexpr uint32_t kAllBits = 0x1f;
+  constexpr explicit Tasks(uint32_t bits) : bits_(bits) {}
+  uint32_t bits_ = 0;
 };
+constexpr Tasks operator|(Task a, Task b) { return Tasks(a) | Tasks(b); }
 
 enum class LogLevel { Debug, Info, Warn, Error };
 using LogCallback = std::function<void(LogLevel, const std::string&)>;
@@ -99,8 +129,9 @@ struct Result {
 };
 
 class State;  // per-run buffers and the previous frame's ego-motion features
+namespace detail { struct Access; }  // the library's own way to Model's and State's insides
 
-class Model {
+class MMISM_API Model {
  public:
   static std::shared_ptr<const Model> load(const std::string& path, const Options& opts = {});
   static std::shared_ptr<const Model> load_from_memory(const void* data, size_t size,
@@ -121,18 +152,22 @@ class Model {
   int threads() const;                // resolved Options.threads
 
   std::unique_ptr<State> new_state() const;
-  // Throws Error for tasks the file lacks or malformed frames. Thread-safe for distinct States.
-  Result run(const Frame& frame, const Tasks& tasks, State& state) const;
-
-  struct Impl;
-  const Impl& impl() const { return *impl_; }
+  // Fills `out`, reusing its buffers: once a Result has seen a frame, running the same tasks
+  // again allocates nothing. Fields of tasks not requested are emptied. Throws Error for tasks
+  // the file lacks or malformed frames (`out` is then unspecified). Thread-safe for distinct
+  // States.
+  void run(const Frame& frame, Tasks tasks, State& state, Result& out) const;
+  // The same, returning a fresh Result (allocates it on every call).
+  Result run(const Frame& frame, Tasks tasks, State& state) const;
 
  private:
+  struct Impl;
+  friend struct detail::Access;
   explicit Model(std::unique_ptr<Impl> impl);
   std::unique_ptr<Impl> impl_;
 };
 
-class State {
+class MMISM_API State {
  public:
   ~State();
   void reset();  // forget the previous frame (ego-motion restarts)
@@ -145,12 +180,11 @@ class State {
   // only when the frame had one).
   bool tensor(const std::string& name, std::vector<float>& data, std::vector<int64_t>& shape) const;
 
-  struct Impl;
-  Impl& impl() { return *impl_; }
-  const Impl& impl() const { return *impl_; }
-  explicit State(std::unique_ptr<Impl> impl);
-
  private:
+  struct Impl;
+  friend class Model;  // Model::new_state makes States; Model::run uses their buffers
+  friend struct detail::Access;
+  explicit State(std::unique_ptr<Impl> impl);
   std::unique_ptr<Impl> impl_;
 };
 

@@ -7,68 +7,30 @@
 #include <thread>
 
 #include "mmism/mmism.h"
-#include "model/detector3d.h"
-#include "model/network2d.h"
+#include "model/model_impl.h"
 #include "runtime/stage_timer.h"
-#include "runtime/tensor.h"
-#include "weights/config.h"
 #include "weights/weights_file.h"
 
 namespace mmism {
 
-struct Model::Impl {
-  std::string source;
-  std::string checksum;
-  std::string config_text;
-  Config cfg;
-  Tasks available;
-  int threads = 1;
-  LogCallback log;
-  ProgressCallback progress;
-  std::unique_ptr<Network2D> net2d;
-  std::unique_ptr<Detector3D> det3d;  // only when the file holds "det"
-
-  void say(LogLevel level, const std::string& msg) const {
-    if (log) log(level, msg);
-  }
-  // Reports a finished part; throws Error when the callback asks to abort.
-  void report(const char* part, double fraction) const {
-    if (progress && !progress(part, fraction))
-      throw Error(std::string("run: aborted by the progress callback after ") + part);
-  }
-};
-
-struct State::Impl {
-  const Model::Impl* model = nullptr;
-  int threads = 0;  // 0 = model default
-  std::unique_ptr<Network2DState> s2d;
-  std::unique_ptr<Detector3DState> s3d;
-  // Inputs of the last run, planned once (docs/model.md §0).
-  Tensor rgb;     // [1, 3, H, W] normalised
-  Tensor sparse;  // [1, 2, H/4, W/4]
-  Tensor rgb_u8;  // [H, W, 3] the raw values, for dump
-  Tensor K;       // [4]
-  Tensor pose;    // [4, 4]
-  bool ran_2d = false, ran_3d = false, had_pose = false;
-  Tensor scratch;  // for tensors made on request (labels as floats)
-};
+const char* version() { return MMISM_VERSION_STRING; }
 
 namespace {
 
 Tasks tasks_from_config(const Config& cfg) {
   Tasks t;
   for (const auto& name : cfg.tasks) {
-    if (name == "depth") t.depth = true;
-    else if (name == "seg") t.seg = true;
-    else if (name == "pose") t.pose = true;
-    else if (name == "det") t.det = true;
-    else if (name == "ego") t.ego = true;
+    if (name == "depth") t |= Task::Depth;
+    else if (name == "seg") t |= Task::Seg;
+    else if (name == "pose") t |= Task::Pose;
+    else if (name == "det") t |= Task::Det;
+    else if (name == "ego") t |= Task::Ego;
   }
   return t;
 }
 
-std::unique_ptr<Model::Impl> build(WeightsFile weights, const Options& opts) {
-  auto impl = std::make_unique<Model::Impl>();
+std::unique_ptr<detail::ModelImpl> build(WeightsFile weights, const Options& opts) {
+  auto impl = std::make_unique<detail::ModelImpl>();
   impl->source = weights.source();
   impl->log = opts.log;
   impl->progress = opts.progress;
@@ -86,7 +48,7 @@ std::unique_ptr<Model::Impl> build(WeightsFile weights, const Options& opts) {
   int hw = static_cast<int>(std::thread::hardware_concurrency());
   impl->threads = opts.threads > 0 ? opts.threads : std::max(1, hw);
   impl->net2d = std::make_unique<Network2D>(weights, cfg);
-  if (impl->available.det) impl->det3d = std::make_unique<Detector3D>(weights, cfg);
+  if (impl->available.has(Task::Det)) impl->det3d = std::make_unique<Detector3D>(weights, cfg);
   std::ostringstream msg;
   msg << "loaded " << weights.source() << ": tasks " << impl->available.str() << ", "
       << weights.tensor_count() << " tensors, checksum " << impl->checksum << ", "
@@ -98,7 +60,7 @@ std::unique_ptr<Model::Impl> build(WeightsFile weights, const Options& opts) {
 }
 
 template <class F>
-std::unique_ptr<Model::Impl> load_guarded(const std::string& what, F&& open) {
+std::unique_ptr<detail::ModelImpl> load_guarded(const std::string& what, F&& open) {
   try {
     return open();
   } catch (const Error&) {
@@ -114,7 +76,19 @@ std::unique_ptr<Model::Impl> load_guarded(const std::string& what, F&& open) {
 
 bool finite(double v) { return std::isfinite(v); }
 
-std::string task_list(const Tasks& t) { return t.any() ? t.str() : std::string("none"); }
+// Highest score first, ties in decode order. An insertion sort: stable like std::stable_sort
+// but without its temporary buffer (run() allocates nothing once the Result has its capacity);
+// there are at most the pose head's top-K people.
+void sort_by_score(std::vector<Person>& people) {
+  for (size_t i = 1; i < people.size(); ++i) {
+    Person p = people[i];
+    size_t j = i;
+    for (; j > 0 && people[j - 1].score < p.score; --j) people[j] = people[j - 1];
+    people[j] = p;
+  }
+}
+
+std::string task_list(Tasks t) { return t.any() ? t.str() : std::string("none"); }
 
 }  // namespace
 
@@ -157,7 +131,7 @@ std::unique_ptr<State> Model::new_state() const {
   s->pose.resize({4, 4});
   s->s2d = impl_->net2d->make_state();
   if (impl_->det3d) s->s3d = impl_->det3d->make_state();
-  return std::make_unique<State>(std::move(s));
+  return std::unique_ptr<State>(new State(std::move(s)));
 }
 
 State::State(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
@@ -206,20 +180,21 @@ bool State::tensor(const std::string& name, std::vector<float>& data,
   return false;
 }
 
-Result Model::run(const Frame& frame, const Tasks& tasks, State& state) const {
+Result Model::run(const Frame& frame, Tasks tasks, State& state) const {
+  Result r;
+  run(frame, tasks, state, r);
+  return r;
+}
+
+void Model::run(const Frame& frame, Tasks tasks, State& state, Result& r) const {
   const Impl& m = *impl_;
   const Config& cfg = m.cfg;
-  State::Impl& s = state.impl();
+  State::Impl& s = *state.impl_;
   if (s.model != impl_.get()) throw Error("run: this State was made by another Model");
 
   // --- Validate the request and the frame --------------------------------------------------
   if (!tasks.any()) throw Error("run: no task requested");
-  Tasks missing;
-  missing.depth = tasks.depth && !m.available.depth;
-  missing.seg = tasks.seg && !m.available.seg;
-  missing.pose = tasks.pose && !m.available.pose;
-  missing.det = tasks.det && !m.available.det;
-  missing.ego = tasks.ego && !m.available.ego;
+  const Tasks missing = tasks.without(m.available);
   if (missing.any())
     throw Error("run: task(s) " + missing.str() + " not in weights file " + m.source +
                 " (it holds " + task_list(m.available) + ")");
@@ -252,9 +227,18 @@ Result Model::run(const Frame& frame, const Tasks& tasks, State& state) const {
   }
 
   const int threads = s.threads > 0 ? s.threads : m.threads;
-  Result r;
+  const bool depth = tasks.has(Task::Depth), seg = tasks.has(Task::Seg),
+             pose = tasks.has(Task::Pose), det = tasks.has(Task::Det), ego = tasks.has(Task::Ego);
+  // Empty what this run does not fill; clear() keeps the capacity for the next frame.
   r.width = W;
   r.height = H;
+  r.depth.clear();
+  r.labels.clear();
+  r.people.clear();
+  r.boxes.clear();
+  r.has_ego = false;
+  r.ego.fill(0.0);
+  r.timings.clear();
   s.ran_2d = s.ran_3d = false;
   StageTimer timer(&r.timings);
   const auto t_start = std::chrono::steady_clock::now();
@@ -294,28 +278,28 @@ Result Model::run(const Frame& frame, const Tasks& tasks, State& state) const {
 
     // --- 2D network: exactly what the tasks need -------------------------------------------
     Net2DRequest req;
-    req.depth = tasks.depth || tasks.det;
-    req.seg = tasks.seg || (tasks.det && cfg.semantic_fusion);
-    req.pose = tasks.pose;
-    req.ego = tasks.ego;
+    req.depth = depth || det;
+    req.seg = seg || (det && cfg.semantic_fusion);
+    req.pose = pose;
+    req.ego = ego;
     std::string why;
     if (!m.net2d->supports(req, &why))
       throw Error("run: weights file " + m.source + " cannot compute this request: " + why);
     m.net2d->run(as_chw(s.rgb), as_chw(s.sparse), req, *s.s2d, threads, &r.timings);
     s.ran_2d = true;
-    m.report("network2d", tasks.det ? 0.5 : 1.0);
+    m.report("network2d", det ? 0.5 : 1.0);
 
     if (req.depth) {
       const Tensor* depth = Network2D::depth(*s.s2d);
       if (!depth) throw Error("run: the 2D network produced no depth");
       r.depth.assign(depth->data(), depth->data() + depth->numel());
     }
-    if (tasks.seg) {
+    if (seg) {
       const auto* labels = Network2D::labels(*s.s2d);
       if (!labels) throw Error("run: the 2D network produced no labels");
-      r.labels = *labels;
+      r.labels.assign(labels->begin(), labels->end());
     }
-    if (tasks.pose) {
+    if (pose) {
       const auto* dets = Network2D::poses(*s.s2d);
       if (!dets) throw Error("run: the 2D network produced no pose detections");
       for (const PoseDetection& pd : *dets) {
@@ -329,13 +313,12 @@ Result Model::run(const Frame& frame, const Tasks& tasks, State& state) const {
         for (int j = 0; j < 17; ++j) p.keypoints[j] = {pd.kps[2 * j], pd.kps[2 * j + 1], pd.kp_scores[j]};
         r.people.push_back(p);
       }
-      std::stable_sort(r.people.begin(), r.people.end(),
-                       [](const Person& a, const Person& b) { return a.score > b.score; });
+      sort_by_score(r.people);
     }
-    if (tasks.ego) r.has_ego = Network2D::ego(*s.s2d, r.ego);
+    if (ego) r.has_ego = Network2D::ego(*s.s2d, r.ego);
 
     // --- 3D branch ----------------------------------------------------------------------------
-    if (tasks.det) {
+    if (det) {
       Det3DInput in;
       const Tensor* depth = Network2D::depth(*s.s2d);
       in.depth = ConstCHW(depth->data(), 1, H, W);
@@ -355,7 +338,8 @@ Result Model::run(const Frame& frame, const Tasks& tasks, State& state) const {
       in.num_points = frame.points ? frame.num_points : 0;
       m.det3d->run(in, *s.s3d, threads, &r.timings);
       s.ran_3d = true;
-      r.boxes = Detector3D::boxes(*s.s3d);
+      const std::vector<Box3D>& boxes = Detector3D::boxes(*s.s3d);
+      r.boxes.assign(boxes.begin(), boxes.end());
       m.report("detector3d", 1.0);
     }
   } catch (const Error&) {
@@ -370,7 +354,6 @@ Result Model::run(const Frame& frame, const Tasks& tasks, State& state) const {
   double gflop = 0;
   for (const auto& st : r.timings) gflop += st.gflop;
   r.timings.push_back({"total", total, gflop});
-  return r;
 }
 
 }  // namespace mmism

@@ -7,12 +7,28 @@
 namespace mmism {
 
 namespace {
+
+struct Named { Task task; const char* name; };
+// The fixed order of str() and of the config's task list.
+constexpr Named kTasks[] = {{Task::Depth, "depth"}, {Task::Seg, "seg"}, {Task::Pose, "pose"},
+                            {Task::Det, "det"}, {Task::Ego, "ego"}};
+constexpr const char* kKnown = "(known: depth, seg, pose, det, ego, all)";
+
 std::string trim(const std::string& s) {
   size_t b = 0, e = s.size();
   while (b < e && std::isspace(static_cast<unsigned char>(s[b]))) ++b;
   while (e > b && std::isspace(static_cast<unsigned char>(s[e - 1]))) --e;
   return s.substr(b, e - b);
 }
+
+// One item of a task list, lower-cased and trimmed; throws Error for an unknown name.
+Tasks parse_item(const std::string& item, const std::string& list) {
+  if (item == "all") return Tasks::all();
+  for (const Named& n : kTasks)
+    if (item == n.name) return n.task;
+  throw Error("unknown task '" + item + "' in \"" + list + "\" " + kKnown);
+}
+
 }  // namespace
 
 Tasks Tasks::parse(const std::string& list) {
@@ -26,34 +42,21 @@ Tasks Tasks::parse(const std::string& list) {
     for (char& ch : item) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
     if (!item.empty()) {
       any_item = true;
-      if (item == "depth") t.depth = true;
-      else if (item == "seg") t.seg = true;
-      else if (item == "pose") t.pose = true;
-      else if (item == "det") t.det = true;
-      else if (item == "ego") t.ego = true;
-      else if (item == "all") t = Tasks::all();
-      else
-        throw Error("unknown task '" + item + "' in \"" + list +
-                    "\" (known: depth, seg, pose, det, ego, all)");
+      t |= parse_item(item, list);
     }
     start = comma + 1;
   }
-  if (!any_item) throw Error("empty task list \"" + list + "\" (known: depth, seg, pose, det, ego, all)");
+  if (!any_item) throw Error("empty task list \"" + list + "\" " + kKnown);
   return t;
 }
 
 std::string Tasks::str() const {
   std::string s;
-  auto add = [&](bool on, const char* name) {
-    if (!on) return;
+  for (const Named& n : kTasks) {
+    if (!has(n.task)) continue;
     if (!s.empty()) s += ',';
-    s += name;
-  };
-  add(depth, "depth");
-  add(seg, "seg");
-  add(pose, "pose");
-  add(det, "det");
-  add(ego, "ego");
+    s += n.name;
+  }
   return s;
 }
 

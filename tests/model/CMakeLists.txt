@@ -1,4 +1,10 @@
 # Public API tests (include/mmism/mmism.h): bad input gives mmism::Error, one Model shared by
-# threads, the input preparation of docs/model.md §0. Weights from tools/export.py --random.
+# threads, the input preparation of docs/model.md §0, Tasks and the version macros; and
+# model_run_reuse: run() into a reused Result allocates nothing. Weights from
+# tools/export.py --random.
 mmism_add_golden(NAME model_weights SCRIPT tests/model/make_weights.py)
 mmism_add_gtest(NAME model_api SOURCES test_model_api.cpp LIBS mmism FIXTURES model_weights)
+mmism_add_gtest(NAME model_run_reuse SOURCES test_run_reuse.cpp ${CMAKE_SOURCE_DIR}/tests/common/alloc_counter.cpp
+  LIBS mmism FIXTURES model_weights)
+# The version macros of include/mmism/version.h must be the CMake project's version.
+target_compile_definitions(model_api PRIVATE MMISM_PROJECT_VERSION="${PROJECT_VERSION}")

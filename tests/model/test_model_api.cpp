@@ -9,45 +9,16 @@
 #include <thread>
 
 #include "mmism/mmism.h"
+#include "model/test_frame.h"
 
 namespace {
+
+using mmism::test::make_frame;
+using mmism::test::TestFrame;
 
 const std::string kDir = MMISM_GOLDEN_DIR "/model_weights/";
 const std::string kAll = kDir + "random.safetensors";
 const std::string kDepthOnly = kDir + "depth_only.safetensors";
-
-struct TestFrame {
-  std::vector<uint8_t> rgb;
-  std::vector<float> depth;
-  mmism::Frame frame;
-};
-
-// A deterministic room-like frame; `variant` shifts the texture and the camera.
-TestFrame make_frame(int variant) {
-  const int W = 256, H = 192;
-  TestFrame t;
-  t.rgb.resize(W * H * 3);
-  t.depth.resize(W * H);
-  for (int v = 0; v < H; ++v)
-    for (int u = 0; u < W; ++u) {
-      int i = v * W + u;
-      t.rgb[3 * i + 0] = uint8_t((u * 3 + variant * 17) % 256);
-      t.rgb[3 * i + 1] = uint8_t((v * 5 + u / 7) % 256);
-      t.rgb[3 * i + 2] = uint8_t(128 + 100 * std::sin((u + v + variant * 9) / 19.0));
-      float d = 1.f + 4.f * (1.f - float(v) / H) + 0.2f * variant;
-      if (u > 90 && u < 170 && v > 60 && v < 140) d = 1.5f;
-      t.depth[i] = (i % 11 == 0) ? 0.f : d;
-    }
-  mmism::Frame& f = t.frame;
-  f.rgb = t.rgb.data();
-  f.depth = t.depth.data();
-  f.fx = f.fy = 211.5f;
-  f.cx = 127.5f;
-  f.cy = 95.5f;
-  f.has_pose = true;
-  f.pose = {1, 0, 0, 0.1 * variant, 0, 0, 1, 0, 0, -1, 0, 1.4, 0, 0, 0, 1};
-  return t;
-}
 
 std::shared_ptr<const mmism::Model> load_all(int threads = 1) {
   mmism::Options o;
@@ -68,12 +39,40 @@ void expect_error(const std::function<void()>& fn, const std::string& part) {
 
 TEST(Tasks, ParseAndStr) {
   mmism::Tasks t = mmism::Tasks::parse(" det, depth ");
-  EXPECT_TRUE(t.det && t.depth && !t.seg && !t.pose && !t.ego);
+  EXPECT_EQ(t, mmism::Task::Det | mmism::Task::Depth);
   EXPECT_EQ(t.str(), "depth,det");
   EXPECT_EQ(mmism::Tasks::parse("all").str(), "depth,seg,pose,det,ego");
   EXPECT_EQ(mmism::Tasks::parse(mmism::Tasks::all().str()).str(), mmism::Tasks::all().str());
   expect_error([] { mmism::Tasks::parse("depth,sef"); }, "sef");
   expect_error([] { mmism::Tasks::parse(""); }, "empty");
+}
+
+TEST(Tasks, BitSet) {
+  using mmism::Task;
+  const mmism::Tasks ds = Task::Depth | Task::Seg;
+  EXPECT_TRUE(ds.has(Task::Depth) && ds.has(Task::Seg));
+  EXPECT_FALSE(ds.has(Task::Pose) || ds.has(Task::Det) || ds.has(Task::Ego));
+  EXPECT_EQ(ds, mmism::Tasks::parse("seg,depth"));
+  EXPECT_EQ(ds.without(Task::Seg), mmism::Tasks(Task::Depth));
+  EXPECT_EQ((ds & (Task::Seg | Task::Det)).str(), "seg");
+  EXPECT_FALSE(mmism::Tasks().any());
+  EXPECT_EQ(mmism::Tasks().str(), "");
+  // The bits are the C API's masks; bits beyond the five tasks are dropped.
+  EXPECT_EQ(mmism::Tasks(Task::Det).bits(), 8u);
+  EXPECT_EQ(mmism::Tasks::all().bits(), 31u);
+  EXPECT_EQ(mmism::Tasks::from_bits(0xffffffffu), mmism::Tasks::all());
+  mmism::Tasks t;
+  t |= Task::Ego;
+  EXPECT_EQ(t.str(), "ego");
+}
+
+TEST(Version, MacrosMatchTheProjectAndTheLibrary) {
+  const std::string macros = std::to_string(MMISM_VERSION_MAJOR) + "." +
+                             std::to_string(MMISM_VERSION_MINOR) + "." +
+                             std::to_string(MMISM_VERSION_PATCH);
+  EXPECT_EQ(macros, MMISM_PROJECT_VERSION) << "update include/mmism/version.h with project(VERSION)";
+  EXPECT_EQ(std::string(MMISM_VERSION_STRING), macros);
+  EXPECT_EQ(std::string(mmism::version()), macros);
 }
 
 TEST(ModelLoad, BadFiles) {
@@ -298,6 +297,24 @@ TEST(ModelRun, TwoThreadsShareOneModel) {
     expect_same(ref_b[i], got_b[i]);
   }
   EXPECT_TRUE(got_a[1].has_ego);
+}
+
+TEST(ModelRun, ReusedResultEqualsAFreshOne) {
+  auto m = load_all();
+  auto s = m->new_state(), fresh_state = m->new_state();
+  TestFrame a = make_frame(0), b = make_frame(1);
+  mmism::Result reused;
+  m->run(a.frame, mmism::Tasks::all(), *s, reused);
+  m->run(a.frame, mmism::Tasks::all(), *fresh_state);
+  m->run(b.frame, mmism::Tasks::all(), *s, reused);
+  expect_same(m->run(b.frame, mmism::Tasks::all(), *fresh_state), reused);
+  // Fewer tasks: the fields of the others are emptied, not left from the last frame.
+  m->run(b.frame, mmism::Task::Pose, *s, reused);
+  EXPECT_TRUE(reused.depth.empty());
+  EXPECT_TRUE(reused.labels.empty());
+  EXPECT_TRUE(reused.boxes.empty());
+  EXPECT_FALSE(reused.has_ego);
+  expect_same(m->run(b.frame, mmism::Task::Pose, *fresh_state), reused);
 }
 
 }  // namespace

@@ -1,14 +1,33 @@
 #!/usr/bin/env bash
-# Installs the built core into a temporary prefix, builds tests/package/consumer against it with
-# find_package(mmism), and runs it on a weights file: `find_package(mmism)` keeps working.
+# Installs the build into a temporary prefix and, as an app would, builds tests/package/consumer
+# against it with find_package(mmism) alone: a C++ consumer (mmism::mmism + mmism::io) run on a
+# scene made by the installed `mmism synth`, and a C consumer of the C API.
+# The consumer may not find what the public headers do not need: Eigen3 and nlohmann_json
+# never, OpenMP and OpenCV only for the static libraries (SHARED=1: the shared ones).
 set -euo pipefail
-build=$1 src=$2 weights=$3
+build=$1 src=$2 weights=$3 shared=${4:-0}
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
-cmake --install "$build" --prefix "$work/prefix" > "$work/install.log" 2>&1 || { cat "$work/install.log"; exit 1; }
-cmake -S "$src/tests/package/consumer" -B "$work/b" -DCMAKE_PREFIX_PATH="$work/prefix" \
-  -DCMAKE_BUILD_TYPE=Release > "$work/configure.log" 2>&1 || { cat "$work/configure.log"; exit 1; }
-cmake --build "$work/b" > "$work/build.log" 2>&1 || { cat "$work/build.log"; exit 1; }
-out=$("$work/b/consumer" "$weights")
-echo "consumer: $out"
-[ "$out" = "depth,seg,pose,det,ego" ]
+run() {  # run LOG CMD...: quiet unless it fails
+  local log=$work/$1.log
+  shift
+  "$@" > "$log" 2>&1 || { cat "$log"; exit 1; }
+}
+run install cmake --install "$build" --prefix "$work/prefix"
+[ -x "$work/prefix/bin/mmism" ] || { echo "cmake --install did not install bin/mmism"; exit 1; }
+run synth "$work/prefix/bin/mmism" synth --out "$work/scenes" --scenes 1 --frames 2 --seed 3
+scene=$(find "$work/scenes" -mindepth 1 -maxdepth 1 -type d | head -n 1)
+hidden=(-DCMAKE_DISABLE_FIND_PACKAGE_Eigen3=ON -DCMAKE_DISABLE_FIND_PACKAGE_nlohmann_json=ON)
+if [ "$shared" = 1 ]; then
+  hidden+=(-DCMAKE_DISABLE_FIND_PACKAGE_OpenMP=ON -DCMAKE_DISABLE_FIND_PACKAGE_OpenCV=ON)
+fi
+run configure cmake -S "$src/tests/package/consumer" -B "$work/b" -DCMAKE_PREFIX_PATH="$work/prefix" \
+  -DCMAKE_BUILD_TYPE=Release "${hidden[@]}"
+run build cmake --build "$work/b"
+out=$("$work/b/consumer" "$weights" "$scene")
+echo "$out"
+[ "$(grep -c ' boxes, depth at the centre ' <<< "$out")" = 2 ]
+grep -q "tasks depth,seg,pose,det,ego$" <<< "$out"
+out_c=$("$work/b/consumer_c" "$weights")
+echo "$out_c"
+[ "$out_c" = "c: depth yes, labels yes" ]

@@ -30,6 +30,7 @@
 #include <nlohmann/json.hpp>
 
 #include "commands.h"
+#include "io/loaded_frame.h"
 #include "io/scene.h"
 #include "io/vis.h"
 #include "io/write.h"
@@ -92,9 +93,7 @@ bool read_meta(const std::string& path, const Tasks& want, const std::string& ch
     json j = json::parse(in);
     if (j.value("weights_checksum", std::string()) != checksum) return false;
     Tasks had = Tasks::parse(j.at("tasks").get<std::string>());
-    if ((want.depth && !had.depth) || (want.seg && !had.seg) || (want.pose && !had.pose) ||
-        (want.det && !had.det) || (want.ego && !had.ego))
-      return false;
+    if (want.without(had).any()) return false;
     r.image_id = j.at("image_id");
     r.ts = j.at("ts");
     r.people.clear();
@@ -198,39 +197,18 @@ class Runner {
 
 bool Runner::frame_complete(const Paths& p, const std::string& id, FrameRecord& rec) const {
   if (!read_meta(p.meta(id), tasks_, model_->checksum(), rec)) return false;
-  if (tasks_.depth && !io::file_exists(p.depth(id))) return false;
-  if (tasks_.seg && !io::file_exists(p.seg(id))) return false;
-  if (tasks_.det && !io::file_exists(p.boxes(id))) return false;
+  if (tasks_.has(Task::Depth) && !io::file_exists(p.depth(id))) return false;
+  if (tasks_.has(Task::Seg) && !io::file_exists(p.seg(id))) return false;
+  if (tasks_.has(Task::Det) && !io::file_exists(p.boxes(id))) return false;
   if (!opts_.no_vis && !io::file_exists(p.vis(id))) return false;
   if (opts_.save_points && !io::file_exists(p.points(id))) return false;
   return true;
 }
 
-Frame to_frame(const io::LoadedFrame& f, std::vector<float>& empty_grid) {
-  Frame fr;
-  fr.rgb = f.rgb.data();
-  fr.width = f.width;
-  fr.height = f.height;
-  if (!f.depth.empty()) {
-    fr.depth = f.depth.data();
-  } else {
-    // No LiDAR for this frame: an all-missing grid (the network then works from RGB alone).
-    empty_grid.assign(size_t(f.height / 4) * (f.width / 4), 0.f);
-    fr.sparse_grid = empty_grid.data();
-  }
-  fr.fx = f.fx;
-  fr.fy = f.fy;
-  fr.cx = f.cx;
-  fr.cy = f.cy;
-  fr.has_pose = f.pose.valid;
-  fr.pose = f.pose.cam_to_world;
-  return fr;
-}
-
 void Runner::write_frame(const Paths& p, const io::LoadedFrame& f, const Result& r, const std::string& id) {
-  if (tasks_.depth) io::write_depth_png(p.depth(id), r.depth.data(), r.width, r.height);
-  if (tasks_.seg) io::write_labels_png(p.seg(id), r.labels.data(), r.width, r.height);
-  if (tasks_.det) io::write_boxes_json(p.boxes(id), r.boxes, model_->det_class_names(), id);
+  if (tasks_.has(Task::Depth)) io::write_depth_png(p.depth(id), r.depth.data(), r.width, r.height);
+  if (tasks_.has(Task::Seg)) io::write_labels_png(p.seg(id), r.labels.data(), r.width, r.height);
+  if (tasks_.has(Task::Det)) io::write_boxes_json(p.boxes(id), r.boxes, model_->det_class_names(), id);
   if (!opts_.no_vis) {
     io::PanelInput v;
     v.rgb = f.rgb.data();
@@ -238,8 +216,8 @@ void Runner::write_frame(const Paths& p, const io::LoadedFrame& f, const Result&
     v.height = f.height;
     v.depth = r.depth.empty() ? nullptr : r.depth.data();
     v.labels = r.labels.empty() ? nullptr : r.labels.data();
-    v.people = tasks_.pose ? &r.people : nullptr;
-    v.boxes = tasks_.det ? &r.boxes : nullptr;
+    v.people = tasks_.has(Task::Pose) ? &r.people : nullptr;
+    v.boxes = tasks_.has(Task::Det) ? &r.boxes : nullptr;
     v.det_class_names = &model_->det_class_names();
     v.fx = f.fx, v.fy = f.fy, v.cx = f.cx, v.cy = f.cy;
     v.has_pose = f.pose.valid;
@@ -262,9 +240,9 @@ bool Runner::run_scene(const SceneJob& job) {
   const io::Scene& sc = job.scene;
   Paths p{opts_.out + "/" + sc.video_id};
   io::make_dirs(p.dir + "/meta");
-  if (tasks_.depth) io::make_dirs(p.dir + "/depth");
-  if (tasks_.seg) io::make_dirs(p.dir + "/seg");
-  if (tasks_.det) io::make_dirs(p.dir + "/boxes");
+  if (tasks_.has(Task::Depth)) io::make_dirs(p.dir + "/depth");
+  if (tasks_.has(Task::Seg)) io::make_dirs(p.dir + "/seg");
+  if (tasks_.has(Task::Det)) io::make_dirs(p.dir + "/boxes");
   if (!opts_.no_vis) io::make_dirs(p.dir + "/vis");
   if (opts_.save_points) io::make_dirs(p.dir + "/points");
 
@@ -303,13 +281,11 @@ bool Runner::run_scene(const SceneJob& job) {
       if (!traj_error.empty()) throw io::FrameError(traj_error);
       // Ego-motion needs the previous frame's features: after frames skipped by --resume,
       // run the previous (done) frame through the ego-motion path first.
-      if (tasks_.ego && k > 0 && net_prev != long(k) - 1 && !done.empty() &&
+      if (tasks_.has(Task::Ego) && k > 0 && net_prev != long(k) - 1 && !done.empty() &&
           done.back().image_id == sc.video_id + "_" + sc.frames[job.frames[k - 1]].ts) {
         try {
           io::LoadedFrame prev = io::load_frame(sc, sc.frames[job.frames[k - 1]], traj, W, H);
-          Tasks ego_only;
-          ego_only.ego = true;
-          model_->run(to_frame(prev, empty_grid), ego_only, *state_);
+          model_->run(io::as_model_frame(prev, empty_grid), Task::Ego, *state_);
           net_prev = long(k) - 1;
         } catch (const std::exception&) {
           state_->reset();
@@ -320,7 +296,7 @@ bool Runner::run_scene(const SceneJob& job) {
       const double load_ms = std::chrono::duration<double, std::milli>(Clock::now() - t_load).count();
       Result r;
       try {
-        r = model_->run(to_frame(f, empty_grid), tasks_, *state_);
+        r = model_->run(io::as_model_frame(f, empty_grid), tasks_, *state_);
         net_prev = long(k);
         ++n_.computed;
       } catch (...) {
@@ -368,13 +344,13 @@ void Runner::finish_scene(const SceneJob& job, const Paths& p, const std::vector
                           const std::vector<std::pair<std::string, std::string>>& failed, int resumed,
                           double seconds) {
   const io::Scene& sc = job.scene;
-  if (tasks_.pose) {
+  if (tasks_.has(Task::Pose)) {
     std::vector<io::PoseRecord> recs;
     for (const auto& r : done)
       for (const auto& person : r.people) recs.push_back({r.image_id, person});
     io::write_poses_json(p.dir + "/poses.json", recs);
   }
-  if (tasks_.ego) {
+  if (tasks_.has(Task::Ego)) {
     std::vector<io::TrajEntry> entries;
     bool have = false;
     std::array<double, 16> W{};
@@ -453,19 +429,14 @@ int cmd_run(const RunOptions& opts, std::ostream& out, std::ostream& err) {
       return kUsage;
     }
     Tasks have = model->available_tasks();
-    Tasks miss;
-    miss.depth = tasks.depth && !have.depth;
-    miss.seg = tasks.seg && !have.seg;
-    miss.pose = tasks.pose && !have.pose;
-    miss.det = tasks.det && !have.det;
-    miss.ego = tasks.ego && !have.ego;
+    const Tasks miss = tasks.without(have);
     if (miss.any()) {
       err << "mmism run: " << opts.weights << " has no " << miss.str() << " (it holds "
           << have.str() << ")\n";
       return kUsage;
     }
   }
-  if (opts.save_points && !tasks.depth && !tasks.det) {
+  if (opts.save_points && !tasks.has(Task::Depth) && !tasks.has(Task::Det)) {
     err << "mmism run: --save-points needs the depth or det task\n";
     return kUsage;
   }

@@ -336,7 +336,7 @@ int cmd_verify(const std::string& path, int threads, std::ostream& out, std::ost
     if (has_points) compare("det.points");
     // Run 2: the same frame again (ego-motion's second frame), reference points in.
     std::vector<float> pts;
-    if (has_points && tasks.det) {
+    if (has_points && tasks.has(Task::Det)) {
       Arr p = ref_of("det.points");
       pts = p.v;
       f.points = pts.data();
