@@ -20,6 +20,13 @@ scene=$(find "$work/scenes" -mindepth 1 -maxdepth 1 -type d | head -n 1)
 hidden=(-DCMAKE_DISABLE_FIND_PACKAGE_Eigen3=ON -DCMAKE_DISABLE_FIND_PACKAGE_nlohmann_json=ON)
 if [ "$shared" = 1 ]; then
   hidden+=(-DCMAKE_DISABLE_FIND_PACKAGE_OpenMP=ON -DCMAKE_DISABLE_FIND_PACKAGE_OpenCV=ON)
+  # The shared libraries export the public API and nothing of the insides.
+  # (the name each symbol defines: no address, type, "vtable for" or parameter list)
+  leaked=$(nm -DC --defined-only "$work"/prefix/lib*/libmmism*.so |
+           sed -E 's/^[0-9a-f]+ [A-Za-z] //; s/^(typeinfo name for|typeinfo for|vtable for) //; s/\(.*//' |
+           grep -oE '^mmism::[A-Za-z_0-9]+' | sort -u |
+           grep -vxE 'mmism::(Model|State|Tasks|Error|version|ArkitScene|FrameData)' || true)
+  [ -z "$leaked" ] || { echo "internal symbols exported: $leaked"; exit 1; }
 fi
 run configure cmake -S "$src/tests/package/consumer" -B "$work/b" -DCMAKE_PREFIX_PATH="$work/prefix" \
   -DCMAKE_BUILD_TYPE=Release "${hidden[@]}"
