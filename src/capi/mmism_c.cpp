@@ -14,6 +14,16 @@ struct mmism_model { std::shared_ptr<const mmism::Model> model; };
 struct mmism_state { const mmism_model* owner = nullptr; std::unique_ptr<mmism::State> state; };
 struct mmism_result { mmism::Result result; };
 
+// The C enums are the C++ ones, value for value (the calls below convert by casting).
+static_assert(mmism::Tasks(mmism::Task::Depth).bits() == MMISM_TASK_DEPTH &&
+              mmism::Tasks(mmism::Task::Seg).bits() == MMISM_TASK_SEG &&
+              mmism::Tasks(mmism::Task::Pose).bits() == MMISM_TASK_POSE &&
+              mmism::Tasks(mmism::Task::Det).bits() == MMISM_TASK_DET &&
+              mmism::Tasks(mmism::Task::Ego).bits() == MMISM_TASK_EGO &&
+              mmism::Tasks::all().bits() == MMISM_TASK_ALL);
+static_assert(int(mmism::LogLevel::Debug) == MMISM_LOG_DEBUG && int(mmism::LogLevel::Info) == MMISM_LOG_INFO &&
+              int(mmism::LogLevel::Warn) == MMISM_LOG_WARN && int(mmism::LogLevel::Error) == MMISM_LOG_ERROR);
+
 namespace {
 
 thread_local std::string t_last_error;
