@@ -7,6 +7,7 @@ option(MMISM_BUILD_IO "Build the OpenCV/PCL I/O library and the mmism CLI" ON)
 option(MMISM_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(MMISM_BUILD_BENCH "Build the Google Benchmark targets" ON)
 option(MMISM_FUZZ "Build the libFuzzer target for the weights reader (needs clang)" OFF)
+option(MMISM_SHARED "Build and install libmmism as a shared library exporting only the public API" OFF)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
@@ -65,8 +66,10 @@ function(mmism_folder_library name)
   target_include_directories(${name} PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
     $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
   target_compile_definitions(${name} PRIVATE ${MMISM_CORE_DEFS})
+  # Header-only Eigen and nlohmann-json stay out of the installed link interface (a consumer
+  # needs neither).
   target_link_libraries(${name} PUBLIC ${L_DEPS} OpenMP::OpenMP_CXX
-                        PRIVATE Eigen3::Eigen nlohmann_json::nlohmann_json)
+    PRIVATE $<BUILD_INTERFACE:Eigen3::Eigen> $<BUILD_INTERFACE:nlohmann_json::nlohmann_json>)
 endfunction()
 
 set(MMISM_CORE_FOLDERS src/runtime src/kernels src/weights src/layers src/geometry backbones neck heads
@@ -77,6 +80,8 @@ foreach(dir ${MMISM_CORE_FOLDERS})
   add_subdirectory(${dir})
 endforeach()
 add_library(mmism::mmism ALIAS mmism)
+set(MMISM_CORE_PARTS ${MMISM_CORE_TARGETS})  # the folder libraries under the public mmism one
+list(REMOVE_ITEM MMISM_CORE_PARTS mmism)
 
 # Internal interface for tests and benchmarks: the core's private headers and their libraries.
 add_library(mmism_internal INTERFACE)
@@ -86,10 +91,16 @@ target_compile_definitions(mmism_internal INTERFACE ${MMISM_CORE_DEFS})
 
 # I/O, drawing, metrics and CLI: OpenCV and PCL live only here ---------------------
 if(MMISM_BUILD_IO)
+  # Found here, not in src/io, because mmism::io (tools/cmake/mmism_api.cmake) links it too.
+  find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
   add_subdirectory(src/io)
   add_subdirectory(src/eval)
   add_subdirectory(tools/cli)
 endif()
+
+# The public API an app ships: C API, MMISM_SHARED, mmism::io, install and package config.
+include(GNUInstallDirs)
+include(tools/cmake/mmism_api.cmake)
 
 if(MMISM_BUILD_TESTS)
   enable_testing()
@@ -101,16 +112,3 @@ endif()
 if(MMISM_FUZZ AND NOT MMISM_BUILD_TESTS)  # with the tests on, tests/ picks tests/fuzz up itself
   add_subdirectory(tests/fuzz)
 endif()
-
-# Install + CMake package config so other projects can find_package(mmism) -------
-include(GNUInstallDirs)
-include(CMakePackageConfigHelpers)
-install(TARGETS ${MMISM_CORE_TARGETS} EXPORT mmismTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
-        LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
-install(DIRECTORY include/mmism DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-install(EXPORT mmismTargets NAMESPACE mmism:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/mmism)
-configure_package_config_file(tools/cmake/mmismConfig.cmake.in
-  ${CMAKE_CURRENT_BINARY_DIR}/mmismConfig.cmake INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/mmism)
-write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/mmismConfigVersion.cmake COMPATIBILITY SameMajorVersion)
-install(FILES ${CMAKE_CURRENT_BINARY_DIR}/mmismConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/mmismConfigVersion.cmake
-        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/mmism)

@@ -1,6 +1,5 @@
 # Scene readers, writers, synthetic scenes and the visual panel: OpenCV and PCL live only here
 # and in the CLI.
-find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 # PCL's own CMake config drags in VTK (and MPI on Debian); we need only its PLY I/O,
 # so find the headers and the two libraries directly.
 find_path(PCL_INCLUDE_DIR pcl/io/ply_io.h PATH_SUFFIXES pcl-1.13 pcl-1.12 pcl-1.14)
