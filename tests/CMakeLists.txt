@@ -1,7 +1,12 @@
 # Each area of the suite has its own folder with its own CMakeLists.txt.
 find_package(GTest REQUIRED)
 include(GoogleTest)
-set(MMISM_PYTHON /usr/bin/python3 CACHE FILEPATH "Python with Debian's torch, torchvision and numpy")
+# Python tests and goldens run through tools/python-env: a Python with torch (the user's, else
+# Debian's) and OpenBLAS for those processes only, whatever the system BLAS alternative says.
+set(MMISM_PYTHON ${CMAKE_SOURCE_DIR}/tools/python-env CACHE FILEPATH "Runs Python with torch for the tests")
+if(MMISM_PYTHON STREQUAL "/usr/bin/python3")  # the old default in an existing build folder
+  set(MMISM_PYTHON ${CMAKE_SOURCE_DIR}/tools/python-env CACHE FILEPATH "Runs Python with torch for the tests" FORCE)
+endif()
 set(MMISM_GOLDEN_DIR ${CMAKE_BINARY_DIR}/golden)
 
 # mmism_add_gtest(NAME name SOURCES a.cpp ... [LIBS ...] [FIXTURES fixture...])
