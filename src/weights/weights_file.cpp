@@ -166,14 +166,14 @@ void WeightsFile::parse() {
   const std::string& src = source_;
   file_size_ = b.size();
   if (b.size() < 8)
-    fail(src, "file too short (" + std::to_string(b.size()) + " bytes; a weights file starts with an 8-byte header length)");
+    fail(src, "not a safetensors file: too short (" + std::to_string(b.size()) + " bytes; a weights file starts with an 8-byte header length)");
   uint64_t n = 0;
   for (int i = 7; i >= 0; --i) n = (n << 8) | b[i];
   if (n > kHeaderCap)
-    fail(src, "header length " + std::to_string(n) + " exceeds the 100 MB cap");
+    fail(src, "not a safetensors file: header length " + std::to_string(n) + " exceeds the 100 MB cap");
   if (n > b.size() - 8)
-    fail(src, "header length " + std::to_string(n) + " exceeds the file size " + std::to_string(b.size()) +
-                  " (truncated file?)");
+    fail(src, "not a safetensors file (or a truncated one): header length " + std::to_string(n) +
+                  " exceeds the file size " + std::to_string(b.size()));
   data_offset_ = 8 + n;
   const uint64_t data_size = b.size() - data_offset_;
 

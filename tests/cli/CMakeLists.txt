@@ -11,6 +11,11 @@ if(TARGET mmism_cli)
   add_test(NAME cli_parity
     COMMAND ${MMISM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/cli_parity.py --mmism $<TARGET_FILE:mmism_cli>
       --weights ${W}/random.safetensors --work ${CMAKE_BINARY_DIR}/test_work/cli_parity)
+  add_test(NAME cli_usage
+    COMMAND ${MMISM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/cli_usage.py --mmism $<TARGET_FILE:mmism_cli>
+      --weights ${W}/random.safetensors --depth-only ${W}/depth_only.safetensors
+      --work ${CMAKE_BINARY_DIR}/test_work/cli_usage)
+  set_tests_properties(cli_usage PROPERTIES FIXTURES_REQUIRED model_weights)
   set_tests_properties(cli_end_to_end cli_parity PROPERTIES FIXTURES_REQUIRED model_weights
     ENVIRONMENT "PYTHONPATH=${CMAKE_SOURCE_DIR}/tools:${CMAKE_SOURCE_DIR}/weights_format")
 endif()

@@ -15,14 +15,8 @@ import shutil
 import subprocess
 import sys
 
-FAILURES = []
-
-
-def check(cond, what):
-    if not cond:
-        FAILURES.append(what)
-        print("FAIL:", what, flush=True)
-    return cond
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "common"))
+from script_checks import check, finish  # noqa: E402
 
 
 def loaded_blas(repo, env):
@@ -88,10 +82,7 @@ def main():
     check(p.returncode == 0 and os.path.isfile(os.path.join(nested, "CMakeCache.txt")),
           f"tools/build with BUILD_DIR=a/b/c: {p.stdout[-500:]} {p.stderr[-500:]}")
 
-    if FAILURES:
-        print(f"{len(FAILURES)} check(s) failed")
-        sys.exit(1)
-    print("setup scripts: all checks passed")
+    finish("setup scripts")
 
 
 if __name__ == "__main__":

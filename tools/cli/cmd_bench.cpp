@@ -120,7 +120,7 @@ int cmd_bench(const BenchOptions& o, std::ostream& out, std::ostream& err) {
     err << "mmism bench: writing random weights with " << exporter << "\n";
     if (std::system(cmd.c_str()) != 0) {
       std::remove(tmp.c_str());
-      err << "mmism bench --random: " << exporter << " failed (needs /usr/bin/python3 with torch); "
+      err << "mmism bench --random: " << exporter << " failed (it needs a Python with torch: tools/setup python); "
           << "give --weights FILE instead\n";
       return kUsage;
     }

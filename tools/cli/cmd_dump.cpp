@@ -2,6 +2,8 @@
 // (float32; index tensors and labels as int32). The frame comes from a scene (--scene, --ts:
 // read exactly as `mmism run` reads it, pose included) or from files (--rgb, --depth, --pincam:
 // no pose). Other image sizes are resized to the model input as docs/model.md §0 says.
+// `--list` prints every tensor name with its shape instead (on a blank frame if none is given).
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <set>
@@ -13,6 +15,7 @@
 #include <unistd.h>
 
 #include "commands.h"
+#include "suggest.h"
 #include "io/scene.h"
 #include "io/write.h"
 #include "mmism/mmism.h"
@@ -21,6 +24,37 @@
 namespace mmism::cli {
 
 namespace {
+
+// Every name State::tensor answers: the stage names of docs/interfaces.md, a few extra
+// intermediates, and the prepared inputs.
+std::vector<std::string> dump_names() {
+  std::vector<std::string> n = {"input.rgb", "input.sparse", "input.K", "input.pose"};
+  for (int i = 1; i <= 5; ++i) n.push_back("backbone_rgb.c" + std::to_string(i));
+  for (int i = 2; i <= 5; ++i) n.push_back("backbone_spd.s" + std::to_string(i));
+  n.insert(n.end(), {"head_depth.disp0", "head_depth.depth"});
+  for (int i = 2; i <= 5; ++i) n.push_back("neck.p" + std::to_string(i));
+  n.insert(n.end(), {"head_seg.logits", "head_seg.prob", "head_seg.labels"});
+  for (const char* h : {"hm", "wh", "reg", "hps", "hm_hp", "hp_offset"}) n.push_back(std::string("head_pose.") + h);
+  n.insert(n.end(), {"head_pose.detections", "head_pose.joint_scores", "head_egomotion.pose", "det.points"});
+  for (const char* part : {"_xyz", "_inds", "_features"})
+    for (int k = 1; k <= 4; ++k) n.push_back("backbone_pc.sa" + std::to_string(k) + part);
+  n.insert(n.end(), {"backbone_pc.fp2_features", "fusion.features", "vgen.vote_xyz", "vgen.vote_features",
+                     "pnet.scores", "pnet.aggregated_xyz", "pnet.aggregated_inds", "det.proposal_boxes",
+                     "det.proposal_counts", "det.boxes"});
+  return n;
+}
+
+// A mid-grey frame with no LiDAR and a plausible K, for `--list` without a frame.
+io::LoadedFrame blank_frame(int W, int H) {
+  io::LoadedFrame f;
+  f.width = W;
+  f.height = H;
+  f.rgb.assign(size_t(W) * H * 3, 128);
+  f.fx = f.fy = 0.83f * float(W);
+  f.cx = 0.5f * float(W - 1);
+  f.cy = 0.5f * float(H - 1);
+  return f;
+}
 
 bool is_index_tensor(const std::string& name) {
   auto ends = [&](const std::string& s) {
@@ -97,11 +131,23 @@ io::LoadedFrame frame_from_scene(const DumpOptions& o, int W, int H) {
 int cmd_dump(const DumpOptions& o, std::ostream& out, std::ostream& err) {
   const bool from_scene = !o.scene.empty() || !o.ts.empty();
   const bool from_files = !o.rgb.empty() || !o.depth.empty() || !o.pincam.empty();
-  if (from_scene == from_files || (from_scene && (o.scene.empty() || o.ts.empty())) ||
-      (from_files && (o.rgb.empty() || o.pincam.empty()))) {
+  const bool blank = o.list && !from_scene && !from_files;
+  if (!blank && (from_scene == from_files || (from_scene && (o.scene.empty() || o.ts.empty())) ||
+                 (from_files && (o.rgb.empty() || o.pincam.empty())))) {
     err << "mmism dump: give either --scene DIR --ts TS or --rgb PNG [--depth PNG] --pincam FILE\n";
     return kUsage;
   }
+  if (!o.list && (o.tensors.empty() || o.out.empty())) {
+    err << "mmism dump: give --tensor NAME... and --out DIR (or --list for the names)\n";
+    return kUsage;
+  }
+  const std::vector<std::string> names = dump_names();
+  for (const auto& name : o.tensors)
+    if (std::find(names.begin(), names.end(), name) == names.end()) {
+      err << "mmism dump: unknown tensor '" << name << "'" << did_you_mean(close_matches(name, names))
+          << "\n(`mmism dump --weights FILE --list` prints every name with its shape)\n";
+      return kUsage;
+    }
   std::shared_ptr<const Model> model;
   Options mo;
   mo.threads = o.threads;
@@ -124,7 +170,7 @@ int cmd_dump(const DumpOptions& o, std::ostream& out, std::ostream& err) {
   std::vector<float> points;
   int point_rows = 0;
   try {
-    f = from_scene ? frame_from_scene(o, W, H) : frame_from_files(o, W, H);
+    f = blank ? blank_frame(W, H) : from_scene ? frame_from_scene(o, W, H) : frame_from_files(o, W, H);
     if (!o.points.empty()) {
       NpyArray a = read_npy(o.points);
       if (a.shape.size() != 2 || a.shape[0] < 1 || a.shape[1] < 3)
@@ -167,6 +213,18 @@ int cmd_dump(const DumpOptions& o, std::ostream& out, std::ostream& err) {
     err << "mmism dump: " << e.what() << "\n";
     return kUsage;
   }
+  std::vector<float> data;
+  std::vector<int64_t> shape;
+  if (o.list) {
+    for (const auto& name : names) {
+      out << name << " ";
+      if (state->tensor(name, data, shape))
+        out << shape_str(shape) << "\n";
+      else
+        out << "(not computed for tasks " << tasks.str() << " on this frame)\n";
+    }
+    return kOk;
+  }
   try {
     io::make_dirs(o.out);
   } catch (const std::exception& e) {
@@ -174,8 +232,6 @@ int cmd_dump(const DumpOptions& o, std::ostream& out, std::ostream& err) {
     return kUsage;
   }
   std::vector<std::string> missing;
-  std::vector<float> data;
-  std::vector<int64_t> shape;
   for (const auto& name : o.tensors) {
     if (!state->tensor(name, data, shape)) {
       missing.push_back(name);

@@ -534,8 +534,9 @@ int cmd_run(const RunOptions& opts, std::ostream& out, std::ostream& err) {
   }
   runner.finish_progress();
   const Counters& n = runner.counters();
-  out << "mmism run: " << n.done << " frames done, " << n.failed << " failed, " << n.skipped
-      << " already done (--resume), " << jobs.size() << " scene(s) -> " << opts.out << "\n";
+  out << "mmism run: " << n.done << " frames done, " << n.failed << " failed, ";
+  if (opts.resume) out << n.skipped << " already done (--resume), ";  // skipping happens only then
+  out << jobs.size() << " scene(s) -> " << opts.out << "\n";
   return all_ok ? kOk : kSomeFailed;
 }
 

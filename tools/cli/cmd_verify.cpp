@@ -259,8 +259,8 @@ int cmd_verify(const std::string& path, int threads, std::ostream& out, std::ost
     } else {
       err << "no selftest.<output> tensors";
     }
-    err << "): cannot check this file's outputs against the reference. Write one with "
-           "tools/export.py ... --selftest\n";
+    err << "): cannot check this file's outputs against the reference. Re-export it with one: "
+           "tools/export CHECKPOINT --out FILE --selftest\n";
     return kUsage;
   }
   Options mo;

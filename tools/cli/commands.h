@@ -40,6 +40,7 @@ int cmd_run(const RunOptions& opts, std::ostream& out, std::ostream& err);
 struct DumpOptions {
   std::string weights, scene, ts, rgb, depth, pincam, points, out, tasks;
   std::vector<std::string> tensors;
+  bool list = false;  // print every tensor name with its shape instead of writing files
   int threads = 0;
 };
 int cmd_dump(const DumpOptions& opts, std::ostream& out, std::ostream& err);

@@ -4,12 +4,90 @@
 #include <exception>
 #include <iostream>
 #include <string>
+#include <vector>
 
 #include <CLI/CLI.hpp>
 
 #include "commands.h"
+#include "suggest.h"
 
 namespace {
+
+using mmism::cli::close_matches;
+using mmism::cli::did_you_mean;
+
+// An option with a lower bound: the bound is named in --help ("... (>= 1)") and the error reads
+// like English ("--every must be >= 1, got 0"; main() drops CLI11's colon after the name).
+template <class T>
+CLI::Option* add_at_least(CLI::App* cmd, const std::string& name, T& value, const std::string& help, long lo) {
+  const std::string bound = ">= " + std::to_string(lo);
+  CLI::Validator check(
+      [lo, bound](std::string& text) -> std::string {
+        try {
+          size_t used = 0;
+          long v = std::stol(text, &used);
+          if (used == text.size()) return v >= lo ? "" : "must be " + bound + ", got " + text;
+        } catch (const std::exception&) {
+        }
+        return "must be an integer " + bound + ", got '" + text + "'";
+      },
+      "");
+  return cmd->add_option(name, value, help + " (" + bound + ")")->check(check);
+}
+
+// "--every: must be >= 1, got 0" -> "--every must be >= 1, got 0"; other CLI11 errors unchanged.
+std::string english(const std::string& what) {
+  const size_t at = what.find(": must be ");
+  return at == std::string::npos ? what : what.substr(0, at) + what.substr(at + 1);
+}
+
+// Every subcommand, parsed or not.
+std::vector<CLI::App*> all_subcommands(CLI::App& app) {
+  return app.get_subcommands([](CLI::App*) { return true; });
+}
+
+// Every long option of a subcommand as typed ("--every"), for "did you mean".
+std::vector<std::string> option_names(const CLI::App& app) {
+  std::vector<std::string> names;
+  for (const CLI::Option* o : app.get_options())
+    for (const auto& n : o->get_lnames()) names.push_back("--" + n);
+  return names;
+}
+
+// Words CLI11 could not place (allow_extras collects them): an unknown subcommand, option or
+// extra argument, named with close matches. Returns false (and prints) if there are any.
+bool no_leftovers(CLI::App& app, std::ostream& err) {
+  const auto subs = app.get_subcommands();
+  if (subs.empty()) {
+    if (app.remaining().empty()) return true;
+    const std::string word = app.remaining().front();
+    std::vector<std::string> commands;
+    for (const CLI::App* s : all_subcommands(app)) commands.push_back(s->get_name());
+    if (word.rfind("-", 0) == 0)
+      err << "mmism: unknown option '" << word << "'" << did_you_mean(close_matches(word, option_names(app)));
+    else
+      err << "mmism: unknown command '" << word << "'" << did_you_mean(close_matches(word, commands));
+    err << "\nRun 'mmism --help' for the commands.\n";
+    return false;
+  }
+  CLI::App& sub = *subs.front();
+  if (sub.remaining().empty()) return true;
+  std::string word = sub.remaining().front();
+  for (const auto& w : sub.remaining())
+    if (w.rfind("-", 0) == 0) {
+      word = w;
+      break;
+    }
+  const std::string cmd = "mmism " + sub.get_name();
+  if (word.rfind("-", 0) == 0) {
+    const std::string name = word.substr(0, word.find('='));
+    err << cmd << ": unknown option '" << name << "'" << did_you_mean(close_matches(name, option_names(sub)));
+  } else {
+    err << cmd << ": unexpected argument '" << word << "'";
+  }
+  err << "\nRun '" << cmd << " --help' for its options.\n";
+  return false;
+}
 
 // "I/N" with 0 <= I < N.
 bool parse_shard(const std::string& text, int& index, int& count) {
@@ -32,7 +110,11 @@ int main(int argc, char** argv) {
   using namespace mmism::cli;
   CLI::App app{"mmism: indoor scene understanding (depth, ADE20K labels, human poses, 3D boxes) "
                "from ARKit-style RGB + sparse LiDAR frames"};
-  app.require_subcommand(1);
+  // Defaults appear in every --help; subcommands copy option_defaults when they are added.
+  app.option_defaults()->always_capture_default();
+  // Unknown words are collected (not thrown) so that no_leftovers() can name close matches.
+  app.allow_extras();
+  app.require_subcommand(0, 1);
   app.set_version_flag("--version", "mmism 0.1.0");
 
   RunOptions run;
@@ -41,13 +123,14 @@ int main(int argc, char** argv) {
   c_run->add_option("--weights", run.weights, "weights file (.safetensors)")->required();
   c_run->add_option("--out", run.out, "output folder (one sub-folder per scene)")->required();
   c_run->add_option("--tasks", run.tasks, "comma list of depth,seg,pose,det,ego or all (default: every task in the file)");
-  c_run->add_option("--threads", run.threads, "threads (0 = all cores)")->check(CLI::NonNegativeNumber);
-  c_run->add_option("--every", run.every, "use every K-th frame of each scene")->check(CLI::PositiveNumber);
+  add_at_least(c_run, "--threads", run.threads, "threads, 0 = all cores", 0);
+  add_at_least(c_run, "--every", run.every, "use every K-th frame of each scene", 1);
   c_run->add_flag("--resume", run.resume, "skip frames whose outputs already exist");
   c_run->add_option("--shard", shard, "I/N: process only scene k with k mod N == I (0-based, scenes sorted by video id)");
   c_run->add_flag("--no-vis", run.no_vis, "do not write the vis/ panels");
   c_run->add_flag("--save-points", run.save_points, "write points/<id>_<ts>.ply (predicted depth, world frame)");
-  c_run->add_flag("!--no-progress", run.progress, "no progress line on stderr");
+  bool no_progress = false;
+  c_run->add_flag("--no-progress", no_progress, "no progress line on stderr");
   c_run->add_option("inputs", run.inputs, "scene folders or folders of scenes")->required();
 
   std::string e_pred, e_gt, e_json;
@@ -61,9 +144,9 @@ int main(int argc, char** argv) {
   auto* o_bw = c_bench->add_option("--weights", bench.weights, "weights file");
   auto* o_br = c_bench->add_flag("--random", bench.random, "random weights from tools/export --random --seed 0");
   o_bw->excludes(o_br);
-  c_bench->add_option("--threads", bench.threads, "N (0 = all cores)")->check(CLI::NonNegativeNumber);
-  c_bench->add_option("--iters", bench.iters, "timed frames per thread count")->check(CLI::PositiveNumber);
-  c_bench->add_option("--warmup", bench.warmup, "untimed frames first")->check(CLI::NonNegativeNumber);
+  add_at_least(c_bench, "--threads", bench.threads, "N threads, 0 = all cores", 0);
+  add_at_least(c_bench, "--iters", bench.iters, "timed frames per thread count", 1);
+  add_at_least(c_bench, "--warmup", bench.warmup, "untimed frames first", 0);
   c_bench->add_option("--tasks", bench.tasks, "tasks to run (default: every task in the file)");
   c_bench->add_option("--json", bench.json, "also write the results here");
 
@@ -75,7 +158,7 @@ int main(int argc, char** argv) {
   int verify_threads = 0;
   auto* c_verify = app.add_subcommand("verify", "run the self-test vector stored in the weights file");
   c_verify->add_option("FILE", verify_file, "weights file")->required();
-  c_verify->add_option("--threads", verify_threads, "threads (0 = all cores)")->check(CLI::NonNegativeNumber);
+  add_at_least(c_verify, "--threads", verify_threads, "threads, 0 = all cores", 0);
 
   DumpOptions dump;
   auto* c_dump = app.add_subcommand("dump", "write stage tensors of one frame as .npy");
@@ -86,26 +169,36 @@ int main(int argc, char** argv) {
   c_dump->add_option("--depth", dump.depth, "16-bit depth PNG in millimetres");
   c_dump->add_option("--pincam", dump.pincam, ".pincam intrinsics (width height fx fy cx cy)");
   c_dump->add_option("--points", dump.points, "(N, 3+d) float .npy fed straight to the 3D branch");
-  c_dump->add_option("--tensor", dump.tensors, "tensor names (docs/interfaces.md; also input.rgb, input.sparse, input.K, input.pose)")
-      ->required();
+  c_dump->add_option("--tensor", dump.tensors, "tensor names (docs/interfaces.md; `--list` shows them all)");
+  c_dump->add_flag("--list", dump.list, "print every tensor name with its shape for this frame (or a blank frame)");
   c_dump->add_option("--tasks", dump.tasks, "tasks to run (default: every task in the file)");
-  c_dump->add_option("--threads", dump.threads, "threads (0 = all cores)")->check(CLI::NonNegativeNumber);
-  c_dump->add_option("--out", dump.out, "output folder")->required();
+  add_at_least(c_dump, "--threads", dump.threads, "threads, 0 = all cores", 0);
+  c_dump->add_option("--out", dump.out, "output folder (required with --tensor)");
 
   std::string s_out;
   int s_scenes = 1, s_frames = 10;
   unsigned s_seed = 0;
   auto* c_synth = app.add_subcommand("synth", "make synthetic ARKitScenes-style scenes");
   c_synth->add_option("--out", s_out, "output root")->required();
-  c_synth->add_option("--scenes", s_scenes, "number of scenes")->check(CLI::PositiveNumber);
-  c_synth->add_option("--frames", s_frames, "frames per scene")->check(CLI::PositiveNumber);
+  add_at_least(c_synth, "--scenes", s_scenes, "number of scenes", 1);
+  add_at_least(c_synth, "--frames", s_frames, "frames per scene", 1);
   c_synth->add_option("--seed", s_seed, "random seed");
+
+  for (CLI::App* sub : all_subcommands(app)) sub->allow_extras();
 
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    int code = app.exit(e);  // prints help or the error
-    return code == 0 ? kOk : kUsage;
+    if (e.get_exit_code() == 0) return app.exit(e);  // --help, --version
+    // A mistyped name explains a missing required option ("--weight" for "--weights") better.
+    if (!no_leftovers(app, std::cerr)) return kUsage;
+    std::cerr << english(e.what()) << "\nRun with --help for more information.\n";
+    return kUsage;
+  }
+  if (!no_leftovers(app, std::cerr)) return kUsage;
+  if (app.get_subcommands().empty()) {
+    std::cerr << app.help();
+    return kUsage;
   }
 
   try {
@@ -114,6 +207,7 @@ int main(int argc, char** argv) {
         std::cerr << "mmism run: --shard wants I/N with 0 <= I < N, got '" << shard << "'\n";
         return kUsage;
       }
+      run.progress = !no_progress;
       return cmd_run(run, std::cout, std::cerr);
     }
     if (*c_eval) return cmd_eval(e_pred, e_gt, e_json, std::cout, std::cerr);

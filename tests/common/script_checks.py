@@ -1,0 +1,30 @@
+"""Helpers of the Python test scripts: collect failed checks, run commands, report at the end."""
+import subprocess
+import sys
+
+FAILURES = []
+
+
+def check(cond, what):
+    """Records `what` as a failure unless `cond` holds; returns `cond`."""
+    if not cond:
+        FAILURES.append(what)
+        print("FAIL:", what, flush=True)
+    return cond
+
+
+def run(args, expect=None, env=None):
+    """Runs a command (text output captured); with `expect`, an other exit code is a failure."""
+    p = subprocess.run(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    if expect is not None and p.returncode != expect:
+        print("$", " ".join(args), "\n", p.stdout[-2000:], "\n", p.stderr[-2000:], flush=True)
+        check(False, f"exit {p.returncode} != {expect}: {' '.join(args[1:4])}")
+    return p
+
+
+def finish(name):
+    """Exits 1 if any check failed."""
+    if FAILURES:
+        print(f"{name}: {len(FAILURES)} check(s) failed")
+        sys.exit(1)
+    print(f"{name}: all checks passed")
