@@ -250,7 +250,9 @@ def main():
          "--tensor", "head_depth.depth", "--tasks", "depth", "--out", dd2], expect=0)
     check(np.array_equal(np.load(os.path.join(dd2, "head_depth.depth.npy")), d), "dump --rgb/--depth/--pincam = --scene")
     run([M, "dump", "--weights", Wt, "--scene", scene_dirs[0], "--ts", ts, "--tensor", "no.such",
-         "--out", dd], expect=1)
+         "--out", dd], expect=2)  # an unknown name is a usage error (tests/cli/cli_usage.py)
+    run([M, "dump", "--weights", Wt, "--scene", scene_dirs[0], "--ts", ts, "--tasks", "depth",
+         "--tensor", "head_seg.logits", "--out", dd], expect=1)  # a name these tasks do not compute
 
     # --- verify -----------------------------------------------------------------------------
     p = run([M, "verify", Wt], expect=0)

@@ -131,7 +131,7 @@ int main(int argc, char** argv) {
   c_run->add_flag("--save-points", run.save_points, "write points/<id>_<ts>.ply (predicted depth, world frame)");
   bool no_progress = false;
   c_run->add_flag("--no-progress", no_progress, "no progress line on stderr");
-  c_run->add_option("inputs", run.inputs, "scene folders or folders of scenes")->required();
+  c_run->add_option("inputs", run.inputs, "scene folders or folders of scenes")->required()->default_str("");
 
   std::string e_pred, e_gt, e_json;
   auto* c_eval = app.add_subcommand("eval", "score `mmism run` outputs against ground truth");
@@ -169,7 +169,8 @@ int main(int argc, char** argv) {
   c_dump->add_option("--depth", dump.depth, "16-bit depth PNG in millimetres");
   c_dump->add_option("--pincam", dump.pincam, ".pincam intrinsics (width height fx fy cx cy)");
   c_dump->add_option("--points", dump.points, "(N, 3+d) float .npy fed straight to the 3D branch");
-  c_dump->add_option("--tensor", dump.tensors, "tensor names (docs/interfaces.md; `--list` shows them all)");
+  c_dump->add_option("--tensor", dump.tensors, "tensor names (docs/interfaces.md; `--list` shows them all)")
+      ->default_str("");  // an empty list has no default worth showing
   c_dump->add_flag("--list", dump.list, "print every tensor name with its shape for this frame (or a blank frame)");
   c_dump->add_option("--tasks", dump.tasks, "tasks to run (default: every task in the file)");
   add_at_least(c_dump, "--threads", dump.threads, "threads, 0 = all cores", 0);
