@@ -131,7 +131,7 @@ if(MMISM_BUILD_IO)
 endif()
 
 # Python module (tools/python): for Debian's /usr/bin/python3, which has numpy and torch.
-if(MMISM_BUILD_PYTHON AND MMISM_BUILD_IO AND NOT MMISM_FUZZ)
+if(MMISM_BUILD_PYTHON AND MMISM_BUILD_IO AND NOT MMISM_FUZZ AND NOT CMAKE_CROSSCOMPILING)
   set(PYBIND11_FINDPYTHON ON)
   if(NOT Python_EXECUTABLE AND EXISTS /usr/bin/python3)
     set(Python_EXECUTABLE /usr/bin/python3)

@@ -171,6 +171,20 @@ def test_closed_model(weights):
     del s  # the State kept the weights alive until here
 
 
+def test_frame_not_a_frame(model):
+    with pytest.raises(mmism.Error, match="frame must be a mmism.Frame"):
+        model.run(arrays())  # a dict is not a Frame
+
+
+def test_weights_file_removed_after_loading(work, weights):
+    copy = os.path.join(work, "removed.safetensors")
+    shutil.copyfile(weights, copy)
+    m = mmism.Model(copy)
+    os.remove(copy)  # the Model holds what it read: it still runs
+    a = arrays()
+    np.testing.assert_array_equal(m.run(**a, tasks="depth").depth, mmism.Model(weights).run(**a, tasks="depth").depth)
+
+
 def test_bad_weights_files(work, weights):
     missing = os.path.join(work, "no_such.safetensors")
     with pytest.raises(mmism.Error, match="no_such.safetensors"):

@@ -15,3 +15,7 @@ from ._mmism import Error, Frame, Model, Result, State, list_frames, read_frame
 from . import point_ops
 
 __all__ = ["Error", "Frame", "Model", "Result", "State", "list_frames", "read_frame", "point_ops"]
+
+for _cls in (Error, Frame, Model, Result, State):
+    _cls.__module__ = __name__  # shown as mmism.Model (not mmism._mmism.Model) in help and tracebacks
+del _cls

@@ -223,6 +223,9 @@ PyResult run(const PyModel& self, py::object frame, py::object rgb, py::object d
   if (!frame.is_none()) {
     if (!rgb.is_none() || !depth.is_none() || !sparse_grid.is_none() || !K.is_none() || !pose.is_none())
       throw Error("run: give either a Frame or rgb=/depth=/sparse_grid=/K=/pose=, not both");
+    for (const char* name : {"rgb", "depth", "K", "pose"})
+      if (!py::hasattr(frame, name))
+        throw Error(std::string("run: frame must be a mmism.Frame (read_frame()); it has no '") + name + "'");
     rgb = frame.attr("rgb"), depth = frame.attr("depth"), K = frame.attr("K"), pose = frame.attr("pose");
     if (py::hasattr(frame, "timestamp")) timestamp = frame.attr("timestamp").cast<double>();
     if (depth.is_none()) {  // no LiDAR: an all-missing grid, as `mmism dump`
@@ -374,7 +377,7 @@ Give a mmism.Frame (from read_frame) or the arrays:
   depth        float32 (H, W) LiDAR depth in metres (0, NaN, <0 or > max depth = missing), or
   sparse_grid  float32 (H/4, W/4) the sparse-depth grid directly; exactly one of the two
   K            (fx, fy, cx, cy) of the H x W image, or a 3x3 intrinsics matrix
-  pose         float64 (4, 4) camera->world, or None (needed by det for world boxes)
+  pose         float64 (4, 4) camera->world, or None (det then assumes a level camera at the origin)
   points       float32 (N, 3 + d) points fed straight to the 3D branch (parity checks), or None
 tasks: "depth,seg,pose,det,ego" (any subset, "all"), a list of names, or None = all the file has.
 state: a State from new_state() (needed for ego across frames, and to read State.tensor);
