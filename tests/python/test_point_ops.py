@@ -158,3 +158,11 @@ def test_gil_released_during_point_ops():
     xyz = np.random.default_rng(4).uniform(-2, 2, (200_000, 3)).astype(np.float32)
     _, ticks = ticks_during(lambda: ops.furthest_point_sample(xyz, 512, threads=2))
     assert ticks > 10, f"the other thread advanced {ticks} times in the middle of the call"
+
+
+def test_torch_tensors_are_accepted():
+    # The trainer passes CPU tensors: viewed through numpy (no copy for contiguous float32).
+    xyz = CLOUDS["random"]
+    np.testing.assert_array_equal(ops.furthest_point_sample(t(xyz), 16), ops.furthest_point_sample(xyz, 16))
+    with pytest.raises(mmism.Error, match="got float64"):
+        ops.furthest_point_sample(t(xyz).double(), 16)
