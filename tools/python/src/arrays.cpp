@@ -25,11 +25,8 @@ py::array_t<T, py::array::c_style> checked(const py::handle& obj, const std::str
   const std::string dtype_name = py::str(py::dtype::of<T>());
   const std::string expected = dtype_name + " " + want_str(want, batch);
   if (obj.is_none()) throw Error(what + ": expected a " + expected + " array, got None");
-  py::array a;
-  try {
-    a = py::array::ensure(obj);  // numpy arrays pass through; lists, torch tensors are viewed
-  } catch (const py::error_already_set&) {
-  }
+  // numpy arrays pass through, torch tensors are viewed, lists converted; null if impossible.
+  py::array a = py::array::ensure(obj);
   if (!a) throw Error(what + ": expected a " + expected + " array, got " +
                       std::string(py::str(py::type::handle_of(obj).attr("__name__"))));
   const std::string got = std::string(py::str(a.dtype())) + " " + shape_str(a);
@@ -42,7 +39,9 @@ py::array_t<T, py::array::c_style> checked(const py::handle& obj, const std::str
     ok = want[i] < 0 || a.shape(lead + py::ssize_t(i)) == want[i];
   if (!ok) throw Error(what + ": expected a " + expected + " array, got " + got);
   // Contiguous input is returned as is; a strided view is copied into C order.
-  return py::array_t<T, py::array::c_style>::ensure(a);
+  auto c = py::array_t<T, py::array::c_style>::ensure(a);
+  if (!c) throw Error(what + ": cannot make a C-contiguous copy of the " + got + " array");
+  return c;
 }
 
 }  // namespace
