@@ -8,6 +8,7 @@ option(MMISM_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(MMISM_BUILD_BENCH "Build the Google Benchmark targets" ON)
 option(MMISM_FUZZ "Build the libFuzzer target for the weights reader (needs clang)" OFF)
 option(MMISM_SHARED "Build and install libmmism as a shared library exporting only the public API" OFF)
+option(MMISM_BUILD_PYTHON "Build the `mmism` Python module (tools/python) when pybind11 is found" ON)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
@@ -101,6 +102,20 @@ endif()
 # The public API an app ships: C API, MMISM_SHARED, mmism::io, install and package config.
 include(GNUInstallDirs)
 include(tools/cmake/mmism_api.cmake)
+
+# Python module (tools/python): for Debian's /usr/bin/python3, which has numpy and torch.
+if(MMISM_BUILD_PYTHON AND MMISM_BUILD_IO AND NOT MMISM_FUZZ AND NOT CMAKE_CROSSCOMPILING)
+  set(PYBIND11_FINDPYTHON ON)
+  if(NOT Python_EXECUTABLE AND EXISTS /usr/bin/python3)
+    set(Python_EXECUTABLE /usr/bin/python3)
+  endif()
+  find_package(pybind11 CONFIG QUIET)
+  if(pybind11_FOUND)
+    add_subdirectory(tools/python)
+  else()
+    message(STATUS "pybind11 not found: the Python module is not built (apt install pybind11-dev)")
+  endif()
+endif()
 
 if(MMISM_BUILD_TESTS)
   enable_testing()
