@@ -16,8 +16,8 @@ FeaturePropagation::FeaturePropagation(const WeightsFile& w, const std::string& 
     : known_c_(known_c), unknown_c_(unknown_c) {
   const int in = known_c + unknown_c;
   in_pad_ = pointops::round_up(in, pointops::kLanes);
-  l1_ = load_point_linear(w, prefix + ".mlp.layer0.conv", prefix + ".mlp.layer0.bn.bn", in, c1, true);
-  l2_ = load_point_linear(w, prefix + ".mlp.layer1.conv", prefix + ".mlp.layer1.bn.bn", c1, c2, true);
+  l1_ = load_point_linear(w, prefix + ".mlp.layer0.conv", Bias::No, prefix + ".mlp.layer0.bn.bn", in, c1, true);
+  l2_ = load_point_linear(w, prefix + ".mlp.layer1.conv", Bias::No, prefix + ".mlp.layer1.bn.bn", c1, c2, true);
 }
 
 void FeaturePropagation::plan(FPWork& wk, int n, int m) const {

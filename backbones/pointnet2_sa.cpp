@@ -37,7 +37,7 @@ SetAbstraction::SetAbstraction(const WeightsFile& w, const std::string& prefix, 
   const std::string m = prefix + ".mlp_module.layer";
   std::vector<float> wt, b;
   const int in1 = 3 + spec.in_features;
-  load_folded_conv1x1(w, m + "0.conv", m + "0.bn.bn", in1, spec.c1, wt, b);
+  load_folded_conv1x1(w, m + "0.conv", Bias::No, m + "0.bn.bn", in1, spec.c1, wt, b);
   c1_pad_ = pointops::round_up(spec.c1, PointLinear::kStrip);
   w1x_.assign(size_t(3) * c1_pad_, 0.f);
   b1_.assign(c1_pad_, 0.f);
@@ -48,8 +48,8 @@ SetAbstraction::SetAbstraction(const WeightsFile& w, const std::string& prefix, 
     b1_[o] = b[o];
   }
   if (spec.in_features > 0) l1f_ = PointLinear(spec.in_features, spec.c1, wf, {}, false);
-  l2_ = load_point_linear(w, m + "1.conv", m + "1.bn.bn", spec.c1, spec.c2, true);
-  l3_ = load_point_linear(w, m + "2.conv", m + "2.bn.bn", spec.c2, spec.c3, true);
+  l2_ = load_point_linear(w, m + "1.conv", Bias::No, m + "1.bn.bn", spec.c1, spec.c2, true);
+  l3_ = load_point_linear(w, m + "2.conv", Bias::No, m + "2.bn.bn", spec.c2, spec.c3, true);
   // Whole centres per block; nsample is a multiple of 8 for the fused pooling.
   block_centres_ = std::max(1, kBlockRows / spec.nsample);
   if (spec.nsample % PointLinear::kRows != 0)
@@ -59,6 +59,7 @@ SetAbstraction::SetAbstraction(const WeightsFile& w, const std::string& prefix, 
 void SetAbstraction::plan(SAWork& wk, int max_points, int threads) const {
   const SASpec& s = spec_;
   wk.threads = std::max(1, threads);
+  wk.thread_ms.assign(size_t(wk.threads), {});
   wk.inds.assign(s.npoint, 0);
   wk.new_xyz.resize({s.npoint, 3});
   wk.new_xyz.fill(0.f);
@@ -73,7 +74,7 @@ void SetAbstraction::plan(SAWork& wk, int max_points, int threads) const {
   wk.h2.resize({wk.threads, rows, l2_.out_padded()});
   wk.h2.fill(0.f);
   wk.owner.assign(size_t(wk.threads) * (rows / 8 + 1), 0);
-  wk.fps_scratch.resize({int64_t(fps_scratch_floats(max_points))});
+  wk.fps_scratch.resize({int64_t(fps_scratch_floats(max_points, 1))});
   wk.fps_scratch.fill(0.f);
   wk.fps_grid.reserve(max_points);
   wk.grid.reserve(max_points, s.nsample, wk.threads);
@@ -197,23 +198,22 @@ void SetAbstraction::run(const float* xyz, int xs, int n, const float* feat, int
   threads = std::max(1, std::min({threads, wk.threads, wk.grid.max_threads()}));
   const int nblocks = (s.npoint + block_centres_ - 1) / block_centres_;
   // Per thread: fps, ball query, grouping, mlp (ms of each thread's own work).
-  double ms[64][4] = {};
+  auto& ms = wk.thread_ms;
+  std::fill(ms.begin(), ms.end(), std::array<double, 4>{});
   const double t_start = now_ms();
   if (threads == 1) {
     const double t0 = now_ms();
     sample(xyz, xs, n, wk, nullptr);
     ms[0][0] += now_ms() - t0;
-    prepare(xyz, xs, n, feat, ldf, wk, ms[0]);
-    for (int b = 0; b < nblocks; ++b) process_block(xyz, xs, b, wk, 0, ms[0]);
+    prepare(xyz, xs, n, feat, ldf, wk, ms[0].data());
+    for (int b = 0; b < nblocks; ++b) process_block(xyz, xs, b, wk, 0, ms[0].data());
   } else {
     // Thread 0 runs FPS and publishes centres; thread 1 bins the points and computes the
     // per-point part of layer 1; then every thread takes blocks of centres as FPS releases
     // them. FPS is sequential, so this hides it behind the MLP instead of splitting it.
     std::atomic<int> ready{0}, prepared{0}, next{0};
-#pragma omp parallel num_threads(threads)
-    {
-      const int tid = pointops::thread_index(), team = pointops::team_size();
-      double* my = ms[std::min(tid, 63)];
+    kern::parallel(threads, [&](int tid, int team) {
+      double* my = ms[tid].data();
       if (tid == 0) {
         const double t0 = now_ms();
         sample(xyz, xs, n, wk, &ready);
@@ -233,7 +233,7 @@ void SetAbstraction::run(const float* xyz, int xs, int n, const float* feat, int
         wait_for(ready, std::min(s.npoint, (b + 1) * block_centres_));
         process_block(xyz, xs, b, wk, tid, my);
       }
-    }
+    });
   }
   const double wall = now_ms() - t_start;
   if (timings) {

@@ -12,6 +12,7 @@
 // publishes centres while thread 1 bins the points for the ball query and computes pf; then
 // every thread takes blocks of centres as soon as FPS has released them.
 #pragma once
+#include <array>
 #include <atomic>
 #include <cstdint>
 #include <string>
@@ -46,6 +47,7 @@ struct SAWork {
   Tensor fps_scratch;
   FpsGrid fps_grid;
   BallQueryGrid grid;
+  std::vector<std::array<double, 4>> thread_ms;  // per thread: fps, ball query, grouping, mlp
   int threads = 1;
 };
 

@@ -15,26 +15,6 @@ constexpr int kWidths[4] = {32, 64, 160, 400};
 constexpr int kDepths[4] = {1, 2, 7, 12};
 constexpr int kGroupWidth = 16;
 
-Conv2d::Spec spec(int in_c, int out_c, int k, int stride, int groups, Act act) {
-  Conv2d::Spec s;
-  s.in_c = in_c;
-  s.out_c = out_c;
-  s.kh = s.kw = k;
-  s.stride = stride;
-  s.pad = k / 2;
-  s.groups = groups;
-  s.act = act;
-  return s;
-}
-
-// A 1x1 conv (no bias) followed by BN, folded: weight [out_c][in_c], bias [out_c].
-void load_folded_1x1(const WeightsFile& w, const std::string& conv, const std::string& bn, int in_c,
-                     int out_c, std::vector<float>& weight, std::vector<float>& bias) {
-  weight = w.floats(conv + ".weight", {out_c, in_c, 1, 1});
-  bias.clear();
-  fold_batchnorm(load_batchnorm(w, bn, out_c, 1e-5f), weight, bias, out_c);
-}
-
 // out = relu(out + x), the identity residual of ResBottleneckBlock.
 void add_relu_inplace(float* out, const float* x, int64_t n) {
   for (int64_t i = 0; i < n; ++i) {
@@ -75,7 +55,7 @@ RegNetX400MF::RegNetX400MF(const WeightsFile& w, const std::string& prefix, int 
     flops_ += conv.flops(h, wd);
   };
 
-  stem_ = load_conv(w, prefix + "stem.0", prefix + "stem.1", spec(3, kStemWidth, 3, 2, 1, Act::ReLU));
+  stem_ = load_conv(w, prefix + "stem.0", Bias::No, prefix + "stem.1", conv_spec(3, kStemWidth, 3, Act::ReLU, 2));
   track(stem_, in_h, in_w);
   level_c_[0] = kStemWidth;
   level_h_[0] = stem_.out_h(in_h);
@@ -97,14 +77,14 @@ RegNetX400MF::RegNetX400MF(const WeightsFile& w, const std::string& prefix, int 
       const std::string p = prefix + "trunk_output.block" + std::to_string(s + 1) + ".block" +
                             std::to_string(s + 1) + "-" + std::to_string(i) + ".";
       const int groups = b.w_b / kGroupWidth;
-      b.a = load_conv(w, p + "f.a.0", p + "f.a.1", spec(b.c_in, b.w_b, 1, 1, 1, Act::ReLU));
-      b.b = load_conv(w, p + "f.b.0", p + "f.b.1", spec(b.w_b, b.w_b, 3, b.stride, groups, Act::ReLU));
+      b.a = load_conv(w, p + "f.a.0", Bias::No, p + "f.a.1", conv_spec(b.c_in, b.w_b, 1, Act::ReLU));
+      b.b = load_conv(w, p + "f.b.0", Bias::No, p + "f.b.1", conv_spec(b.w_b, b.w_b, 3, Act::ReLU, b.stride, groups));
       b.out_h = b.b.out_h(h);
       b.out_w = b.b.out_w(wd);
       if (b.proj) {
         std::vector<float> wc, bc, wp, bp;
-        load_folded_1x1(w, p + "f.c.0", p + "f.c.1", b.w_b, c_out, wc, bc);
-        load_folded_1x1(w, p + "proj.0", p + "proj.1", b.c_in, c_out, wp, bp);
+        load_folded_conv1x1(w, p + "f.c.0", Bias::No, p + "f.c.1", b.w_b, c_out, wc, bc);
+        load_folded_conv1x1(w, p + "proj.0", Bias::No, p + "proj.1", b.c_in, c_out, wp, bp);
         const int k = b.w_b + b.c_in;
         std::vector<float> wt(size_t(c_out) * k), bias(c_out);
         for (int o = 0; o < c_out; ++o) {
@@ -114,10 +94,10 @@ RegNetX400MF::RegNetX400MF(const WeightsFile& w, const std::string& prefix, int 
                     wt.begin() + size_t(o) * k + b.w_b);
           bias[o] = bc[o] + bp[o];
         }
-        b.c = Conv2d(spec(k, c_out, 1, 1, 1, Act::ReLU), wt, bias);
+        b.c = Conv2d(conv_spec(k, c_out, 1, Act::ReLU), wt, bias);
         stacked_floats_ = std::max(stacked_floats_, size_t(k) * b.out_h * b.out_w);
       } else {
-        b.c = load_conv(w, p + "f.c.0", p + "f.c.1", spec(b.w_b, c_out, 1, 1, 1, Act::None));
+        b.c = load_conv(w, p + "f.c.0", Bias::No, p + "f.c.1", conv_spec(b.w_b, c_out, 1));
         stacked_floats_ = std::max(stacked_floats_, size_t(b.w_b) * b.out_h * b.out_w);
       }
       track(b.a, h, wd);

@@ -10,16 +10,6 @@ namespace {
 
 constexpr int kWidths[4] = {16, 32, 64, 128};
 
-Conv2d::Spec conv_bn_relu(int in_c, int out_c, int stride) {
-  Conv2d::Spec s;
-  s.in_c = in_c;
-  s.out_c = out_c;
-  s.kh = s.kw = 3;
-  s.stride = stride;
-  s.pad = 1;
-  s.act = Act::ReLU;
-  return s;
-}
 
 void check_view(ConstCHW v, int c, int h, int w, const char* what) {
   if (!v.data || v.c != c || v.h != h || v.w != w)
@@ -40,13 +30,13 @@ SparseDepthBackbone::SparseDepthBackbone(const WeightsFile& w, const std::string
     const int stride = s == 0 ? 1 : 2;
     Conv2d& c0 = convs_[2 * s];
     Conv2d& c1 = convs_[2 * s + 1];
-    c0 = load_conv(w, p + "0.0", p + "0.1", conv_bn_relu(c, kWidths[s], stride));
+    c0 = load_conv(w, p + "0.0", Bias::No, p + "0.1", conv_spec(c, kWidths[s], 3, Act::ReLU, stride));
     scratch_ = std::max(scratch_, c0.scratch_floats(h, wd));
     flops_ += c0.flops(h, wd);
     h = c0.out_h(h);
     wd = c0.out_w(wd);
     mid_floats_ = std::max(mid_floats_, size_t(kWidths[s]) * h * wd);
-    c1 = load_conv(w, p + "1.0", p + "1.1", conv_bn_relu(kWidths[s], kWidths[s], 1));
+    c1 = load_conv(w, p + "1.0", Bias::No, p + "1.1", conv_spec(kWidths[s], kWidths[s], 3, Act::ReLU));
     scratch_ = std::max(scratch_, c1.scratch_floats(h, wd));
     flops_ += c1.flops(h, wd);
     c = kWidths[s];

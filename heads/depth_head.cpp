@@ -15,14 +15,12 @@ constexpr int kDec[5] = {16, 32, 64, 128, 256};
 // 192x256: upconv4 6x8, upconv3 12x16, upconv2 24x32); larger ones as one joint conv.
 constexpr int kSplitMaxPixels = 24 * 32;
 
+// conv_spec with the decoder's own padding: reflection for the 3x3 convs, none for the 2x2
+// phase convs.
 Conv2d::Spec spec(int in_c, int out_c, int k, int pad, PadMode mode, Act act) {
-  Conv2d::Spec s;
-  s.in_c = in_c;
-  s.out_c = out_c;
-  s.kh = s.kw = k;
+  Conv2d::Spec s = conv_spec(in_c, out_c, k, act);
   s.pad = pad;
   s.pad_mode = mode;
-  s.act = act;
   return s;
 }
 
@@ -151,7 +149,7 @@ DepthHead::DepthHead(const WeightsFile& w, const std::string& prefix,
     L.h = enc_h[i];
     L.w = enc_w[i];
     const int cin0 = i == 4 ? enc_c[4] : dec_c_[i + 1];
-    L.up0 = load_conv(w, p + "_0.conv", "", spec(cin0, L.d, 3, 1, PadMode::Reflect, Act::ELU));
+    L.up0 = load_conv(w, p + "_0.conv", Bias::Yes, "", spec(cin0, L.d, 3, 1, PadMode::Reflect, Act::ELU));
 
     // upconv{i}_1: [d, d + skip_c, 3, 3] -> phases of the upsampled part, and the skip part.
     const int d = L.d, cin1 = d + L.skip_c;
@@ -205,7 +203,10 @@ DepthHead::DepthHead(const WeightsFile& w, const std::string& prefix,
                                             : size_t(4) * d * (L.h + 1) * (L.w + 1));
     x1_floats_ = std::max(x1_floats_, size_t(d) * H * W);
   }
-  disp_ = load_conv(w, prefix + "dispconv0.conv", "", spec(dec_c_[0], 1, 3, 1, PadMode::Reflect, Act::Sigmoid));
+  disp_ = load_conv(w, prefix + "dispconv0.conv", Bias::Yes, "", spec(dec_c_[0], 1, 3, 1, PadMode::Reflect, Act::Sigmoid));
+  // dispconv1..3 are the decoder's coarser outputs, used in training only.
+  for (const char* s : {"1", "2", "3"})
+    for (const char* t : {".conv.weight", ".conv.bias"}) w.skip(prefix + "dispconv" + s + t);
   flops_ += disp_.flops(out_height(), out_width());
   scratch_ = std::max(scratch_, disp_.scratch_floats(out_height(), out_width()));
 }

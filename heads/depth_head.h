@@ -32,7 +32,8 @@ class DepthHead {
   };
 
   DepthHead() = default;
-  // enc_c/h/w: channels and sizes of E0..E4. Loads upconv{0..4}_{0,1} and dispconv0 only.
+  // enc_c/h/w: channels and sizes of E0..E4. Loads upconv{0..4}_{0,1} and dispconv0 only
+  // (dispconv1..3, training-only outputs, are skipped).
   DepthHead(const WeightsFile& w, const std::string& prefix, const std::array<int, kLevels>& enc_c,
             const std::array<int, kLevels>& enc_h, const std::array<int, kLevels>& enc_w,
             float min_depth, float max_depth);

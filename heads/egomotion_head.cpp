@@ -10,23 +10,14 @@
 namespace mmism {
 namespace {
 constexpr int kCh = 256;
-Conv2d::Spec spec(int in_c, int out_c, int k, Act act) {
-  Conv2d::Spec s;
-  s.in_c = in_c;
-  s.out_c = out_c;
-  s.kh = s.kw = k;
-  s.pad = k / 2;
-  s.act = act;
-  return s;
-}
 }  // namespace
 
 EgoMotionHead::EgoMotionHead(const WeightsFile& w, const std::string& prefix, int in_c, int h, int wd)
     : in_c_(in_c), h_(h), w_(wd) {
-  squeeze_ = load_conv(w, prefix + "squeeze", "", spec(in_c, kCh, 1, Act::ReLU));
-  pose0_ = load_conv(w, prefix + "pose0", "", spec(2 * kCh, kCh, 3, Act::ReLU));
-  pose1_ = load_conv(w, prefix + "pose1", "", spec(kCh, kCh, 3, Act::ReLU));
-  pose2_ = load_conv(w, prefix + "pose2", "", spec(kCh, 6, 1, Act::None));
+  squeeze_ = load_conv(w, prefix + "squeeze", Bias::Yes, "", conv_spec(in_c, kCh, 1, Act::ReLU));
+  pose0_ = load_conv(w, prefix + "pose0", Bias::Yes, "", conv_spec(2 * kCh, kCh, 3, Act::ReLU));
+  pose1_ = load_conv(w, prefix + "pose1", Bias::Yes, "", conv_spec(kCh, kCh, 3, Act::ReLU));
+  pose2_ = load_conv(w, prefix + "pose2", Bias::Yes, "", conv_spec(kCh, 6, 1, Act::None));
   for (const Conv2d* c : {&squeeze_, &pose0_, &pose1_, &pose2_}) {
     flops_ += c->flops(h, wd);
     scratch_ = std::max(scratch_, c->scratch_floats(h, wd));

@@ -84,7 +84,7 @@ void sample_semantics(const float* xyz, int n, ConstCHW prob, const PinholeK& K,
 SemanticFusion::SemanticFusion(const WeightsFile& w, const std::string& prefix, int seed_c, int sem_c)
     : seed_c_(seed_c), sem_c_(sem_c) {
   in_pad_ = pointops::round_up(seed_c + sem_c, pointops::kLanes);
-  conv_ = load_point_linear(w, prefix + ".conv", prefix + ".bn", seed_c + sem_c, seed_c, true);
+  conv_ = load_point_linear(w, prefix + ".conv", Bias::No, prefix + ".bn", seed_c + sem_c, seed_c, true);
 }
 
 void SemanticFusion::plan(FusionWork& wk, int n) const {

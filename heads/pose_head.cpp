@@ -25,20 +25,11 @@ PoseHead::PoseHead(const WeightsFile& w, const std::string& prefix, int num_join
     const std::vector<float> bi = w.floats(p + ".0.bias", {kHidden});
     fw.insert(fw.end(), wi.begin(), wi.end());
     fb.insert(fb.end(), bi.begin(), bi.end());
-    Conv2d::Spec s2;
-    s2.in_c = kHidden;
-    s2.out_c = out_c_[i];
-    second_[i] = load_conv(w, p + ".2", "", s2);
+    second_[i] = load_conv(w, p + ".2", Bias::Yes, "", conv_spec(kHidden, out_c_[i], 1));
     flops_ += second_[i].flops(h, wd);
     scratch_ = std::max(scratch_, second_[i].scratch_floats(h, wd));
   }
-  Conv2d::Spec s1;
-  s1.in_c = C;
-  s1.out_c = kHeads * kHidden;
-  s1.kh = s1.kw = 3;
-  s1.pad = 1;
-  s1.act = Act::ReLU;
-  first_ = Conv2d(s1, fw, fb);
+  first_ = Conv2d(conv_spec(C, kHeads * kHidden, 3, Act::ReLU), fw, fb);
   flops_ += first_.flops(h, wd);
   scratch_ = std::max(scratch_, first_.scratch_floats(h, wd));
 }

@@ -9,9 +9,9 @@ ProposalModule::ProposalModule(const WeightsFile& w, const std::string& p, int s
                                int num_proposal, int num_channels) {
   agg_ = SetAbstraction(w, p + ".vote_aggregation", SASpec{num_proposal, 0.3f, 16, seed_c, 128, 128, 128},
                         "pnet.agg");
-  l1_ = load_point_linear(w, p + ".conv1", p + ".bn1", 128, 128, true);
-  l2_ = load_point_linear(w, p + ".conv2", p + ".bn2", 128, 128, true);
-  l3_ = load_point_linear(w, p + ".conv3", "", 128, num_channels, false);
+  l1_ = load_point_linear(w, p + ".conv1", Bias::Yes, p + ".bn1", 128, 128, true);
+  l2_ = load_point_linear(w, p + ".conv2", Bias::Yes, p + ".bn2", 128, 128, true);
+  l3_ = load_point_linear(w, p + ".conv3", Bias::Yes, "", 128, num_channels, false);
 }
 
 void ProposalModule::plan(ProposalWork& wk, int num_votes, int threads) const {

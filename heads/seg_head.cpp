@@ -6,26 +6,14 @@
 #include <stdexcept>
 #include <thread>
 
-#ifdef _OPENMP
-#include <omp.h>
-#endif
-
 #include "src/kernels/elementwise.h"
 #include "src/kernels/resize.h"
 #include "src/layers/load_layers.h"
+#include "src/runtime/parallel.h"
 
 namespace mmism {
 namespace {
 
-Conv2d::Spec spec(int in_c, int out_c, int k, Act act) {
-  Conv2d::Spec s;
-  s.in_c = in_c;
-  s.out_c = out_c;
-  s.kh = s.kw = k;
-  s.pad = k / 2;
-  s.act = act;
-  return s;
-}
 
 constexpr int C = 64;
 
@@ -73,9 +61,9 @@ SegHead::SegHead(const WeightsFile& w, const std::string& prefix, int h2, int w2
   if (expect_classes > 0 && classes_ != expect_classes)
     throw WeightsError(w.source() + ": tensor " + e.name + " has " + std::to_string(classes_) +
                        " classes but the config names " + std::to_string(expect_classes));
-  conv0_ = load_conv(w, prefix + "conv.0.0", prefix + "conv.0.1", spec(C, C, 3, Act::ReLU));
-  conv1_ = load_conv(w, prefix + "conv.1.0", prefix + "conv.1.1", spec(C, C, 3, Act::ReLU));
-  cls_ = load_conv(w, prefix + "cls", "", spec(C, classes_, 1, Act::None));
+  conv0_ = load_conv(w, prefix + "conv.0.0", Bias::No, prefix + "conv.0.1", conv_spec(C, C, 3, Act::ReLU));
+  conv1_ = load_conv(w, prefix + "conv.1.0", Bias::No, prefix + "conv.1.1", conv_spec(C, C, 3, Act::ReLU));
+  cls_ = load_conv(w, prefix + "cls", Bias::Yes, "", conv_spec(C, classes_, 1, Act::None));
   for (const Conv2d* c : {&conv0_, &conv1_, &cls_}) {
     flops_ += c->flops(h2, w2);
     scratch_ = std::max(scratch_, c->scratch_floats(h2, w2));
@@ -201,19 +189,9 @@ void SegHead::labels_from_logits(ConstCHW L, Work& work, uint8_t* labels, int th
     }
   };
   // No OpenMP region with one thread (libgomp would allocate a team for it).
-  if (nt > 1) {
-#pragma omp parallel num_threads(nt)
-    {
-      int tid = 0, team = 1;
-#ifdef _OPENMP
-      tid = omp_get_thread_num();
-      team = omp_get_num_threads();
-#endif
-      label_rows(tid, int(int64_t(h2_) * tid / team), int(int64_t(h2_) * (tid + 1) / team));
-    }
-  } else {
-    label_rows(0, 0, h2_);
-  }
+  kern::parallel(nt, [&](int tid, int team) {
+    label_rows(tid, int(int64_t(h2_) * tid / team), int(int64_t(h2_) * (tid + 1) / team));
+  });
 }
 
 void SegHead::run(const std::array<ConstCHW, 4>& p, Work& work, CHW logits, CHW prob,
@@ -235,12 +213,7 @@ void SegHead::run(const std::array<ConstCHW, 4>& p, Work& work, CHW logits, CHW 
     for (int l = 1; l < 4; ++l)
       add_resize_bilinear(ConstCHW(p[l].channel(c), 1, p[l].h, p[l].w), sc, 1);
   };
-  if (threads > 1) {  // no OpenMP region with one thread (libgomp would allocate a team)
-#pragma omp parallel for num_threads(threads) schedule(static)
-    for (int c = 0; c < C; ++c) sum_channel(c);
-  } else {
-    for (int c = 0; c < C; ++c) sum_channel(c);
-  }
+  kern::parallel_for(threads, C, [&](int64_t c) { sum_channel(int(c)); });
   CHW t{work.t.data(), C, h2_, w2_};
   conv0_.run(s, t, scratch, threads);
   CHW u{work.conv1.data(), C, h2_, w2_};

@@ -11,9 +11,9 @@
 namespace mmism {
 
 VotingModule::VotingModule(const WeightsFile& w, const std::string& p, int c) : c_(c) {
-  l1_ = load_point_linear(w, p + ".conv1", p + ".bn1", c, c, true);
-  l2_ = load_point_linear(w, p + ".conv2", p + ".bn2", c, c, true);
-  l3_ = load_point_linear(w, p + ".conv3", "", c, 3 + c, false);
+  l1_ = load_point_linear(w, p + ".conv1", Bias::Yes, p + ".bn1", c, c, true);
+  l2_ = load_point_linear(w, p + ".conv2", Bias::Yes, p + ".bn2", c, c, true);
+  l3_ = load_point_linear(w, p + ".conv3", Bias::Yes, "", c, 3 + c, false);
 }
 
 void VotingModule::plan(VoteWork& wk, int n) const {

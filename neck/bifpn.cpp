@@ -5,6 +5,7 @@
 
 #include "src/kernels/activation.h"
 #include "src/layers/load_layers.h"
+#include "src/runtime/parallel.h"
 
 namespace mmism {
 namespace {
@@ -15,16 +16,6 @@ constexpr const char* kNodeNames[6] = {"up4", "up3", "up2", "down3", "down4", "d
 constexpr int kNodeInputs[6] = {2, 2, 2, 3, 3, 2};
 constexpr float kFuseEps = 1e-4f;
 constexpr float kBnEps = 1e-3f;
-
-Conv2d::Spec conv_spec(int in_c, int out_c, int k, int groups) {
-  Conv2d::Spec s;
-  s.in_c = in_c;
-  s.out_c = out_c;
-  s.kh = s.kw = k;
-  s.pad = k / 2;
-  s.groups = groups;
-  return s;
-}
 
 // Threads for the work of one level: levels below 2^15 activations (P4, P5 at 192x256) run
 // on the calling thread.
@@ -42,9 +33,9 @@ BiFPN::BiFPN(const WeightsFile& w, const std::string& prefix, const std::array<i
   for (int l = 0; l < kLevels; ++l) {
     h_[l] = h2 >> l;
     w_[l] = w2 >> l;
-    lateral_[l] = load_conv(w, prefix + "lateral." + std::to_string(l) + ".0",
+    lateral_[l] = load_conv(w, prefix + "lateral." + std::to_string(l) + ".0", Bias::Yes,
                             prefix + "lateral." + std::to_string(l) + ".1",
-                            conv_spec(in_c[l], C, 1, 1), kBnEps);
+                            conv_spec(in_c[l], C, 1), kBnEps);
     flops_ += lateral_[l].flops(h_[l], w_[l]);
     scratch_ = std::max(scratch_, lateral_[l].scratch_floats(h_[l], w_[l]));
   }
@@ -64,8 +55,8 @@ BiFPN::BiFPN(const WeightsFile& w, const std::string& prefix, const std::array<i
       }
       for (float& v : raw) v /= (sum + kFuseEps);
       node.weights = raw;
-      node.dw = load_conv(w, np + ".dw", "", conv_spec(C, C, 3, C));
-      node.pw = load_conv(w, np + ".pw", np + ".bn", conv_spec(C, C, 1, 1), kBnEps);
+      node.dw = load_conv(w, np + ".dw", Bias::No, "", conv_spec(C, C, 3, Act::None, 1, C));
+      node.pw = load_conv(w, np + ".pw", Bias::Yes, np + ".bn", conv_spec(C, C, 1), kBnEps);
       const int l = kNodeLevel[n];
       flops_ += node.dw.flops(h_[l], w_[l]) + node.pw.flops(h_[l], w_[l]);
       scratch_ = std::max({scratch_, node.dw.scratch_floats(h_[l], w_[l]),
@@ -157,12 +148,7 @@ void BiFPN::run_node(const Node& n, std::initializer_list<Source> srcs, CHW out,
   // Threads pay only on the big levels: on P4 / P5 a whole node is a few tens of
   // microseconds, less than what a fork/join costs when the machine is busy.
   const int nt = level_threads(H, W, threads);
-  if (nt > 1) {
-#pragma omp parallel for num_threads(nt) schedule(static)
-    for (int c = 0; c < C; ++c) fuse_channel(c);
-  } else {
-    for (int c = 0; c < C; ++c) fuse_channel(c);
-  }
+  kern::parallel_for(nt, C, [&](int64_t c) { fuse_channel(int(c)); });
   CHW dwv{work.dw.data(), C, H, W};
   n.dw.run(fused, dwv, scratch, nt);
   n.pw.run(dwv, out, scratch, nt);

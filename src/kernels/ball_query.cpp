@@ -221,15 +221,10 @@ void BallQueryGrid::query(const float* centres, int cstride, int m, int nsample,
     }
     return;
   }
-#pragma omp parallel num_threads(nt)
-  {
-    int32_t* scratch = thread_scratch_.data() + size_t(pointops::thread_index()) * per;
-#pragma omp for schedule(dynamic, 32)
-    for (int j = 0; j < m; ++j) {
-      const float* c = centres + int64_t(j) * cstride;
-      query_one(c[0], c[1], c[2], nsample, idx + int64_t(j) * nsample, scratch);
-    }
-  }
+  kern::parallel_for_dynamic(nt, m, 32, [&](int64_t j, int t) {
+    const float* c = centres + j * cstride;
+    query_one(c[0], c[1], c[2], nsample, idx + j * nsample, thread_scratch_.data() + size_t(t) * per);
+  });
 }
 
 int BallQueryGrid::max_threads() const {

@@ -40,6 +40,18 @@ void fold_batchnorm(const BatchNormParams& bn, std::vector<float>& weight, std::
   }
 }
 
+Conv2d::Spec conv_spec(int in_c, int out_c, int k, Act act, int stride, int groups) {
+  Conv2d::Spec s;
+  s.in_c = in_c;
+  s.out_c = out_c;
+  s.kh = s.kw = k;
+  s.stride = stride;
+  s.pad = k / 2;
+  s.groups = groups;
+  s.act = act;
+  return s;
+}
+
 Conv2d::Conv2d(const Spec& spec, const std::vector<float>& weight, const std::vector<float>& bias,
                const BatchNormParams* bn)
     : spec_(spec) {

@@ -49,6 +49,10 @@ class Conv2d {
   std::vector<float> bias_;    // out_c (zeros when absent), BN folded
 };
 
+// The spec nearly every layer uses: k x k, "same" zero padding (k / 2), the given activation,
+// stride and groups. Layers that pad otherwise change pad / pad_mode on the result.
+Conv2d::Spec conv_spec(int in_c, int out_c, int k, Act act = Act::None, int stride = 1, int groups = 1);
+
 // Fold BN into a conv's weight [out_c][...] and bias (bias may be empty on input).
 void fold_batchnorm(const BatchNormParams& bn, std::vector<float>& weight, std::vector<float>& bias,
                     int out_c);

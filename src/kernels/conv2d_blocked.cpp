@@ -308,7 +308,7 @@ void pixel_tile_conv(const Conv2d::Spec& s, const Geometry& g, const float* pack
   const bool par = threads > 1 && items > 1;
   kern::parallel(par ? threads : 1, [&](int t, int nt) {
     build_planes(s, g, in, scratch, int(int64_t(s.in_c) * t / nt), int(int64_t(s.in_c) * (t + 1) / nt));
-#pragma omp barrier
+kern::barrier();
     int64_t tap_off[kMaxTapOffsets];
     const int chunk = tap_chunk(s);
     tap_offsets(s, g, chunk, tap_off);
@@ -426,7 +426,7 @@ void channel_tile_conv(const Conv2d::Spec& s, const float* packed, const float* 
   const bool par = threads > 1 && items > 1;
   kern::parallel(par ? threads : 1, [&](int t, int nt) {
     build_planes(s, g, in, scratch, int(int64_t(s.in_c) * t / nt), int(int64_t(s.in_c) * (t + 1) / nt));
-#pragma omp barrier
+kern::barrier();
     int64_t tap_off[kMaxTapOffsets];
     const int chunk = tap_chunk(s);
     for (int ci = 0; ci < chunk; ++ci)
@@ -511,7 +511,7 @@ void one_channel_conv(const Conv2d::Spec& s, const Geometry& g, const float* pac
   const bool par = threads > 1 && items > 1;
   kern::parallel(par ? threads : 1, [&](int t, int nt) {
     build_planes(s, g, in, scratch, int(int64_t(s.in_c) * t / nt), int(int64_t(s.in_c) * (t + 1) / nt));
-#pragma omp barrier
+kern::barrier();
     int64_t tap_off[kMaxTapOffsets];
     tap_offsets(s, g, s.in_c, tap_off);
     alignas(64) float buf[kOneV * kP + 8];  // + 8: copy_floats' 8-float chunks stay inside

@@ -1,6 +1,7 @@
 #include "src/kernels/fps.h"
 
 #include <algorithm>
+#include <cstring>
 #include <limits>
 #include <vector>
 
@@ -75,7 +76,11 @@ void init_planes(const float* xyz, int stride, int n, float* scratch, float*& X,
 
 }  // namespace
 
-size_t fps_scratch_floats(int n) { return size_t(4) * round_up(std::max(n, 1), kLanes) + kLanes; }
+// Planes X, Y, Z, T (+ alignment slack), then two rows of per-thread maxima.
+size_t fps_scratch_floats(int n, int threads) {
+  return size_t(4) * round_up(std::max(n, 1), kLanes) + kLanes +
+         size_t(2) * std::max(threads, 1) * sizeof(Best) / sizeof(float);
+}
 
 void furthest_point_sample_publish(const float* xyz, int stride, int n, int npoint, int32_t* out,
                                    float* scratch, std::atomic<int>* progress, int every) {
@@ -113,27 +118,35 @@ void furthest_point_sample(const float* xyz, int stride, int n, int npoint, int3
     }
     return;
   }
-  Best slots[2][64];
-#pragma omp parallel num_threads(nt)
-  {
-    const int t = pointops::thread_index(), team = pointops::team_size();
+  // slots[row * nt + t], row = j & 1: thread t's maximum for the j-th selection. Bytes copied in
+  // and out (the scratch holds floats).
+  unsigned char* slots = reinterpret_cast<unsigned char*>(T + np);
+  auto put = [&](int row, int t, const Best& r) { std::memcpy(slots + (size_t(row) * nt + t) * sizeof(Best), &r, sizeof r); };
+  auto get = [&](int row, int t) {
+    Best r;
+    std::memcpy(&r, slots + (size_t(row) * nt + t) * sizeof(Best), sizeof r);
+    return r;
+  };
+  kern::parallel(nt, [&](int t, int team) {
     const int chunk = round_up((np + team - 1) / team, kLanes);
     const int b = std::min(np, t * chunk), e = std::min(np, b + chunk);
     int old = 0;
     for (int j = 1; j < npoint; ++j) {
       Best r = b < e ? update_range(X, Y, Z, T, b, e, X[old], Y[old], Z[old])
                      : Best{-std::numeric_limits<float>::infinity(), 0};
-      slots[j & 1][t] = r;
-#pragma omp barrier
+      put(j & 1, t, r);
+      kern::barrier();
       // Every thread reduces the same slots in the same order: ranges are in index order,
       // so a later range wins only with a strictly larger value.
-      Best w = slots[j & 1][0];
-      for (int k = 1; k < team; ++k)
-        if (slots[j & 1][k].v > w.v) w = slots[j & 1][k];
+      Best w = get(j & 1, 0);
+      for (int k = 1; k < team; ++k) {
+        const Best c = get(j & 1, k);
+        if (c.v > w.v) w = c;
+      }
       old = w.i;
       if (t == 0) out[j] = old;
     }
-  }
+  });
 }
 
 void furthest_point_sample_naive(const float* xyz, int stride, int n, int npoint, int32_t* out) {

@@ -9,11 +9,12 @@
 
 namespace mmism {
 
-// Floats of scratch fps() needs for n points.
-size_t fps_scratch_floats(int n);
+// Floats of scratch the samplers below need for n points and up to `threads` threads.
+size_t fps_scratch_floats(int n, int threads);
 
 // xyz: n points, 3 floats each at xyz + i*stride. Writes npoint indices (npoint >= 1, n >= 1).
-// threads > 1 splits the points over a thread team with one barrier per selected point.
+// threads > 1 splits the points over a thread team with one barrier per selected point; scratch
+// holds fps_scratch_floats(n, t) floats for some t >= threads.
 void furthest_point_sample(const float* xyz, int stride, int n, int npoint, int32_t* out,
                            float* scratch, int threads);
 

@@ -177,12 +177,11 @@ void PointLinear::run_parallel(const float* X, int64_t ldx, int rows, float* Y, 
     run(X, ldx, rows, Y, ldy);
     return;
   }
-#pragma omp parallel for num_threads(threads) schedule(static)
-  for (int t = 0; t < threads; ++t) {
-    const int per = (tiles + threads - 1) / threads;
+  kern::parallel(threads, [&](int t, int nt) {
+    const int per = (tiles + nt - 1) / nt;
     const int b = std::min(rows, t * per * 8), e = std::min(rows, (t + 1) * per * 8);
     if (b < e) run(X + b * ldx, ldx, e - b, Y + b * ldy, ldy);
-  }
+  });
 }
 
 void PointLinear::run_maxpool(const float* X, int64_t ldx, int rows, int group, float* pooled,

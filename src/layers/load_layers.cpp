@@ -14,8 +14,8 @@ BatchNormParams load_batchnorm(const WeightsFile& w, const std::string& prefix, 
   return bn;
 }
 
-Conv2d load_conv(const WeightsFile& w, const std::string& conv, const std::string& bn_prefix,
-                 const Conv2d::Spec& spec, float bn_eps) {
+Conv2d load_conv(const WeightsFile& w, const std::string& conv, Bias has_bias,
+                 const std::string& bn_prefix, const Conv2d::Spec& spec, float bn_eps) {
   const std::string wname = conv + ".weight";
   const TensorEntry& e = w.entry(wname);
   Shape expect2d{spec.out_c, spec.in_c / spec.groups, spec.kh, spec.kw};
@@ -26,13 +26,13 @@ Conv2d load_conv(const WeightsFile& w, const std::string& conv, const std::strin
   else
     weight = w.floats(wname, expect2d);
   std::vector<float> bias;
-  if (w.has(conv + ".bias")) bias = w.floats(conv + ".bias", {spec.out_c});
+  if (has_bias == Bias::Yes) bias = w.floats(conv + ".bias", {spec.out_c});
   if (bn_prefix.empty()) return Conv2d(spec, weight, bias, nullptr);
   BatchNormParams bn = load_batchnorm(w, bn_prefix, spec.out_c, bn_eps);
   return Conv2d(spec, weight, bias, &bn);
 }
 
-void load_folded_conv1x1(const WeightsFile& w, const std::string& conv_prefix,
+void load_folded_conv1x1(const WeightsFile& w, const std::string& conv_prefix, Bias has_bias,
                          const std::string& bn_prefix, int in, int out, std::vector<float>& weight,
                          std::vector<float>& bias) {
   const std::string wn = conv_prefix + ".weight";
@@ -45,17 +45,17 @@ void load_folded_conv1x1(const WeightsFile& w, const std::string& conv_prefix,
                        std::to_string(out) + ", " + std::to_string(in) + "(, 1, 1)]");
   weight = w.floats(wn);
   bias.clear();
-  if (w.has(conv_prefix + ".bias")) bias = w.floats(conv_prefix + ".bias", Shape{int64_t(out)});
+  if (has_bias == Bias::Yes) bias = w.floats(conv_prefix + ".bias", Shape{int64_t(out)});
   if (!bn_prefix.empty()) {
     const BatchNormParams bn = load_batchnorm(w, bn_prefix, out, 1e-5f);
     fold_batchnorm(bn, weight, bias, out);
   }
 }
 
-PointLinear load_point_linear(const WeightsFile& w, const std::string& conv_prefix,
+PointLinear load_point_linear(const WeightsFile& w, const std::string& conv_prefix, Bias bias,
                               const std::string& bn_prefix, int in, int out, bool relu) {
   std::vector<float> wt, b;
-  load_folded_conv1x1(w, conv_prefix, bn_prefix, in, out, wt, b);
+  load_folded_conv1x1(w, conv_prefix, bias, bn_prefix, in, out, wt, b);
   return PointLinear(in, out, wt, b, relu);
 }
 

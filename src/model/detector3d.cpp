@@ -2,6 +2,7 @@
 #include "src/model/detector3d.h"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstring>
@@ -21,10 +22,6 @@
 #include "src/geometry/upright_frame.h"
 #include "src/runtime/parallel.h"
 #include "src/runtime/stage_timer.h"
-
-#ifdef _OPENMP
-#include <omp.h>
-#endif
 
 namespace mmism {
 namespace {
@@ -114,6 +111,7 @@ struct Detector3D::Impl {
 class Detector3DState {
  public:
   int threads = 1;
+  std::vector<std::array<double, 4>> thread_ms;  // per thread: fp2 interpolate, fp2 mlp, fusion, vgen
   // sampling
   std::vector<int32_t> valid, sample;
   std::vector<double> pct_scratch;
@@ -178,6 +176,7 @@ std::unique_ptr<Detector3DState> Detector3D::make_state(int max_threads) const {
   auto s = std::make_unique<Detector3DState>();
   s->owner = this;
   s->threads = std::max(1, max_threads);
+  s->thread_ms.assign(size_t(s->threads), {});
   const int N = m.cfg.num_points;
   const int HW = m.cfg.input_height * m.cfg.input_width;
   s->valid.assign(HW, 0);
@@ -287,10 +286,11 @@ void Detector3D::run(const Det3DInput& in, Detector3DState& s, int threads,
     const int nt = std::max(1, std::min(threads, S / 64));
     const int kRows = ((S + nt - 1) / nt + 7) / 8 * 8;
     const int nblocks = (S + kRows - 1) / kRows;
-    double ms[64][4] = {};
+    auto& ms = s.thread_ms;
+    std::fill(ms.begin(), ms.end(), std::array<double, 4>{});
     // kern::parallel, not an omp pragma: a one-thread region would make libgomp allocate.
     kern::parallel(nt, [&](int tid, int team) {
-      double* my = ms[std::min(tid, 63)];
+      double* my = ms[tid].data();
       for (int b = tid; b < nblocks; b += team) {
         const int r0 = b * kRows, r1 = std::min(S, r0 + kRows);
         m.backbone.fp2_rows(s.bb, r0, r1, my);  // my[0] interpolate, my[1] mlp

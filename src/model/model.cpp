@@ -87,6 +87,7 @@ std::unique_ptr<Model::Impl> build(WeightsFile weights, const Options& opts) {
   impl->threads = opts.threads > 0 ? opts.threads : std::max(1, hw);
   impl->net2d = std::make_unique<Network2D>(weights, cfg);
   if (impl->available.det) impl->det3d = std::make_unique<Detector3D>(weights, cfg);
+  weights.check_all_used();
   std::ostringstream msg;
   msg << "loaded " << weights.source() << ": tasks " << impl->available.str() << ", "
       << weights.tensor_count() << " tensors, checksum " << impl->checksum << ", "

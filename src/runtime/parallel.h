@@ -53,6 +53,31 @@ inline void parallel(int threads, Body&& body) {
   body(0, 1);
 }
 
+// Inside a parallel() body: waits until every thread of the team has arrived.
+inline void barrier() {
+#ifdef _OPENMP
+#pragma omp barrier
+#endif
+}
+
+// body(i, t) for i in [0, n) on a team of `threads`, handed out `chunk` items at a time to
+// whichever thread t is free (schedule(dynamic)): for items of uneven cost.
+template <class Body>
+inline void parallel_for_dynamic(int threads, int64_t n, int chunk, Body&& body) {
+#ifdef _OPENMP
+  if (threads > 1 && n > 1) {
+#pragma omp parallel num_threads(threads)
+    {
+      const int t = omp_get_thread_num();
+#pragma omp for schedule(dynamic, chunk)
+      for (int64_t i = 0; i < n; ++i) body(i, t);
+    }
+    return;
+  }
+#endif
+  for (int64_t i = 0; i < n; ++i) body(i, 0);
+}
+
 // body(i) for i in [0, n), split into contiguous ranges (schedule(static)).
 template <class Body>
 inline void parallel_for(int threads, int64_t n, Body&& body) {

@@ -266,6 +266,7 @@ std::string WeightsFile::checksum() const {
 
 std::vector<float> WeightsFile::floats(const std::string& name) const {
   const TensorEntry& e = entry(name);
+  used_->insert(name);
   std::vector<float> out(static_cast<size_t>((e.end - e.begin) / dtype_size(e.dtype)));
   convert_to_float(e.dtype, bytes_->data() + data_offset_ + e.begin, out.size(), out.data());
   return out;
@@ -280,10 +281,29 @@ std::vector<float> WeightsFile::floats(const std::string& name, const Shape& exp
 
 Tensor WeightsFile::tensor(const std::string& name) const {
   const TensorEntry& e = entry(name);
+  used_->insert(name);
   Tensor t(e.shape);
   if (t.numel() > 0)
     convert_to_float(e.dtype, bytes_->data() + data_offset_ + e.begin, static_cast<size_t>(t.numel()), t.data());
   return t;
+}
+
+void WeightsFile::skip(const std::string& name) const {
+  if (has(name)) used_->insert(name);
+}
+
+void WeightsFile::check_all_used() const {
+  std::vector<std::string> unused;
+  for (const auto& kv : entries_)
+    if (!used_->count(kv.first) && kv.first.compare(0, 9, "selftest.") != 0) unused.push_back(kv.first);
+  if (unused.empty()) return;
+  constexpr size_t kListed = 5;
+  std::string list;
+  for (size_t i = 0; i < unused.size() && i < kListed; ++i) list += (i ? ", " : "") + unused[i];
+  if (unused.size() > kListed) list += ", ...";
+  throw WeightsError(source_ + ": " + std::to_string(unused.size()) +
+                     " tensor(s) not used by any layer of the model: " + list +
+                     " (misnamed, or of a task the config does not list)");
 }
 
 }  // namespace mmism

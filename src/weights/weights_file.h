@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <map>
 #include <memory>
+#include <set>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -51,12 +52,23 @@ class WeightsFile {
   std::vector<float> floats(const std::string& name, const Shape& expect) const;
   Tensor tensor(const std::string& name) const;
 
+  // floats() and tensor() record the tensors they read, in a record every copy of this file
+  // shares. A model reads every tensor its layers use while it is built; then this throws a
+  // WeightsError naming the tensors nothing read (a stray or misnamed tensor, or one of a task the
+  // config does not list). The self-test vector (selftest.*) is read by `mmism verify`, not by a
+  // layer, and is exempt.
+  void check_all_used() const;
+  // Counts `name` as used when the file has it: a tensor a layer knows and does not need (a
+  // training-only output).
+  void skip(const std::string& name) const;
+
  private:
   std::string source_;
   std::shared_ptr<const std::vector<uint8_t>> bytes_;  // whole file
   uint64_t data_offset_ = 0, file_size_ = 0;
   std::map<std::string, std::string> metadata_;
   std::map<std::string, TensorEntry> entries_;
+  std::shared_ptr<std::set<std::string>> used_ = std::make_shared<std::set<std::string>>();
   void parse();
 };
 

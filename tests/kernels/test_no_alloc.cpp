@@ -50,15 +50,8 @@ struct ConvCase {
 
 Conv2d::Spec spec(int in_c, int out_c, int k, int stride, int groups, PadMode pm = PadMode::Zero,
                   Act act = Act::ReLU) {
-  Conv2d::Spec s;
-  s.in_c = in_c;
-  s.out_c = out_c;
-  s.kh = s.kw = k;
-  s.stride = stride;
-  s.pad = k / 2;
-  s.groups = groups;
+  Conv2d::Spec s = conv_spec(in_c, out_c, k, act, stride, groups);
   s.pad_mode = pm;
-  s.act = act;
   return s;
 }
 

@@ -1,10 +1,12 @@
 #!/usr/bin/env python3
-"""Checks that every #include in the library and the CLI points down the dependency graph.
+"""Checks that every #include in the library and the CLI points down the dependency graph, and
+that OpenMP is used only through kern::parallel (src/runtime/parallel.h).
 
 Each folder below is one CMake library; it may include its own headers and those of the folders
 it depends on (directly or through others), nothing above or beside it. Includes are written from
 the one include root, the repository root ("src/kernels/gemm.h", "heads/seg_head.h"), and the
-public headers as <mmism/...>. Exit status 1 lists every violation as file:line: problem.
+public headers as <mmism/...>. A team of threads is opened only by src/runtime/parallel.h
+(kern::parallel, parallel_for, barrier): no "#pragma omp" or <omp.h> anywhere else. Exit status 1 lists every violation as file:line: problem.
 
   check_includes.py --root REPO   check the repository
   check_includes.py --self-test   check that a tree with known faults is caught
@@ -34,6 +36,8 @@ GRAPH = {
 }
 SOURCE_SUFFIXES = (".h", ".hpp", ".cpp", ".cc")
 INCLUDE_RE = re.compile(r'^\s*#\s*include\s*([<"])([^">]+)[">]')
+OPENMP_RE = re.compile(r'^\s*#\s*(pragma\s+omp\b|include\s*<omp\.h>)')
+OPENMP_HOME = "src/runtime/parallel.h"
 
 
 def below(folder):
@@ -81,6 +85,9 @@ def check(root):
             continue
         with open(os.path.join(root, rel), encoding="utf-8", errors="replace") as f:
             for lineno, line in enumerate(f, 1):
+                if rel != OPENMP_HOME and OPENMP_RE.match(line):
+                    problems.append((rel, lineno, f"raw OpenMP: use kern::parallel ({OPENMP_HOME})"))
+                    continue
                 m = INCLUDE_RE.match(line)
                 if not m:
                     continue
@@ -119,6 +126,8 @@ def self_test():
         "src/unknown/thing.h": "",
         "tools/cli/main.cpp": '#include "src/model/network2d.h"\n',
         "tools/other/ignored.cpp": '#include "nowhere.h"\n',
+        "src/runtime/parallel.h": "#include <omp.h>\n#pragma omp barrier\n",
+        "heads/seg_head.cpp": '#include "heads/pose_decode.h"\n#pragma omp parallel for\n',
     }
     expected = {
         ("src/runtime/bad_public.h", 1),
@@ -126,6 +135,7 @@ def self_test():
         ("heads/pose_decode.h", 2),
         ("src/kernels/sideways.h", 1),
         ("src/unknown/thing.h", 0),
+        ("heads/seg_head.cpp", 2),
     }
     with tempfile.TemporaryDirectory() as root:
         for rel, text in files.items():
@@ -154,9 +164,9 @@ def main():
     for rel, lineno, msg in problems:
         print(f"{rel}:{lineno}: {msg}")
     if problems:
-        print(f"{len(problems)} include(s) against the dependency graph")
+        print(f"{len(problems)} layout problem(s)")
         return 1
-    print("every #include points down the dependency graph")
+    print("every #include points down the dependency graph; OpenMP only in kern::parallel")
     return 0
 
 

@@ -234,7 +234,7 @@ TEST_P(Golden, PointOpsOnReferenceSets) {
     const int n = int(a.shape[0]), stride = int(a.shape[1]);
     const auto ref_inds = read_npy(dir(c.name) + inds[k] + ".npy").to_int();
     const int np = int(ref_inds.size());
-    std::vector<float> scratch(fps_scratch_floats(n));
+    std::vector<float> scratch(fps_scratch_floats(n, 2));
     std::vector<int32_t> got(np);
     for (int threads : {1, 2}) {
       furthest_point_sample(xyz.data(), stride, n, np, got.data(), scratch.data(), threads);

@@ -27,7 +27,7 @@ std::vector<float> random_points(int n, unsigned seed, float lo = -3.f, float hi
 
 std::vector<int32_t> fps(const std::vector<float>& p, int stride, int npoint, int threads) {
   const int n = int(p.size() / stride);
-  std::vector<float> scratch(fps_scratch_floats(n));
+  std::vector<float> scratch(fps_scratch_floats(n, threads));
   std::vector<int32_t> out(npoint, -1);
   furthest_point_sample(p.data(), stride, n, npoint, out.data(), scratch.data(), threads);
   return out;

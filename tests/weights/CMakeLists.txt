@@ -17,3 +17,8 @@ add_test(NAME weights_python_reader
   COMMAND ${MMISM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/check_python_reader.py ${CMAKE_BINARY_DIR}/weights_cases)
 set_tests_properties(weights_python_reader PROPERTIES FIXTURES_REQUIRED weights_cases
   ENVIRONMENT "PYTHONPATH=${CMAKE_SOURCE_DIR}/weights_format")
+
+# Every tensor of a weights file is read by some layer and every bias a layer has is there.
+mmism_add_golden(NAME unused_tensors SCRIPT tests/weights/make_unused_files.py)
+mmism_add_gtest(NAME weights_used_tensors SOURCES test_unused_tensors.cpp weights_builder.cpp LIBS mmism
+  FIXTURES unused_tensors)

@@ -124,7 +124,7 @@ void BM_Fps(benchmark::State& st) {
   Fixture& f = Fixture::get();
   const int threads = int(st.range(0));
   const int dim = int(f.points.size() / f.npts);
-  std::vector<float> scratch(fps_scratch_floats(f.npts));
+  std::vector<float> scratch(fps_scratch_floats(f.npts, threads));
   std::vector<int32_t> out(2048);
   for (auto _ : st) furthest_point_sample(f.points.data(), dim, f.npts, 2048, out.data(), scratch.data(), threads);
 }
@@ -145,7 +145,7 @@ void BM_BallQuery(benchmark::State& st) {
   Fixture& f = Fixture::get();
   const int threads = int(st.range(0));
   const int dim = int(f.points.size() / f.npts);
-  std::vector<float> scratch(fps_scratch_floats(f.npts)), ctr(2048 * 3);
+  std::vector<float> scratch(fps_scratch_floats(f.npts, 1)), ctr(2048 * 3);
   std::vector<int32_t> inds(2048), idx(2048 * 64);
   furthest_point_sample(f.points.data(), dim, f.npts, 2048, inds.data(), scratch.data(), 1);
   for (int j = 0; j < 2048; ++j)
