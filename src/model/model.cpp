@@ -49,6 +49,7 @@ std::unique_ptr<detail::ModelImpl> build(WeightsFile weights, const Options& opt
   impl->threads = opts.threads > 0 ? opts.threads : std::max(1, hw);
   impl->net2d = std::make_unique<Network2D>(weights, cfg);
   if (impl->available.has(Task::Det)) impl->det3d = std::make_unique<Detector3D>(weights, cfg);
+  weights.check_all_used();
   std::ostringstream msg;
   msg << "loaded " << weights.source() << ": tasks " << impl->available.str() << ", "
       << weights.tensor_count() << " tensors, checksum " << impl->checksum << ", "

@@ -84,7 +84,7 @@ I64 furthest_point_sample(const py::handle& xyz_obj, int npoint, int threads) {
     // Both give the same indices; the grid is single-threaded, the scan splits over threads.
     const bool use_grid = threads == 1 && c.n >= kFpsGridMinPoints;
     std::vector<int32_t> inds(npoint);
-    std::vector<float> scratch(use_grid ? 0 : fps_scratch_floats(c.n));
+    std::vector<float> scratch(use_grid ? 0 : fps_scratch_floats(c.n, threads));
     FpsGrid grid;
     if (use_grid) grid.reserve(c.n);
     for (int b = 0; b < c.B; ++b) {
