@@ -1,0 +1,10 @@
+# Python tests of the trainer (tools/mmism_train, tools/train), run by Debian's /usr/bin/python3.
+# MMISM_CLI: the built `mmism` (synthetic scenes, verify, run, eval); MMISM_POINT_OPS_PATH: where
+# the pybind11 module mmism.point_ops is built (the trainer falls back to mmism_ref.point_ops).
+set(MMISM_TRAIN_TESTS losses)
+foreach(t ${MMISM_TRAIN_TESTS})
+  add_test(NAME train_${t}
+    COMMAND ${MMISM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_${t}.py)
+  set_tests_properties(train_${t} PROPERTIES TIMEOUT 300
+    ENVIRONMENT "PYTHONPATH=${CMAKE_SOURCE_DIR}/tools:${CMAKE_SOURCE_DIR}/weights_format;MMISM_CLI=$<TARGET_FILE:mmism_cli>;MMISM_POINT_OPS_PATH=${CMAKE_BINARY_DIR}/python")
+endforeach()
