@@ -1,0 +1,166 @@
+"""One training step's loss as a module (so DistributedDataParallel wraps exactly one forward):
+L = 0.05·L_depth + L_seg + L_det + L_pose over the tasks trained (docs/training.md §2).
+Frame batches train depth/ego, seg and det; COCO batches train pose only."""
+import numpy as np
+import torch
+import torch.nn as nn
+import torch.nn.functional as F
+
+from .datasets import SEG_IGNORE
+from .depth_loss import axisangle_to_matrix, depth_loss, invert_rigid
+from .det_train import det_end_points
+from .losses import centernet_focal_loss, reg_l1_loss, votenet_loss
+
+TASK_WEIGHTS = {"depth": 0.05, "seg": 1.0, "det": 1.0, "pose": 1.0}
+POSE_WEIGHTS = {"hm": 1.0, "wh": 0.1, "reg": 1.0, "hps": 1.0, "hm_hp": 1.0, "hp_offset": 1.0}
+KD_TEMPERATURE = 1.0
+
+
+def normalize(rgb_uint8, cfg):
+    """(B,H,W,3) uint8 tensor -> (B,3,H,W) normalised as mmism_ref.preprocess."""
+    x = rgb_uint8.permute(0, 3, 1, 2).float() / 255.0
+    mean = torch.tensor(cfg["rgb_mean"], dtype=torch.float32).view(1, 3, 1, 1)
+    std = torch.tensor(cfg["rgb_std"], dtype=torch.float32).view(1, 3, 1, 1)
+    return (x - mean) / std
+
+
+def sparse_grid(depth, cfg):
+    """(B,H,W) metres -> (B,2,H/4,W/4): D[4r+2][4c+2]; 0, NaN, <0, > max_depth missing (§0)."""
+    s = depth[:, 2::4, 2::4]
+    valid = torch.isfinite(s) & (s > 0) & (s <= np.float32(cfg["max_depth"]))
+    return torch.stack([torch.where(valid, s, torch.zeros_like(s)), valid.float()], 1)
+
+
+def collate_frames(samples):
+    st = lambda k: torch.from_numpy(np.stack([s[k] for s in samples]))  # noqa: E731
+    return {"rgb": st("rgb"), "depth": st("depth"), "K": st("K"),
+            "has_depth": torch.tensor([s["has_depth"] for s in samples]),
+            "nbr_rgb": torch.from_numpy(np.stack([np.stack(s["nbr_rgb"]) for s in samples])),
+            "nbr_depth": torch.from_numpy(np.stack([np.stack(s["nbr_depth"]) for s in samples])),
+            "nbr_valid": st("nbr_valid"), "samples": samples}
+
+
+def collate_coco(samples):
+    return {k: torch.from_numpy(np.stack([s[k] for s in samples])) for k in samples[0]}
+
+
+def seg_loss(logits, samples, size):
+    """Hard teacher labels: cross-entropy of the upsampled logits (ignore 255); soft (npy):
+    T²·KL(p_teacher^(1/T) ‖ softmax(z/T)) at the teacher's resolution. Mean over samples."""
+    terms = []
+    for b, s in enumerate(samples):
+        if "seg_hard" in s:
+            up = F.interpolate(logits[b:b + 1], size=size, mode="bilinear", align_corners=False)
+            lab = torch.from_numpy(s["seg_hard"])[None]
+            if (lab != SEG_IGNORE).any():
+                terms.append(F.cross_entropy(up, lab, ignore_index=SEG_IGNORE))
+        elif "seg_soft" in s:
+            p = torch.from_numpy(s["seg_soft"])[None].clamp_min(0)
+            z = logits[b:b + 1]
+            if p.shape[-2:] != z.shape[-2:]:
+                p = F.interpolate(p, size=z.shape[-2:], mode="bilinear", align_corners=False)
+            T = KD_TEMPERATURE
+            pt = p ** (1 / T)
+            pt = pt / pt.sum(1, keepdim=True).clamp_min(1e-12)
+            logq = F.log_softmax(z / T, 1)
+            kl = (pt * (torch.log(pt.clamp_min(1e-12)) - logq)).sum(1).mean()
+            terms.append(T * T * kl)
+    return torch.stack(terms).mean() if terms else None
+
+
+def pose_loss(heads, t):
+    """CenterNet multi_pose loss with its default weights."""
+    sig = lambda x: torch.clamp(torch.sigmoid(x), 1e-4, 1 - 1e-4)  # noqa: E731
+    parts = {"pose_hm": centernet_focal_loss(sig(heads["hm"]), t["hm"]),
+             "pose_hm_hp": centernet_focal_loss(sig(heads["hm_hp"]), t["hm_hp"]),
+             "pose_wh": reg_l1_loss(heads["wh"], t["reg_mask"], t["ind"], t["wh"]),
+             "pose_reg": reg_l1_loss(heads["reg"], t["reg_mask"], t["ind"], t["reg"]),
+             "pose_hps": reg_l1_loss(heads["hps"], t["hps_mask"], t["ind"], t["hps"]),
+             "pose_hp_offset": reg_l1_loss(heads["hp_offset"], t["hp_mask"], t["hp_ind"],
+                                           t["hp_offset"])}
+    total = sum(POSE_WEIGHTS[k[5:]] * v for k, v in parts.items())
+    return total, parts
+
+
+class MultiTaskObjective(nn.Module):
+    """forward(frames batch or None, coco batch or None) -> (total, {name: detached value})."""
+
+    def __init__(self, model, tasks, det_points="predicted", dense_lidar=False, ops=None,
+                 cache=None):
+        super().__init__()
+        self.model, self.tasks = model, tuple(tasks)
+        self.det_points, self.dense_lidar = det_points, dense_lidar
+        self.ops, self.cache = ops, cache
+
+    def forward(self, frames=None, coco=None):
+        cfg = self.model.cfg
+        losses = {}
+        if frames is not None:
+            losses.update(self._frame_losses(frames, cfg))
+        if coco is not None and "pose" in self.tasks:
+            rgb = normalize(coco["rgb"], cfg)
+            h, w = rgb.shape[-2:]
+            out = self.model(rgb, torch.zeros(rgb.shape[0], 2, h // 4, w // 4), tasks=("pose",))
+            heads = {k: out[f"head_pose.{k}"] for k in POSE_WEIGHTS}
+            losses["pose"], parts = pose_loss(heads, coco)
+            losses.update(parts)
+        total = sum(TASK_WEIGHTS[t] * losses[t] for t in TASK_WEIGHTS if t in losses)
+        if not torch.is_tensor(total):
+            # nothing to learn from in this batch; a zero that still touches the graph for DDP
+            total = sum(p.sum() * 0 for p in self.model.parameters() if p.requires_grad)
+        return total, {k: float(v.detach()) for k, v in losses.items()}
+
+    def _frame_losses(self, fb, cfg):
+        want_depth = "depth" in self.tasks
+        want_seg = "seg" in self.tasks
+        want_det = "det" in self.tasks
+        fusion = want_det and cfg["semantic_fusion"]
+        run = []
+        if want_depth or (want_det and self.det_points == "predicted"):
+            run.append("depth")
+        if want_seg or fusion:
+            run.append("seg")
+        if want_depth:
+            run.append("ego")
+        if not run:
+            return {}
+        rgb = normalize(fb["rgb"], cfg)
+        sparse = sparse_grid(fb["depth"], cfg)
+        scales = (0, 1, 2, 3) if want_depth else (0,)
+        out = self.model(rgb, sparse, tasks=tuple(run), depth_scales=scales)
+        losses = {}
+        if want_depth:
+            losses["depth"], parts = self._depth(fb, out, sparse, cfg)
+            losses.update(parts)
+        if want_seg:
+            s = seg_loss(out["head_seg.logits"], fb["samples"], rgb.shape[-2:])
+            if s is not None:
+                losses["seg"] = s
+        if want_det:
+            depth = out["head_depth.depth"] if self.det_points == "predicted" else fb["depth"][:, None]
+            ep = det_end_points(self.model, fb["samples"], depth,
+                                out.get("head_seg.prob"), self.ops, self.cache)
+            if ep is not None:
+                n = len(cfg["det_mean_sizes"])
+                losses["det"], _ = votenet_loss(ep, int(cfg["num_heading_bin"]), n,
+                                                len(cfg["det_class_names"]), cfg["det_mean_sizes"])
+        return losses
+
+    def _depth(self, fb, out, sparse, cfg):
+        b = fb["rgb"].shape[0]
+        nbr = fb["nbr_rgb"].reshape(b * 2, *fb["nbr_rgb"].shape[2:])
+        nd = fb["nbr_depth"].reshape(b * 2, *fb["nbr_depth"].shape[2:])
+        nout = self.model(normalize(nbr, cfg), sparse_grid(nd, cfg), tasks=("ego",))
+        f_t = out["ego.features"]
+        f_n = nout["ego.features"].view(b, 2, *f_t.shape[1:])
+        T_prev = invert_rigid(axisangle_to_matrix(self.model.egomotion(f_n[:, 0], f_t)))
+        T_next = axisangle_to_matrix(self.model.egomotion(f_t, f_n[:, 1]))
+        disps = {s: out[f"head_depth.disp{s}"] for s in (0, 1, 2, 3)}
+        rgb01 = fb["rgb"].permute(0, 3, 1, 2).float() / 255.0
+        nbr01 = fb["nbr_rgb"].permute(0, 1, 4, 2, 3).float() / 255.0
+        dense = None
+        if self.dense_lidar:
+            d = fb["depth"]
+            dense = (d, (d > 0) & (d <= np.float32(cfg["max_depth"])))
+        return depth_loss(disps, rgb01, nbr01, fb["nbr_valid"], fb["K"],
+                          torch.stack([T_prev, T_next], 1), sparse, cfg, dense)

@@ -1,0 +1,116 @@
+"""Fast point ops for the trainer's 3D branch, injected without touching mmism_ref.
+
+The reference `mmism_ref/pointnet2.py` calls `point_ops.furthest_point_sample / ball_query /
+three_nn` through its module global `point_ops`. `use_point_ops(ops)` swaps that global for an
+object with the same functions for the duration of a `with` block; everything else
+(gather_points, group, interpolation weights) stays the reference's own code.
+
+`fast_ops()` prefers the C++ kernels through the Python binding `mmism.point_ops` (numpy in
+and out, the reference's semantics and argument order; its folder comes from
+$MMISM_POINT_OPS_PATH, default build/python) and falls back to mmism_ref.point_ops with a
+one-line warning. `CachedOps` records the index results of one frame and replays them on the
+next visit, for `--det-points lidar` where a frame's points never change.
+"""
+import contextlib
+import importlib
+import os
+import sys
+
+import numpy as np
+import torch
+
+from mmism_ref import point_ops as ref_ops
+from mmism_ref import pointnet2
+
+_FAST = None
+INDEX_OPS = ("furthest_point_sample", "ball_query", "three_nn")
+
+
+class _Delegate:
+    """The reference module with some functions replaced."""
+
+    def __init__(self, **overrides):
+        self._overrides = overrides
+
+    def __getattr__(self, name):
+        if name in self._overrides:
+            return self._overrides[name]
+        return getattr(ref_ops, name)
+
+
+def _binding_ops(mod):
+    def fps(xyz, npoint):
+        return torch.from_numpy(np.asarray(mod.furthest_point_sample(
+            np.ascontiguousarray(xyz.detach().cpu().numpy(), np.float32), int(npoint)), np.int64))
+
+    def ball_query(radius, nsample, xyz, new_xyz):
+        return torch.from_numpy(np.asarray(mod.ball_query(
+            float(radius), int(nsample),
+            np.ascontiguousarray(xyz.detach().cpu().numpy(), np.float32),
+            np.ascontiguousarray(new_xyz.detach().cpu().numpy(), np.float32)), np.int64))
+
+    def three_nn(unknown, known):
+        d, i = mod.three_nn(np.ascontiguousarray(unknown.detach().cpu().numpy(), np.float32),
+                            np.ascontiguousarray(known.detach().cpu().numpy(), np.float32))
+        return torch.from_numpy(np.asarray(d, np.float32)), torch.from_numpy(np.asarray(i, np.int64))
+
+    return {"furthest_point_sample": fps, "ball_query": ball_query, "three_nn": three_nn}
+
+
+def _detached_reference():
+    """The reference ops on detached coordinates (indices never carry gradients)."""
+    return {"furthest_point_sample": lambda xyz, n: ref_ops.furthest_point_sample(xyz.detach(), n),
+            "ball_query": lambda r, s, xyz, new: ref_ops.ball_query(r, s, xyz.detach(), new.detach()),
+            "three_nn": lambda u, k: ref_ops.three_nn(u.detach(), k.detach())}
+
+
+def fast_ops(quiet=False):
+    """-> (ops dict, name of the implementation). Cached after the first call."""
+    global _FAST
+    if _FAST is None:
+        path = os.environ.get("MMISM_POINT_OPS_PATH") or os.path.join(
+            os.path.dirname(os.path.abspath(__file__)), "..", "..", "build", "python")
+        if os.path.isdir(path) and path not in sys.path:
+            sys.path.insert(0, path)
+        try:
+            mod = importlib.import_module("mmism.point_ops")
+            _FAST = (_binding_ops(mod), "mmism.point_ops")
+        except Exception as e:  # noqa: BLE001 - any import failure means: use the reference
+            if not quiet:
+                print(f"mmism_train: mmism.point_ops not importable ({type(e).__name__}: {e}); "
+                      "using the slow mmism_ref.point_ops", file=sys.stderr)
+            _FAST = (_detached_reference(), "mmism_ref.point_ops")
+    return _FAST
+
+
+class CachedOps:
+    """Per-frame record/replay of the index ops, in call order. Only valid while the points fed
+    to the wrapped code are the same on every visit of a key (lidar points, frozen inputs)."""
+
+    def __init__(self, ops):
+        self.ops, self.store = ops, {}
+
+    def bind(self, key):
+        if key in self.store:
+            replay = iter(self.store[key])
+            return {n: (lambda *a, **k: next(replay)) for n in INDEX_OPS}
+        record = self.store[key] = []
+
+        def wrap(fn):
+            def call(*a, **k):
+                r = fn(*a, **k)
+                record.append(r)
+                return r
+            return call
+        return {n: wrap(self.ops[n]) for n in INDEX_OPS}
+
+
+@contextlib.contextmanager
+def use_point_ops(ops):
+    """Within the block, mmism_ref.pointnet2 calls `ops` for FPS, ball query and three-NN."""
+    saved = pointnet2.point_ops
+    pointnet2.point_ops = _Delegate(**ops)
+    try:
+        yield
+    finally:
+        pointnet2.point_ops = saved
