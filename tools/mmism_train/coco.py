@@ -43,8 +43,9 @@ def _check_annotation(a, num_joints):
 
 class CocoKeypoints:
     """Images with at least one usable person annotation: [(image path, [(bbox xyxy, (J,3))])].
-    file_name is looked up under `image_dir`, else next to the json, its images/, its parent,
-    the parent's <split>/ (COCO: annotations/person_keypoints_<split>.json + <split>/) and images/."""
+    file_name is looked up under `image_dir`, else next to the json, in its <split>/ and images/,
+    its parent, the parent's <split>/ (COCO: annotations/person_keypoints_<split>.json next to
+    <split>/) and images/."""
 
     def __init__(self, json_path, image_dir=None, num_joints=17):
         self.json_path, self.num_joints = json_path, num_joints
@@ -59,7 +60,8 @@ class CocoKeypoints:
         here = os.path.dirname(os.path.abspath(json_path))
         up = os.path.dirname(here)
         split = os.path.splitext(os.path.basename(json_path))[0].replace("person_keypoints_", "")
-        dirs += [here, os.path.join(here, "images"), up, os.path.join(up, split),
+        dirs += [here, os.path.join(here, split), os.path.join(here, "images"), up,
+                 os.path.join(up, split),
                  os.path.join(up, "images")]  # COCO: annotations/../<split>/
         people = {}
         for i, a in enumerate(anns):

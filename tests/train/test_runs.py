@@ -1,0 +1,102 @@
+"""Short seeded runs on synthetic scenes: each task's loss goes down, --resume continues
+bit for bit, and the 3D loss reaches the depth head through the back-projected points."""
+import contextlib
+import io
+import os
+import shutil
+import tempfile
+import unittest
+
+import common
+import torch
+
+from mmism_train import train as T
+from mmism_train.objective import MultiTaskObjective, collate_frames
+from mmism_train.point_ops_hook import fast_ops
+
+SMALL = ["--size", "64x64", "--batch", "2", "--threads", "1", "--no-progress"]
+
+
+def quiet_main(argv):
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err):
+        rc = T.main(argv)
+    return rc, err.getvalue()
+
+
+def task_losses(out, key):
+    return [r["loss"][key] for r in common.read_log(out) if key in r.get("loss", {})]
+
+
+class Runs(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        cls.tmp = tempfile.mkdtemp(prefix="mmism_train_runs_")
+        cls.data = common.synth_scenes(os.path.join(cls.tmp, "scenes"))
+        cls.coco = common.write_coco(os.path.join(cls.tmp, "coco", "person_keypoints_train.json"),
+                                     os.path.join(cls.tmp, "coco", "train"))
+
+    @classmethod
+    def tearDownClass(cls):
+        shutil.rmtree(cls.tmp, ignore_errors=True)
+
+    def run_task(self, task, steps, extra=(), name=None):
+        out = os.path.join(self.tmp, name or task)
+        rc, err = quiet_main([self.data, "--out", out, "--tasks", task, "--max-steps", str(steps),
+                              "--coco", self.coco] + SMALL + list(extra))
+        self.assertEqual(rc, 0, err)
+        return out
+
+    def assert_lowered(self, losses, k=5):
+        first, last = sum(losses[:k]) / k, sum(losses[-k:]) / k
+        self.assertLess(last, 0.8 * first, f"loss did not go down: {losses}")
+
+    def test_2d_tasks_lower_their_loss(self):
+        for task, key in (("seg", "seg"), ("pose", "pose"), ("depth", "depth")):
+            with self.subTest(task=task):
+                out = self.run_task(task, 30)
+                self.assert_lowered(task_losses(out, key))
+                self.assertTrue(os.path.isfile(os.path.join(out, "curves.png")))
+                self.assertTrue(os.path.isfile(os.path.join(out, "ckpt_1.pth")))
+
+    def test_resume_is_bit_for_bit(self):
+        whole = self.run_task("seg", 12, name="whole")
+        part = self.run_task("seg", 6, name="part")
+        rc, err = quiet_main([self.data, "--out", part, "--tasks", "seg", "--max-steps", "12",
+                              "--resume"] + SMALL)
+        self.assertEqual(rc, 0, err)
+        a = torch.load(os.path.join(whole, "last.pth"))
+        b = torch.load(os.path.join(part, "last.pth"))
+        self.assertEqual(a["global_step"], 12)
+        self.assertEqual(b["global_step"], 12)
+        for k, v in a["state_dict"].items():
+            self.assertTrue(torch.equal(v, b["state_dict"][k]), k)
+        self.assertEqual(task_losses(whole, "seg"), task_losses(part, "seg"))
+
+    def test_det_gradient_reaches_depth_head_and_loss_goes_down(self):
+        one = os.path.join(self.tmp, "one_frame")
+        common.synth_scenes(one, scenes=1, frames=1, seed=3)
+        args = T.parse_args([one, "--out", os.path.join(self.tmp, "det"), "--tasks", "det",
+                             "--num-points", "1024"] + SMALL)
+        model, _ = T.build_model(args)
+        frames, _ = T.build_data(args, model.cfg)
+        ops, _ = fast_ops()
+        fb = collate_frames([frames.load(0)])
+        self.assertTrue(fb["samples"][0]["boxes"], "synthetic frame has no box")
+        model.train()
+        for mode, reaches in (("predicted", True), ("lidar", False)):
+            model.zero_grad(set_to_none=True)
+            obj = MultiTaskObjective(model, ("det",), mode, ops=ops)
+            total, parts = obj(fb, None)
+            self.assertIn("det", parts)
+            total.backward()
+            g = model.head_depth.dispconv0.conv.weight.grad
+            got = g is not None and float(g.abs().sum()) > 0
+            self.assertEqual(got, reaches, f"--det-points {mode}")
+        out = self.run_task("det", 6, ["--num-points", "1024", "--batch", "1"], name="det_run")
+        losses = task_losses(out, "det")
+        self.assertLess(losses[-1], 0.8 * losses[0], f"det loss did not go down: {losses}")
+
+
+if __name__ == "__main__":
+    unittest.main()
