@@ -19,9 +19,10 @@ class DDP(unittest.TestCase):
         try:
             data = common.synth_scenes(os.path.join(tmp, "scenes"), scenes=1, frames=8)
             one, two = os.path.join(tmp, "one"), os.path.join(tmp, "two")
-            common.run_train([data, "--out", one, "--accum", "2"] + ARGS)
-            common.run_train(["--nproc", "2", data, "--out", two] + ARGS,
-                             env={"OMP_NUM_THREADS": "1", "MASTER_PORT": "29517"})
+            # torchrun sets OMP_NUM_THREADS=1, which changes torch's kernels' rounding: the
+            # single process gets the same environment.
+            common.run_train([data, "--out", one, "--accum", "2"] + ARGS, env={"OMP_NUM_THREADS": "1"})
+            common.run_train(["--nproc", "2", data, "--out", two] + ARGS, env={"OMP_NUM_THREADS": "1"})
             a = [r["loss"]["seg"] for r in common.read_log(one)]
             b = [r["loss"]["seg"] for r in common.read_log(two)]
             self.assertEqual(len(a), 4)

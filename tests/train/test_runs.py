@@ -14,6 +14,7 @@ from mmism_train import train as T
 from mmism_train.objective import MultiTaskObjective, collate_frames
 from mmism_train.point_ops_hook import fast_ops
 
+FROZEN_2D = "backbone_rgb,backbone_spd,neck,head_seg,head_depth"
 SMALL = ["--size", "64x64", "--batch", "2", "--threads", "1", "--no-progress"]
 
 
@@ -93,9 +94,10 @@ class Runs(unittest.TestCase):
             g = model.head_depth.dispconv0.conv.weight.grad
             got = g is not None and float(g.abs().sum()) > 0
             self.assertEqual(got, reaches, f"--det-points {mode}")
-        out = self.run_task("det", 6, ["--num-points", "1024", "--batch", "1"], name="det_run")
-        losses = task_losses(out, "det")
-        self.assertLess(losses[-1], 0.8 * losses[0], f"det loss did not go down: {losses}")
+        # the staged schedule's 3D phase (lidar points, 2D part frozen) on the one frame
+        out = self.run_task("det", 8, ["--num-points", "1024", "--batch", "1", "--det-points",
+                                       "lidar", "--freeze", FROZEN_2D], name="det_run")
+        self.assert_lowered(task_losses(out, "det"), k=2)
 
 
 if __name__ == "__main__":
