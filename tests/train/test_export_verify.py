@@ -1,5 +1,6 @@
 """A trainer checkpoint converts with tools/export --selftest and passes `mmism verify` (the C++
-library against the reference on the stored frame)."""
+library against the reference on the stored frame); --val-every validates through tools/export,
+`mmism run` and `mmism eval`."""
 import os
 import shutil
 import subprocess
@@ -19,7 +20,12 @@ class ExportVerify(unittest.TestCase):
             out = os.path.join(tmp, "run")
             common.run_train([data, "--out", out, "--tasks", "depth,seg,pose", "--coco", coco,
                               "--size", "64x64", "--batch", "2", "--max-steps", "2",
-                              "--threads", "1", "--no-progress"])
+                              "--threads", "1", "--no-progress", "--val", data, "--val-every", "1",
+                              "--mmism", common.CLI])
+            val = [r["val"] for r in common.read_log(out) if "val" in r]
+            self.assertEqual(len(val), 1, "one validation after epoch 1")
+            self.assertEqual(val[0]["depth"]["frames"], 4, val[0])  # scored by `mmism eval`
+            self.assertTrue(os.path.isfile(os.path.join(out, "val", "model.safetensors")))
             weights = os.path.join(tmp, "model.safetensors")
             r = subprocess.run([os.path.join(common.SRC, "tools", "export"),
                                 os.path.join(out, "last.pth"), "--out", weights, "--selftest"],

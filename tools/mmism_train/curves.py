@@ -5,6 +5,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.ticker import FormatStrFormatter, NullFormatter  # noqa: E402
 
 PANELS = ("total", "depth", "seg", "pose", "det")
 
@@ -28,6 +29,10 @@ def plot_curves(log_path, png_path):
         ax.set_title(p)
         ax.set_xlabel("step")
         ax.set_yscale("log")
+        # plain numbers (not 5.6x10^0); minor ticks labelled only within one decade
+        lo, hi = ax.get_ylim()
+        ax.yaxis.set_major_formatter(FormatStrFormatter("%.3g"))
+        ax.yaxis.set_minor_formatter(FormatStrFormatter("%.3g") if hi < 10 * lo else NullFormatter())
         ax.grid(alpha=0.3)
         ax.legend(fontsize=6)
     fig.tight_layout()
