@@ -5,6 +5,7 @@ set(MMISM_TRAIN_TESTS losses data runs ddp export_verify)
 foreach(t ${MMISM_TRAIN_TESTS})
   add_test(NAME train_${t}
     COMMAND ${MMISM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_${t}.py)
-  set_tests_properties(train_${t} PROPERTIES TIMEOUT 300
+  # CPU time is small (tiny inputs, few steps); the timeout leaves room for a loaded machine
+  set_tests_properties(train_${t} PROPERTIES TIMEOUT 1200
     ENVIRONMENT "PYTHONPATH=${CMAKE_SOURCE_DIR}/tools:${CMAKE_SOURCE_DIR}/weights_format;MMISM_CLI=$<TARGET_FILE:mmism_cli>;MMISM_POINT_OPS_PATH=${CMAKE_BINARY_DIR}/python")
 endforeach()

@@ -11,6 +11,7 @@ import argparse
 import contextlib
 import json
 import os
+import signal
 import sys
 import time
 
@@ -219,6 +220,29 @@ def average_parts(parts_list, world):
     return out
 
 
+class StopRequest:
+    """Ctrl-C sets a flag that the loop reads between steps (a step is never cut in half, so
+    the checkpoint is exact); a second Ctrl-C interrupts at once. All ranks stop together."""
+
+    def __init__(self):
+        self.requested = False
+        self.saved = signal.signal(signal.SIGINT, self._handler)
+
+    def _handler(self, signum, frame):
+        self.requested = True
+        signal.signal(signal.SIGINT, self.saved)
+
+    def now(self, world):
+        if world <= 1:
+            return self.requested
+        flag = torch.tensor([1.0 if self.requested else 0.0])
+        dist.all_reduce(flag, op=dist.ReduceOp.MAX)
+        return bool(flag.item())
+
+    def restore(self):
+        signal.signal(signal.SIGINT, self.saved)
+
+
 # ---- main -----------------------------------------------------------------------------------
 
 def init_distributed(args):
@@ -271,6 +295,7 @@ def train(args):
         runner = torch.nn.parallel.DistributedDataParallel(objective, find_unused_parameters=True)
     n_steps = steps_per_epoch(frames, coco, args, world)
     log = open(log_path, "a") if rank == 0 else None
+    stop = StopRequest()
     try:
         while epoch < args.epochs and not (args.max_steps and global_step >= args.max_steps):
             set_train_mode(model, frozen)
@@ -284,6 +309,8 @@ def train(args):
             while step < n_steps:
                 if args.max_steps and global_step >= args.max_steps:
                     break
+                if stop.now(world):
+                    raise KeyboardInterrupt
                 t0 = time.perf_counter()
                 opt.zero_grad(set_to_none=True)
                 parts, count = [], 0
@@ -333,6 +360,7 @@ def train(args):
                   "continue with --resume", file=sys.stderr)
         return 130
     finally:
+        stop.restore()
         if log:
             log.close()
         if world > 1:
