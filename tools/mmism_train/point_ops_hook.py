@@ -85,15 +85,18 @@ def fast_ops(quiet=False):
 
 class CachedOps:
     """Per-frame record/replay of the index ops, in call order. Only valid while the points fed
-    to the wrapped code are the same on every visit of a key (lidar points, frozen inputs)."""
+    to the wrapped code are the same on every visit of a key (lidar points, frozen inputs).
+    About 1.5 MB per frame: at most `max_frames` are kept (the oldest are dropped)."""
 
-    def __init__(self, ops):
-        self.ops, self.store = ops, {}
+    def __init__(self, ops, max_frames=1024):
+        self.ops, self.store, self.max_frames = ops, {}, max_frames
 
     def bind(self, key):
         if key in self.store:
             replay = iter(self.store[key])
             return {n: (lambda *a, **k: next(replay)) for n in INDEX_OPS}
+        if len(self.store) >= self.max_frames:
+            self.store.pop(next(iter(self.store)))
         record = self.store[key] = []
 
         def wrap(fn):

@@ -60,6 +60,8 @@ def parse_args(argv):
     p.add_argument("--threads", type=int, default=0, help="torch threads (0: torch's default)")
     p.add_argument("--size", default="256x192", help="training input WxH (multiple of 32)")
     p.add_argument("--num-points", type=int, default=20000, help="3D branch points per frame")
+    p.add_argument("--cache-frames", type=int, default=1024,
+                   help="--det-points lidar: frames whose point-op indices are kept (~1.5 MB each)")
     p.add_argument("--sync-bn", action="store_true", help="SyncBatchNorm across GPUs (CUDA only)")
     p.add_argument("--resume", action="store_true", help="continue from OUT/last.pth")
     p.add_argument("--val", action="append", default=[], help="validation scenes (mmism run)")
@@ -269,7 +271,7 @@ def train(args):
     if "det" in args.tasks:
         ops, name = fast_ops(quiet=rank != 0)
         if args.det_points == "lidar":
-            cache = CachedOps(ops)
+            cache = CachedOps(ops, args.cache_frames)
     os.makedirs(args.out, exist_ok=True)
     last = os.path.join(args.out, "last.pth")
     log_path = os.path.join(args.out, "log.jsonl")
