@@ -23,8 +23,8 @@ def axisangle_to_matrix(vec6):
     K = torch.stack([z, -k[:, 2], k[:, 1], k[:, 2], z, -k[:, 0], -k[:, 1], k[:, 0], z], 1)
     K = K.view(-1, 3, 3)
     s, c = torch.sin(angle).view(-1, 1, 1), torch.cos(angle).view(-1, 1, 1)
-    R = torch.eye(3, dtype=vec6.dtype).expand_as(K) + s * K + (1 - c) * (K @ K)
-    M = torch.eye(4, dtype=vec6.dtype).repeat(vec6.shape[0], 1, 1)
+    R = torch.eye(3, dtype=vec6.dtype, device=vec6.device).expand_as(K) + s * K + (1 - c) * (K @ K)
+    M = torch.eye(4, dtype=vec6.dtype, device=vec6.device).repeat(vec6.shape[0], 1, 1)
     M[:, :3, :3] = R
     M[:, :3, 3] = t
     return M
@@ -32,7 +32,7 @@ def axisangle_to_matrix(vec6):
 
 def invert_rigid(M):
     R, t = M[:, :3, :3], M[:, :3, 3:]
-    out = torch.eye(4, dtype=M.dtype).repeat(M.shape[0], 1, 1)
+    out = torch.eye(4, dtype=M.dtype, device=M.device).repeat(M.shape[0], 1, 1)
     out[:, :3, :3] = R.transpose(1, 2)
     out[:, :3, 3:] = -R.transpose(1, 2) @ t
     return out
@@ -42,8 +42,8 @@ def warp(src, depth, K, T):
     """Sample `src` (B,3,H,W) at the projections of frame t's pixels: X = d·K⁻¹[u v 1],
     X' = T X, u' = fx x'/z' + cx. Bilinear, border padding, pixel centres at integers."""
     b, _, h, w = src.shape
-    v, u = torch.meshgrid(torch.arange(h, dtype=depth.dtype), torch.arange(w, dtype=depth.dtype),
-                          indexing="ij")
+    v, u = torch.meshgrid(torch.arange(h, dtype=depth.dtype, device=depth.device),
+                          torch.arange(w, dtype=depth.dtype, device=depth.device), indexing="ij")
     fx, fy, cx, cy = (K[:, i].view(b, 1, 1) for i in range(4))
     d = depth[:, 0]
     X = torch.stack([(u - cx) / fx * d, (v - cy) / fy * d, d], 1).view(b, 3, -1)

@@ -30,11 +30,13 @@ def make_points_torch(depth, rgb_uint8, K, frame, cfg):
     pick = (np.arange(n, dtype=np.int64) * m) // n
     vv, uu = vv[pick], uu[pick]
     fx, fy, cx, cy = (float(v) for v in np.asarray(K, np.float32).reshape(4))
-    z = depth[torch.from_numpy(vv), torch.from_numpy(uu)].double()
-    x = ((torch.from_numpy(uu).double() - cx) * z) / fx
-    y = ((torch.from_numpy(vv).double() - cy) * z) / fy
-    R = torch.from_numpy(frame.R)
-    t = torch.from_numpy(frame.t)
+    dev = depth.device
+    vt, ut = torch.from_numpy(vv).to(dev), torch.from_numpy(uu).to(dev)
+    z = depth[vt, ut].double()
+    x = ((ut.double() - cx) * z) / fx
+    y = ((vt.double() - cy) * z) / fy
+    R = torch.from_numpy(frame.R).to(dev)
+    t = torch.from_numpy(frame.t).to(dev)
     w = [((R[i, 0] * x + R[i, 1] * y) + R[i, 2] * z) + t[i] for i in range(3)]
     a, b = w[0] - t[0], w[1] - t[1]
     xyz = torch.stack([frame.c * a - frame.s * b, frame.s * a + frame.c * b, w[2]], 1).float()
@@ -42,9 +44,9 @@ def make_points_torch(depth, rgb_uint8, K, frame, cfg):
     if cfg["use_color"]:
         rgb = np.asarray(rgb_uint8, np.uint8)
         cols.append(torch.from_numpy(rgb[vv, uu].astype(np.float32) / np.float32(255.0)
-                                     - np.float32(0.5)))
+                                     - np.float32(0.5)).to(dev))
     if cfg["use_height"]:
-        p = det3d.numpy_linear_percentile(xyz[:, 2].detach().double().numpy(), 0.99)
+        p = det3d.numpy_linear_percentile(xyz[:, 2].detach().double().cpu().numpy(), 0.99)
         cols.append((xyz[:, 2:3].double() - p).float())
     return torch.cat(cols, 1)
 
@@ -52,7 +54,7 @@ def make_points_torch(depth, rgb_uint8, K, frame, cfg):
 def sample_semantics_torch(seed_xyz, seg_prob, K, frame):
     """§8.6 with gradients into seg_prob (1, C, 48, 64): bilinear sampling at the seeds'
     projections (the coordinates come from the reference's own float64 rule)."""
-    s = seed_xyz.detach().double().numpy()
+    s = seed_xyz.detach().double().cpu().numpy()
     fx, fy, cx, cy = (float(v) for v in np.asarray(K, np.float32).reshape(4))
     wx, wy, wz = frame.upright_to_world(s[:, 0], s[:, 1], s[:, 2])
     x, y, z = frame.world_to_camera(wx, wy, wz)
@@ -63,7 +65,7 @@ def sample_semantics_torch(seed_xyz, seg_prob, K, frame):
     gx = np.clip(np.nan_to_num(gx, nan=0.0, posinf=W - 1, neginf=0.0), 0.0, W - 1)
     gy = np.clip(np.nan_to_num(gy, nan=0.0, posinf=H - 1, neginf=0.0), 0.0, H - 1)
     grid = torch.from_numpy(np.stack([(gx + 0.5) * 2 / W - 1, (gy + 0.5) * 2 / H - 1], 1))
-    grid = grid.float().view(1, 1, -1, 2)
+    grid = grid.float().view(1, 1, -1, 2).to(seg_prob.device)
     return F.grid_sample(seg_prob, grid, mode="bilinear", padding_mode="border",
                          align_corners=False)[0, :, 0, :]  # (C, S)
 
@@ -151,8 +153,8 @@ def det_end_points(model, frames, depth, seg_prob, ops, cache=None):
         ep = decode_scores(scores, agg_xyz, int(cfg["num_heading_bin"]), len(cfg["det_mean_sizes"]))
         ep.update({"seed_xyz": seed_xyz, "seed_inds": bb["sa1_inds"][bb["sa2_inds"]],
                    "vote_xyz": vote_xyz, "aggregated_vote_xyz": agg_xyz})
-        tg = votenet_targets(pts[:, :3].detach().numpy(), fr["boxes"], frame, cfg)
-        ep.update({k: torch.from_numpy(v) for k, v in tg.items()})
+        tg = votenet_targets(pts[:, :3].detach().cpu().numpy(), fr["boxes"], frame, cfg)
+        ep.update({k: torch.from_numpy(v).to(pts.device) for k, v in tg.items()})
         per.append(ep)
     if not per:
         return None

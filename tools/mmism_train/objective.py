@@ -19,9 +19,16 @@ KD_TEMPERATURE = 1.0
 def normalize(rgb_uint8, cfg):
     """(B,H,W,3) uint8 tensor -> (B,3,H,W) normalised as mmism_ref.preprocess."""
     x = rgb_uint8.permute(0, 3, 1, 2).float() / 255.0
-    mean = torch.tensor(cfg["rgb_mean"], dtype=torch.float32).view(1, 3, 1, 1)
-    std = torch.tensor(cfg["rgb_std"], dtype=torch.float32).view(1, 3, 1, 1)
+    mean = torch.tensor(cfg["rgb_mean"], dtype=torch.float32, device=x.device).view(1, 3, 1, 1)
+    std = torch.tensor(cfg["rgb_std"], dtype=torch.float32, device=x.device).view(1, 3, 1, 1)
     return (x - mean) / std
+
+
+def to_device(batch, device):
+    """Tensors of a collated batch onto the model's device (the sample dicts stay numpy)."""
+    if batch is None:
+        return None
+    return {k: v.to(device) if torch.is_tensor(v) else v for k, v in batch.items()}
 
 
 def sparse_grid(depth, cfg):
@@ -51,11 +58,11 @@ def seg_loss(logits, samples, size):
     for b, s in enumerate(samples):
         if "seg_hard" in s:
             up = F.interpolate(logits[b:b + 1], size=size, mode="bilinear", align_corners=False)
-            lab = torch.from_numpy(s["seg_hard"])[None]
+            lab = torch.from_numpy(s["seg_hard"])[None].to(logits.device)
             if (lab != SEG_IGNORE).any():
                 terms.append(F.cross_entropy(up, lab, ignore_index=SEG_IGNORE))
         elif "seg_soft" in s:
-            p = torch.from_numpy(s["seg_soft"])[None].clamp_min(0)
+            p = torch.from_numpy(s["seg_soft"])[None].to(logits.device).clamp_min(0)
             z = logits[b:b + 1]
             if p.shape[-2:] != z.shape[-2:]:
                 p = F.interpolate(p, size=z.shape[-2:], mode="bilinear", align_corners=False)
@@ -94,13 +101,16 @@ class MultiTaskObjective(nn.Module):
 
     def forward(self, frames=None, coco=None):
         cfg = self.model.cfg
+        device = next(self.model.parameters()).device
+        frames, coco = to_device(frames, device), to_device(coco, device)
         losses = {}
         if frames is not None:
             losses.update(self._frame_losses(frames, cfg))
         if coco is not None and "pose" in self.tasks:
             rgb = normalize(coco["rgb"], cfg)
             h, w = rgb.shape[-2:]
-            out = self.model(rgb, torch.zeros(rgb.shape[0], 2, h // 4, w // 4), tasks=("pose",))
+            sparse = torch.zeros(rgb.shape[0], 2, h // 4, w // 4, device=rgb.device)
+            out = self.model(rgb, sparse, tasks=("pose",))
             heads = {k: out[f"head_pose.{k}"] for k in POSE_WEIGHTS}
             losses["pose"], parts = pose_loss(heads, coco)
             losses.update(parts)

@@ -38,30 +38,41 @@ class _Delegate:
         return getattr(ref_ops, name)
 
 
+def _np(x):
+    return np.ascontiguousarray(x.detach().cpu().numpy(), np.float32)
+
+
 def _binding_ops(mod):
+    """numpy in and out; results go back to the device of the points."""
     def fps(xyz, npoint):
-        return torch.from_numpy(np.asarray(mod.furthest_point_sample(
-            np.ascontiguousarray(xyz.detach().cpu().numpy(), np.float32), int(npoint)), np.int64))
+        i = mod.furthest_point_sample(_np(xyz), int(npoint))
+        return torch.from_numpy(np.asarray(i, np.int64)).to(xyz.device)
 
     def ball_query(radius, nsample, xyz, new_xyz):
-        return torch.from_numpy(np.asarray(mod.ball_query(
-            float(radius), int(nsample),
-            np.ascontiguousarray(xyz.detach().cpu().numpy(), np.float32),
-            np.ascontiguousarray(new_xyz.detach().cpu().numpy(), np.float32)), np.int64))
+        i = mod.ball_query(float(radius), int(nsample), _np(xyz), _np(new_xyz))
+        return torch.from_numpy(np.asarray(i, np.int64)).to(xyz.device)
 
     def three_nn(unknown, known):
-        d, i = mod.three_nn(np.ascontiguousarray(unknown.detach().cpu().numpy(), np.float32),
-                            np.ascontiguousarray(known.detach().cpu().numpy(), np.float32))
-        return torch.from_numpy(np.asarray(d, np.float32)), torch.from_numpy(np.asarray(i, np.int64))
+        d, i = mod.three_nn(_np(unknown), _np(known))
+        return (torch.from_numpy(np.asarray(d, np.float32)).to(unknown.device),
+                torch.from_numpy(np.asarray(i, np.int64)).to(unknown.device))
 
     return {"furthest_point_sample": fps, "ball_query": ball_query, "three_nn": three_nn}
 
 
 def _detached_reference():
-    """The reference ops on detached coordinates (indices never carry gradients)."""
-    return {"furthest_point_sample": lambda xyz, n: ref_ops.furthest_point_sample(xyz.detach(), n),
-            "ball_query": lambda r, s, xyz, new: ref_ops.ball_query(r, s, xyz.detach(), new.detach()),
-            "three_nn": lambda u, k: ref_ops.three_nn(u.detach(), k.detach())}
+    """The reference ops (CPU) on detached coordinates (indices never carry gradients)."""
+    def fps(xyz, n):
+        return ref_ops.furthest_point_sample(xyz.detach().cpu(), n).to(xyz.device)
+
+    def ball_query(r, s, xyz, new):
+        return ref_ops.ball_query(r, s, xyz.detach().cpu(), new.detach().cpu()).to(xyz.device)
+
+    def three_nn(u, k):
+        d, i = ref_ops.three_nn(u.detach().cpu(), k.detach().cpu())
+        return d.to(u.device), i.to(u.device)
+
+    return {"furthest_point_sample": fps, "ball_query": ball_query, "three_nn": three_nn}
 
 
 def fast_ops(quiet=False):

@@ -294,7 +294,10 @@ def train(args):
     if world > 1:
         if args.sync_bn and args.device == "cuda":
             torch.nn.SyncBatchNorm.convert_sync_batchnorm(model)
-        runner = torch.nn.parallel.DistributedDataParallel(objective, find_unused_parameters=True)
+        ids = [device.index if device.index is not None else torch.cuda.current_device()] \
+            if device.type == "cuda" else None
+        runner = torch.nn.parallel.DistributedDataParallel(objective, device_ids=ids,
+                                                           find_unused_parameters=True)
     n_steps = steps_per_epoch(frames, coco, args, world)
     log = open(log_path, "a") if rank == 0 else None
     stop = StopRequest()
