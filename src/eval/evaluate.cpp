@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "src/eval/frame_gt.h"
+#include "src/eval/keypoint_files.h"
 #include "src/eval/label_metrics.h"
 #include "src/io/scene.h"
 
@@ -51,6 +52,66 @@ bool known_class(const std::string& label) {
   return std::find(c.begin(), c.end(), label) != c.end();
 }
 
+
+// The scene's people against PRED/<id>/poses.json, when the scene has person_keypoints.json.
+void score_poses(const io::Scene& scene, const fs::path& pscene, EvalReport* rep,
+                 std::vector<KeypointGt>* gts, std::vector<KeypointDet>* dets) {
+  const fs::path gt_path = fs::path(scene.frames_dir) / "person_keypoints.json";
+  if (!file_exists(gt_path)) return;
+  ++rep->pose_gt_scenes;
+  std::vector<std::string> images;
+  try {
+    const auto g = read_coco_keypoints(gt_path.string(), &images);
+    gts->insert(gts->end(), g.begin(), g.end());
+  } catch (const std::exception& e) {
+    rep->errors.push_back(e.what());
+    return;
+  }
+  const fs::path pred_path = pscene / "poses.json";
+  if (!file_exists(pred_path)) {
+    ++rep->pose_missing;
+    return;
+  }
+  try {
+    std::sort(images.begin(), images.end());
+    for (auto& d : read_keypoint_results(pred_path.string()))
+      if (std::binary_search(images.begin(), images.end(), d.image)) dets->push_back(d);
+    ++rep->pose_scenes;
+  } catch (const std::exception& e) {
+    rep->errors.push_back(e.what());
+  }
+}
+
+// PRED/<id>/egomotion.traj against the scene's trajectory, over consecutive frames with both.
+void score_egomotion(const io::Scene& scene, const fs::path& pscene, const io::Trajectory& gt,
+                     EvalReport* rep) {
+  if (gt.empty()) return;
+  const fs::path pred_path = pscene / "egomotion.traj";
+  if (!file_exists(pred_path)) {
+    ++rep->ego_missing;
+    return;
+  }
+  try {
+    const io::Trajectory pred = io::Trajectory::load(pred_path.string());
+    ++rep->ego_scenes;
+    bool have_prev = false;
+    io::Pose g_prev, p_prev;
+    for (const auto& f : scene.frames) {
+      const io::Pose g = gt.lookup(f.time), p = pred.lookup(f.time);
+      if (!g.valid || !p.valid) {
+        have_prev = false;
+        continue;
+      }
+      if (have_prev) rep->rpe.add(g_prev.cam_to_world, g.cam_to_world, p_prev.cam_to_world, p.cam_to_world);
+      g_prev = g;
+      p_prev = p;
+      have_prev = true;
+    }
+  } catch (const std::exception& e) {
+    rep->errors.push_back(e.what());
+  }
+}
+
 }  // namespace
 
 EvalReport evaluate(const std::string& pred_dir, const std::string& gt_scene_or_root,
@@ -70,7 +131,10 @@ EvalReport evaluate(const std::string& pred_dir, const std::string& gt_scene_or_
                          ids + (scenes.size() > 5 ? ", ..." : "") + ")");
   }
 
-  DepthAccumulator depth_acc;
+  DepthAccumulator depth_acc, baseline_same, baseline_all;
+  std::vector<KeypointGt> pose_gts;
+  std::vector<KeypointDet> pose_dets;
+  rep.baseline = opt.baseline;
   LabelAccumulator label_acc(150);
   std::vector<ScoredBox> dets, gts;
   rep.scenes = static_cast<int>(scenes.size());
@@ -102,10 +166,14 @@ EvalReport evaluate(const std::string& pred_dir, const std::string& gt_scene_or_
       const std::string image_id = scene.video_id + "_" + f.ts;
       const std::string name = image_id;
 
-      // Ground-truth depth (used by the depth metric and the per-frame box rule).
+      // Ground-truth depth (used by the depth metric and the per-frame box rule): the exact
+      // gt_depth/ where the scene has it, else the LiDAR map.
       io::DepthMM gt;
       bool gt_ok = false;
-      const std::string gt_depth_path = io::frame_path(scene, f, "lowres_depth", ".png");
+      const std::string lidar_path = io::frame_path(scene, f, "lowres_depth", ".png");
+      const std::string exact_path = io::frame_path(scene, f, "gt_depth", ".png");
+      const bool exact = file_exists(exact_path);
+      const std::string gt_depth_path = exact ? exact_path : lidar_path;
       if (file_exists(gt_depth_path)) {
         try {
           gt = io::read_depth_png_mm(gt_depth_path);
@@ -117,6 +185,20 @@ EvalReport evaluate(const std::string& pred_dir, const std::string& gt_scene_or_
         ++rep.depth_gt_missing;
       }
       const std::vector<float> gt_m = gt_ok ? mm_to_m(gt.mm) : std::vector<float>();
+
+      // The baseline: the sparse grid of the LiDAR map, upsampled to the ground truth's size.
+      std::vector<float> baseline_m;
+      if (gt_ok && opt.baseline != DepthBaseline::kNone) {
+        try {
+          const io::DepthMM lidar = exact ? io::read_depth_png_mm(lidar_path) : gt;
+          const std::vector<float> lidar_m = mm_to_m(lidar.mm);
+          baseline_m = upsample_sparse(sparse_grid(lidar_m.data(), lidar.width, lidar.height), gt.width,
+                                       gt.height, opt.baseline);
+          baseline_all.add(baseline_m.data(), gt_m.data(), gt_m.size());
+        } catch (const std::exception& e) {
+          rep.errors.push_back(e.what());
+        }
+      }
 
       // Depth.
       if (gt_ok) {
@@ -130,6 +212,11 @@ EvalReport evaluate(const std::string& pred_dir, const std::string& gt_scene_or_
                 mm_to_m(resize_nearest(pred.mm, pred.width, pred.height, gt.width, gt.height));
             depth_acc.add(pred_m.data(), gt_m.data(), gt_m.size());
             ++rep.depth_frames;
+            rep.depth_gt_exact += exact;
+            if (!baseline_m.empty()) {
+              baseline_same.add(baseline_m.data(), gt_m.data(), gt_m.size());
+              ++rep.baseline_frames;
+            }
           } catch (const std::exception& e) {
             rep.errors.push_back(e.what());
           }
@@ -204,9 +291,14 @@ EvalReport evaluate(const std::string& pred_dir, const std::string& gt_scene_or_
         }
       }
     }
+    score_poses(scene, pscene, &rep, &pose_gts, &pose_dets);
+    score_egomotion(scene, pscene, traj, &rep);
   }
 
   rep.depth = depth_acc.result();
+  rep.baseline_depth = rep.depth_frames > 0 ? baseline_same.result() : baseline_all.result();
+  if (rep.depth_frames == 0) rep.baseline_frames = rep.frames - rep.depth_gt_missing;
+  rep.pose = evaluate_keypoints(pose_gts, pose_dets);
   rep.det = evaluate_detections(dets, gts, arkitscenes_classes(), opt.iou_threshold);
   rep.seg_pixels = label_acc.pixels();
   rep.seg_accuracy = label_acc.accuracy();
@@ -239,6 +331,14 @@ std::string format_report(const EvalReport& r) {
       << num(r.depth.delta1) << "   (" << r.depth.pixels << " px)\n";
   else
     o << "no depth predictions\n";
+  if (r.depth_frames > 0)
+    o << pad("", 10) << "ground truth: gt_depth/ in " << r.depth_gt_exact << " frames, lowres_depth in "
+      << r.depth_frames - r.depth_gt_exact << "\n";
+  if (r.baseline != DepthBaseline::kNone && r.baseline_depth.pixels > 0)
+    o << pad("  baseline", 10) << "frames " << r.baseline_frames << "   AbsRel " << num(r.baseline_depth.abs_rel)
+      << "   RMS " << num(r.baseline_depth.rms) << " m   d<1.25 " << num(r.baseline_depth.delta1) << "   ("
+      << depth_baseline_name(r.baseline) << ", 64x48 LiDAR grid upsampled"
+      << (r.has_depth() ? ", same pixels" : "") << ")\n";
   const int posed = r.frames - r.det_frames_no_pose;
   o << pad("3D boxes", 10) << "frames " << r.det_frames << "/" << posed << " posed";
   if (r.det_frames_no_pose) o << " (" << r.det_frames_no_pose << " without pose/GT left out)";
@@ -263,8 +363,24 @@ std::string format_report(const EvalReport& r) {
     o << "pixel accuracy " << num(r.seg_accuracy) << "   mIoU " << num(r.seg_miou) << "\n";
   else
     o << (r.seg_gt_frames ? "no label predictions\n" : "no teacher labels in the ground truth\n");
+  o << pad("poses", 10) << "scenes " << r.pose_scenes << "/" << r.pose_gt_scenes << "   ";
+  if (r.has_pose())
+    o << "OKS AP " << num(r.pose.ap) << "   AP@0.5 " << num(r.pose.ap50) << "   AP@0.75 " << num(r.pose.ap75)
+      << "   (" << r.pose.gts << " people, " << r.pose.dets << " detections)\n";
+  else
+    o << (r.pose_gt_scenes == 0 ? "no person_keypoints.json in the ground truth\n"
+          : r.pose_scenes == 0  ? "no pose predictions\n"
+                                : "no labelled people in the ground truth\n");
+  o << pad("ego", 10) << "scenes " << r.ego_scenes << "   ";
+  if (r.has_ego())
+    o << "RPE " << num(r.rpe.mean_trans()) << " m  " << num(r.rpe.mean_rot_deg(), 3) << " deg per frame pair ("
+      << r.rpe.pairs << " pairs)\n"
+      << pad("  identity", 10) << "           RPE " << num(r.rpe.identity_trans()) << " m  "
+      << num(r.rpe.identity_rot_deg(), 3) << " deg (no motion predicted)\n";
+  else
+    o << "no ego-motion predictions\n";
   o << "\nmissing prediction files: depth " << r.depth_missing << ", boxes " << r.det_missing
-    << ", seg " << r.seg_missing << "\n";
+    << ", seg " << r.seg_missing << ", poses " << r.pose_missing << ", egomotion " << r.ego_missing << "\n";
   if (!r.errors.empty()) {
     o << "unreadable files: " << r.errors.size() << "\n";
     for (size_t i = 0; i < r.errors.size() && i < 20; ++i) o << "  " << r.errors[i] << "\n";
@@ -289,6 +405,18 @@ std::string report_json(const EvalReport& r) {
   d["abs_rel"] = r.has_depth() ? json(r.depth.abs_rel) : json(nullptr);
   d["rms"] = r.has_depth() ? json(r.depth.rms) : json(nullptr);
   d["delta1"] = r.has_depth() ? json(r.depth.delta1) : json(nullptr);
+  d["gt_depth_frames"] = r.depth_gt_exact;
+  if (r.baseline != DepthBaseline::kNone) {
+    const bool ok = r.baseline_depth.pixels > 0;
+    json bl;
+    bl["name"] = depth_baseline_name(r.baseline);
+    bl["frames"] = r.baseline_frames;
+    bl["pixels"] = r.baseline_depth.pixels;
+    bl["abs_rel"] = ok ? json(r.baseline_depth.abs_rel) : json(nullptr);
+    bl["rms"] = ok ? json(r.baseline_depth.rms) : json(nullptr);
+    bl["delta1"] = ok ? json(r.baseline_depth.delta1) : json(nullptr);
+    d["baseline"] = bl;
+  }
   j["depth"] = d;
   json b;
   b["frames"] = r.det_frames;
@@ -319,6 +447,25 @@ std::string report_json(const EvalReport& r) {
   s["accuracy"] = r.has_seg() ? json(r.seg_accuracy) : json(nullptr);
   s["miou"] = r.has_seg() ? json(r.seg_miou) : json(nullptr);
   j["seg"] = s;
+  json p;
+  p["gt_scenes"] = r.pose_gt_scenes;
+  p["scenes"] = r.pose_scenes;
+  p["missing"] = r.pose_missing;
+  p["people"] = r.pose.gts;
+  p["detections"] = r.pose.dets;
+  p["ap"] = r.has_pose() ? json(r.pose.ap) : json(nullptr);
+  p["ap50"] = r.has_pose() ? json(r.pose.ap50) : json(nullptr);
+  p["ap75"] = r.has_pose() ? json(r.pose.ap75) : json(nullptr);
+  j["poses"] = p;
+  json e;
+  e["scenes"] = r.ego_scenes;
+  e["missing"] = r.ego_missing;
+  e["pairs"] = r.rpe.pairs;
+  e["rpe_trans_m"] = r.has_ego() ? json(r.rpe.mean_trans()) : json(nullptr);
+  e["rpe_rot_deg"] = r.has_ego() ? json(r.rpe.mean_rot_deg()) : json(nullptr);
+  e["identity_trans_m"] = r.has_ego() ? json(r.rpe.identity_trans()) : json(nullptr);
+  e["identity_rot_deg"] = r.has_ego() ? json(r.rpe.identity_rot_deg()) : json(nullptr);
+  j["egomotion"] = e;
   j["errors"] = r.errors;
   return j.dump(2) + "\n";
 }

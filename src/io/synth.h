@@ -1,8 +1,10 @@
-// Synthetic ARKitScenes-style scenes (3DOD layout, docs/data.md) for tests and the demo:
-// a room with furniture boxes of the 17 classes and a standing person, ray cast at 256x192 into
-// RGB, LiDAR-like depth, confidence, ADE20K-150 teacher labels, with .pincam, .traj and the
-// 3DOD annotation. Deterministic per seed on every platform (mt19937 with hand-written
-// distributions). No OpenCV types in this header.
+// Synthetic ARKitScenes-style scenes (3DOD layout, docs/data.md) for tests, training and the
+// demo: a room of random size, surfaces and lighting with 6-8 multi-part objects of the 17
+// classes (synth_furniture.cpp) and 0-3 articulated people in varied poses (synth_people.cpp),
+// seen along a camera path (pan, dolly or slide) and ray cast at 256x192 (synth_render.cpp)
+// into RGB, exact and LiDAR-like depth, confidence and ADE20K-150 teacher labels, with .pincam,
+// .traj, the 3DOD annotation and COCO person keypoints. Deterministic per seed on every
+// platform (mt19937 with hand-written distributions). No OpenCV types in this header.
 #pragma once
 #include <string>
 #include <vector>
@@ -14,6 +16,7 @@ struct SynthOptions {
   int frames = 10;
   unsigned seed = 0;
   long long first_video_id = 41000001;  // scene k gets first_video_id + k
+  int min_people = 0, max_people = 3;     // people per room, 0..3
 };
 
 struct SynthScene {
@@ -21,6 +24,7 @@ struct SynthScene {
   std::string dir;  // <out>/<video_id>
   int frames = 0;
   int boxes = 0;    // annotated objects
+  int people = 0;
 };
 
 // Writes the scenes under `out_dir` (created if needed; same-named files are replaced, others
@@ -32,6 +36,14 @@ struct SynthScene {
 //   <id>/<id>_frames/lowres_wide_intrinsics/<id>_<ts>.pincam
 //   <id>/<id>_frames/lowres_wide.traj                      world->camera angle-axis, 10 Hz
 //   <id>/<id>_frames/seg_teacher/<id>_<ts>.png             uint8 ADE20K-150 class index
+//                                 (people 12 = person, furniture parts their object's class)
+//   <id>/<id>_frames/gt_depth/<id>_<ts>.png                uint16 mm, exact ray-cast depth
+//   <id>/<id>_frames/person_keypoints.json                 COCO person keypoints: images =
+//        the frames (id 1.. in time order, file_name "lowres_wide/<id>_<ts>.png"), annotations
+//        with keypoints [x, y, v] x 17 (v 0 outside the image, 1 occluded, 2 visible), bbox,
+//        area, num_keypoints; categories = COCO's person with its keypoint names and skeleton
+// The annotation has ARKitScenes' key set (data, stats, comment, confirm, skipped; per box uid,
+// label, modelId, children, objectId, hierarchy, isInGroup, labelType, attributes, segments).
 // Timestamps 1000.000, 1000.100, ... Throws std::runtime_error naming the file on I/O errors.
 std::vector<SynthScene> write_synthetic_scenes(const std::string& out_dir, const SynthOptions& opt);
 

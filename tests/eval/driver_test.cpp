@@ -8,6 +8,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <sstream>
 
 #include "src/eval/evaluate.h"
@@ -32,7 +33,7 @@ std::vector<io::GtBox> frame_boxes(const io::Scene& s, const io::FrameRef& f, co
                                    const std::vector<io::GtBox>& boxes) {
   const io::Pose pose = traj.lookup(f.time);
   if (!pose.valid) return {};
-  const io::DepthMM d = io::read_depth_png_mm(io::frame_path(s, f, "lowres_depth", ".png"));
+  const io::DepthMM d = io::read_depth_png_mm(io::frame_path(s, f, "gt_depth", ".png"));
   std::vector<float> m(d.mm.size());
   for (size_t i = 0; i < m.size(); ++i) m[i] = d.mm[i] / 1000.0f;
   const io::Intrinsics k = io::read_pincam(s, f);
@@ -63,7 +64,22 @@ std::string boxes_json(const std::string& image_id, const std::vector<io::GtBox>
   return nlohmann::json({{"image_id", image_id}, {"data", data}}).dump();
 }
 
-// Predictions equal to the ground truth: depth = lowres_depth, seg = teacher, boxes = per-frame GT.
+// COCO keypoint results equal to the ground-truth people with keypoints (score 1).
+std::string poses_json(const fs::path& person_keypoints) {
+  const auto coco = nlohmann::json::parse(read_text(person_keypoints));
+  std::map<int, std::string> key_of;
+  for (const auto& im : coco["images"])
+    key_of[im["id"].get<int>()] = fs::path(im["file_name"].get<std::string>()).stem().string();
+  nlohmann::json out = nlohmann::json::array();
+  for (const auto& a : coco["annotations"])
+    if (a["num_keypoints"] != 0)  // a detection of a person without keypoints would be an FP
+      out.push_back({{"image_id", key_of.at(a["image_id"].get<int>())}, {"category_id", 1},
+                   {"bbox", a["bbox"]}, {"keypoints", a["keypoints"]}, {"score", 1.0}});
+  return out.dump();
+}
+
+// Predictions equal to the ground truth: depth = gt_depth, seg = teacher, boxes = per-frame GT,
+// poses = the COCO ground truth, ego-motion = the input trajectory.
 void write_perfect_predictions(const fs::path& gt, const fs::path& pred) {
   fs::remove_all(pred);
   for (const auto& s : io::find_scenes(gt.string())) {
@@ -73,10 +89,12 @@ void write_perfect_predictions(const fs::path& gt, const fs::path& pred) {
     const auto traj = io::Trajectory::load(s.traj_path);
     for (const auto& f : s.frames) {
       const std::string name = s.video_id + "_" + f.ts;
-      fs::copy_file(io::frame_path(s, f, "lowres_depth", ".png"), ps / "depth" / (name + ".png"));
+      fs::copy_file(io::frame_path(s, f, "gt_depth", ".png"), ps / "depth" / (name + ".png"));
       fs::copy_file(io::frame_path(s, f, "seg_teacher", ".png"), ps / "seg" / (name + ".png"));
       write_text(ps / "boxes" / (name + ".json"), boxes_json(name, frame_boxes(s, f, traj, boxes), 0.9f));
     }
+    write_text(ps / "poses.json", poses_json(fs::path(s.frames_dir) / "person_keypoints.json"));
+    fs::copy_file(s.traj_path, ps / "egomotion.traj");
   }
 }
 
@@ -89,12 +107,21 @@ class Env : public ::testing::Environment {
     o.scenes = 2;
     o.frames = 6;
     o.seed = 5;
+    o.min_people = 2;  // people for the pose metric
     io::write_synthetic_scenes((g_root / "gt").string(), o);
     write_perfect_predictions(g_root / "gt", g_root / "perfect");
   }
   void TearDown() override { fs::remove_all(g_root); }
 };
 const auto* g_env = ::testing::AddGlobalTestEnvironment(new Env);
+
+io::SynthOptions synth_opt(int scenes, int frames, unsigned seed) {
+  io::SynthOptions o;
+  o.scenes = scenes;
+  o.frames = frames;
+  o.seed = seed;
+  return o;
+}
 
 fs::path copy_dir(const fs::path& from, const std::string& name) {
   const fs::path to = g_root / name;
@@ -148,10 +175,19 @@ TEST(Evaluate, PerfectPredictionsScorePerfectly) {
   EXPECT_DOUBLE_EQ(r.det.map, 1.0);
   EXPECT_DOUBLE_EQ(r.seg_accuracy, 1.0);
   EXPECT_DOUBLE_EQ(r.seg_miou, 1.0);
+  EXPECT_EQ(r.depth_gt_exact, 12);
+  ASSERT_TRUE(r.has_pose());
+  EXPECT_GE(r.pose.gts, 12);
+  EXPECT_DOUBLE_EQ(r.pose.ap, 1.0);
+  ASSERT_TRUE(r.has_ego());
+  EXPECT_EQ(r.rpe.pairs, 10);
+  EXPECT_NEAR(r.rpe.mean_trans(), 0.0, 1e-6);
+  EXPECT_NEAR(r.rpe.mean_rot_deg(), 0.0, 1e-3);
+  EXPECT_GT(r.rpe.identity_rot_deg(), 0.1);  // the camera does move
 
   std::ostringstream out, err;
   const fs::path json = g_root / "perfect.json";
-  EXPECT_EQ(cli::cmd_eval((g_root / "perfect").string(), (g_root / "gt").string(), json.string(), out, err),
+  EXPECT_EQ(cli::cmd_eval((g_root / "perfect").string(), (g_root / "gt").string(), json.string(), "", out, err),
             cli::kOk)
       << err.str();
   EXPECT_NE(out.str().find("mAP@0.25 1.0000"), std::string::npos) << out.str();
@@ -198,7 +234,7 @@ TEST(Evaluate, MissingPredictionFilesAreCountedNotFatal) {
   }
   EXPECT_EQ(npos - tp, static_cast<int>(most));  // exactly the boxes of the missing file
   std::ostringstream out, err;
-  EXPECT_EQ(cli::cmd_eval(pred.string(), (g_root / "gt").string(), "", out, err), cli::kOk);
+  EXPECT_EQ(cli::cmd_eval(pred.string(), (g_root / "gt").string(), "", "", out, err), cli::kOk);
   EXPECT_NE(out.str().find("missing prediction files: depth 1, boxes 1, seg 1"), std::string::npos) << out.str();
 }
 
@@ -226,8 +262,8 @@ TEST(Evaluate, KnownDepthErrorAndAbsentKinds) {
   double sum_rel = 0;
   for (const auto& s : io::find_scenes((g_root / "gt").string())) {
     fs::create_directories(pred / s.video_id / "depth");
-    for (const auto& f : s.frames) {
-      io::DepthMM d = io::read_depth_png_mm(io::frame_path(s, f, "lowres_depth", ".png"));
+    for (const auto& f : s.frames) {  // the ground truth is gt_depth/, the synthetic scenes have it
+      io::DepthMM d = io::read_depth_png_mm(io::frame_path(s, f, "gt_depth", ".png"));
       std::vector<uint16_t> p(d.mm.size());
       for (size_t i = 0; i < p.size(); ++i) {
         p[i] = static_cast<uint16_t>(std::lround(d.mm[i] * 1.1));
@@ -253,7 +289,7 @@ TEST(Evaluate, KnownDepthErrorAndAbsentKinds) {
   EXPECT_TRUE(j["boxes"]["mAP"].is_null());
   EXPECT_TRUE(j["seg"]["accuracy"].is_null());
   std::ostringstream out, err;
-  EXPECT_EQ(cli::cmd_eval(pred.string(), (g_root / "gt").string(), "", out, err), cli::kOk);
+  EXPECT_EQ(cli::cmd_eval(pred.string(), (g_root / "gt").string(), "", "", out, err), cli::kOk);
   EXPECT_NE(out.str().find("no box predictions"), std::string::npos) << out.str();
 }
 
@@ -270,24 +306,24 @@ TEST(Evaluate, CorruptPredictionFilesAreNamedAndExitOne) {
   EXPECT_NE(all.find(bad_png.string()), std::string::npos) << all;
   EXPECT_EQ(r.depth_frames, 11);
   std::ostringstream out, err;
-  EXPECT_EQ(cli::cmd_eval(pred.string(), (g_root / "gt").string(), "", out, err), cli::kSomeFailed);
+  EXPECT_EQ(cli::cmd_eval(pred.string(), (g_root / "gt").string(), "", "", out, err), cli::kSomeFailed);
   EXPECT_NE(out.str().find(bad_json.string()), std::string::npos);
 }
 
 TEST(Evaluate, UnusablePredOrGtExitTwo) {
   std::ostringstream out, err;
-  EXPECT_EQ(cli::cmd_eval((g_root / "nope").string(), (g_root / "gt").string(), "", out, err), cli::kUsage);
+  EXPECT_EQ(cli::cmd_eval((g_root / "nope").string(), (g_root / "gt").string(), "", "", out, err), cli::kUsage);
   EXPECT_NE(err.str().find("nope"), std::string::npos);
   err.str("");
-  EXPECT_EQ(cli::cmd_eval((g_root / "perfect").string(), (g_root / "nogt").string(), "", out, err), cli::kUsage);
+  EXPECT_EQ(cli::cmd_eval((g_root / "perfect").string(), (g_root / "nogt").string(), "", "", out, err), cli::kUsage);
   EXPECT_NE(err.str().find("nogt"), std::string::npos);
   fs::create_directories(g_root / "empty_pred");
   err.str("");
-  EXPECT_EQ(cli::cmd_eval((g_root / "empty_pred").string(), (g_root / "gt").string(), "", out, err), cli::kUsage);
+  EXPECT_EQ(cli::cmd_eval((g_root / "empty_pred").string(), (g_root / "gt").string(), "", "", out, err), cli::kUsage);
   EXPECT_NE(err.str().find("no prediction folder"), std::string::npos) << err.str();
   err.str("");
   EXPECT_EQ(cli::cmd_eval((g_root / "perfect").string(), (g_root / "gt").string(),
-                          (g_root / "no_dir" / "x.json").string(), out, err),
+                          (g_root / "no_dir" / "x.json").string(), "", out, err),
             cli::kUsage);
   EXPECT_NE(err.str().find("x.json"), std::string::npos);
 }
@@ -295,12 +331,67 @@ TEST(Evaluate, UnusablePredOrGtExitTwo) {
 TEST(CmdSynth, WritesScenesAndSaysWhere) {
   const fs::path dir = g_root / "synth_cmd";
   std::ostringstream out, err;
-  EXPECT_EQ(cli::cmd_synth(dir.string(), 1, 2, 9, out, err), cli::kOk) << err.str();
+  EXPECT_EQ(cli::cmd_synth(dir.string(), synth_opt(1, 2, 9), out, err), cli::kOk) << err.str();
   EXPECT_NE(out.str().find("41000001"), std::string::npos);
   EXPECT_NE(out.str().find(dir.filename().string()), std::string::npos);
   EXPECT_TRUE(fs::exists(dir / "41000001" / "41000001_frames" / "lowres_wide" / "41000001_1000.100.png"));
   EXPECT_FALSE(fs::exists(dir / "41000002"));
   EXPECT_EQ(io::find_scenes(dir.string()).at(0).frames.size(), 2u);
-  EXPECT_EQ(cli::cmd_synth(dir.string(), 0, 2, 9, out, err), cli::kUsage);
-  EXPECT_EQ(cli::cmd_synth("", 1, 2, 9, out, err), cli::kUsage);
+  EXPECT_EQ(cli::cmd_synth(dir.string(), synth_opt(0, 2, 9), out, err), cli::kUsage);
+  EXPECT_EQ(cli::cmd_synth("", synth_opt(1, 2, 9), out, err), cli::kUsage);
+}
+
+// The baseline on crafted frames: LiDAR = gt_depth = a column ramp 1 + u/100 m. Bilinear is
+// exact except columns 0, 1 (1.02 m for 1.00 / 1.01 m) and 255 (3.54 m for 3.55 m), so
+// AbsRel = (0.02/1.00 + 0.01/1.01 + 0.01/3.55) / 256 on every pixel row.
+TEST(Evaluate, BaselineOnACraftedFrame) {
+  const fs::path gt = copy_dir(g_root / "gt", "gt_ramp"), pred = g_root / "pred_ramp";
+  fs::remove_all(pred);
+  std::vector<uint16_t> ramp(256 * 192);
+  for (int v = 0; v < 192; ++v)
+    for (int u = 0; u < 256; ++u) ramp[v * 256 + u] = static_cast<uint16_t>(1000 + 10 * u);
+  int frames = 0;
+  for (const auto& s : io::find_scenes(gt.string())) {
+    fs::create_directories(pred / s.video_id);  // no predictions: the baseline alone
+    for (const auto& f : s.frames) {
+      for (const char* sub : {"lowres_depth", "gt_depth"})
+        io::write_png_atomic(io::frame_path(s, f, sub, ".png"), 256, 192, 1, 16, ramp.data());
+      ++frames;
+    }
+  }
+  eval::EvalOptions opt;
+  opt.baseline = eval::DepthBaseline::kLidarBilinear;
+  const eval::EvalReport r = eval::evaluate(pred.string(), gt.string(), opt);
+  EXPECT_FALSE(r.has_depth());
+  EXPECT_EQ(r.baseline_frames, frames);
+  EXPECT_EQ(r.baseline_depth.pixels, frames * 256LL * 192);
+  EXPECT_NEAR(r.baseline_depth.abs_rel, (0.02 + 0.01 / 1.01 + 0.01 / 3.55) / 256, 1e-7);
+  EXPECT_EQ(r.baseline_depth.delta1, 1.0);
+  std::ostringstream out, err;
+  EXPECT_EQ(cli::cmd_eval(pred.string(), gt.string(), "", "lidar-bilinear", out, err), cli::kOk);
+  EXPECT_NE(out.str().find("baseline"), std::string::npos) << out.str();
+  EXPECT_NE(out.str().find("lidar-bilinear"), std::string::npos) << out.str();
+  EXPECT_EQ(cli::cmd_eval(pred.string(), gt.string(), "", "cubic", out, err), cli::kUsage);
+  EXPECT_NE(err.str().find("lidar-bilinear"), std::string::npos) << err.str();
+}
+
+// Ego-motion against the scene's trajectory: a prediction standing still is the identity
+// baseline itself, so both rows agree.
+TEST(Evaluate, StandingStillEgomotionEqualsTheIdentityBaseline) {
+  const fs::path pred = g_root / "ego_still";
+  fs::remove_all(pred);
+  for (const auto& s : io::find_scenes((g_root / "gt").string())) {
+    fs::create_directories(pred / s.video_id);
+    std::string traj;
+    for (const auto& f : s.frames) traj += f.ts + " 0 0 0 0 0 0\n";
+    write_text(pred / s.video_id / "egomotion.traj", traj);
+  }
+  const eval::EvalReport r = eval::evaluate(pred.string(), (g_root / "gt").string());
+  ASSERT_TRUE(r.has_ego());
+  EXPECT_EQ(r.rpe.pairs, 10);
+  EXPECT_NEAR(r.rpe.mean_trans(), r.rpe.identity_trans(), 1e-9);
+  EXPECT_NEAR(r.rpe.mean_rot_deg(), r.rpe.identity_rot_deg(), 1e-6);
+  EXPECT_GT(r.rpe.identity_trans(), 0.001);
+  EXPECT_FALSE(r.has_pose());
+  EXPECT_EQ(r.pose_missing, 2);
 }

@@ -11,6 +11,8 @@
 #include <set>
 #include <sstream>
 
+#include <nlohmann/json.hpp>
+
 #include "src/eval/box_iou.h"
 #include "src/io/scene.h"
 #include "src/io/synth.h"
@@ -58,8 +60,8 @@ TEST(Synth, SameSeedSameBytesOtherSeedOtherScene) {
   EXPECT_EQ(made[0].video_id, "41000001");
   EXPECT_EQ(made[1].video_id, "41000002");
   const auto fa = all_files(a), fb = all_files(b), fc = all_files(c);
-  // 2 scenes x (3 frames x 5 files + traj + annotation)
-  EXPECT_EQ(fa.size(), 2u * (3 * 5 + 2));
+  // 2 scenes x (3 frames x 6 files + traj + annotation + person keypoints)
+  EXPECT_EQ(fa.size(), 2u * (3 * 6 + 3));
   EXPECT_TRUE(fa == fb) << "same seed must give identical files";
   ASSERT_EQ(fa.size(), fc.size());
   int differ = 0;
@@ -214,4 +216,126 @@ TEST(Synth, UnwritableOutputNamesThePath) {
     EXPECT_NE(std::string(e.what()).find(f.string()), std::string::npos) << e.what();
   }
   fs::remove(f);
+}
+
+// person_keypoints.json is COCO person keypoints: images = the frames, every keypoint with
+// v > 0 inside its annotation's bbox, num_keypoints = the count of v > 0, v = 0 written 0, 0.
+TEST(Synth, PersonKeypointsAreValidCoco) {
+  const fs::path root = tmp("coco");
+  SynthOptions o;
+  o.scenes = 3;
+  o.frames = 4;
+  o.seed = 7;
+  o.min_people = 2;
+  o.max_people = 3;
+  write_synthetic_scenes(root.string(), o);
+  int annotations = 0, visible = 0, occluded = 0;
+  for (const auto& s : find_scenes(root.string())) {
+    const auto coco = nlohmann::json::parse(read_text(fs::path(s.frames_dir) / "person_keypoints.json"));
+    ASSERT_EQ(coco.at("images").size(), 4u);
+    std::set<int> image_ids;
+    for (const auto& im : coco["images"]) {
+      image_ids.insert(im.at("id").get<int>());
+      EXPECT_EQ(im.at("width"), 256);
+      EXPECT_EQ(im.at("height"), 192);
+      const std::string file = im.at("file_name");
+      EXPECT_TRUE(fs::exists(fs::path(s.frames_dir) / file)) << file;
+    }
+    ASSERT_EQ(coco.at("categories").size(), 1u);
+    EXPECT_EQ(coco["categories"][0].at("keypoints").size(), 17u);
+    EXPECT_EQ(coco["categories"][0].at("skeleton").size(), 19u);
+    std::set<int> ids;
+    for (const auto& a : coco.at("annotations")) {
+      ++annotations;
+      EXPECT_TRUE(ids.insert(a.at("id").get<int>()).second);
+      EXPECT_TRUE(image_ids.count(a.at("image_id").get<int>()));
+      EXPECT_EQ(a.at("category_id"), 1);
+      EXPECT_EQ(a.at("iscrowd"), 0);
+      const auto& k = a.at("keypoints");
+      ASSERT_EQ(k.size(), 51u);
+      const auto& bb = a.at("bbox");
+      const double x0 = bb[0], y0 = bb[1], x1 = x0 + bb[2].get<double>(), y1 = y0 + bb[3].get<double>();
+      EXPECT_GE(x0, -0.5);
+      EXPECT_GE(y0, -0.5);
+      EXPECT_LE(x1, 255.5);
+      EXPECT_LE(y1, 191.5);
+      EXPECT_GT(a.at("area").get<double>(), 0.0);
+      int labelled = 0;
+      for (int j = 0; j < 17; ++j) {
+        const double x = k[3 * j], y = k[3 * j + 1];
+        const int v = k[3 * j + 2];
+        ASSERT_TRUE(v >= 0 && v <= 2);
+        if (v == 0) {
+          EXPECT_EQ(x, 0.0);
+          EXPECT_EQ(y, 0.0);
+          continue;
+        }
+        ++labelled;
+        (v == 2 ? visible : occluded)++;
+        EXPECT_TRUE(x >= x0 && x <= x1 && y >= y0 && y <= y1) << "keypoint " << j << " outside its bbox";
+      }
+      EXPECT_EQ(a.at("num_keypoints"), labelled);
+    }
+  }
+  // Enough people to make the test meaningful, and both visible and occluded keypoints occur.
+  EXPECT_GE(annotations, 12);
+  EXPECT_GT(visible, 50);
+  EXPECT_GT(occluded, 5);
+  fs::remove_all(root);
+}
+
+// A visible keypoint lies on its person's pixels (teacher label "person"), so the visibility
+// flags agree with the labels and the exact depth.
+TEST(Synth, VisibleKeypointsFallOnPersonPixels) {
+  const fs::path root = tmp("kpvis");
+  SynthOptions o;
+  o.scenes = 2;
+  o.frames = 2;
+  o.seed = 3;
+  o.min_people = 3;
+  o.max_people = 3;
+  write_synthetic_scenes(root.string(), o);
+  int checked = 0;
+  for (const auto& s : find_scenes(root.string())) {
+    const auto coco = nlohmann::json::parse(read_text(fs::path(s.frames_dir) / "person_keypoints.json"));
+    for (const auto& a : coco["annotations"]) {
+      const std::string file = coco["images"][a["image_id"].get<int>() - 1]["file_name"];
+      const std::string name = fs::path(file).filename().string();
+      const Gray8 labels = read_gray8_png((fs::path(s.frames_dir) / "seg_teacher" / name).string());
+      const DepthMM gt = read_depth_png_mm((fs::path(s.frames_dir) / "gt_depth" / name).string());
+      const auto& k = a["keypoints"];
+      for (int j = 0; j < 17; ++j) {
+        if (k[3 * j + 2] != 2) continue;
+        const long u = std::lround(k[3 * j].get<double>()), v = std::lround(k[3 * j + 1].get<double>());
+        EXPECT_EQ(labels.data[v * 256 + u], kAdePerson);
+        EXPECT_GT(gt.mm[v * 256 + u], 0);
+        ++checked;
+      }
+    }
+  }
+  EXPECT_GT(checked, 30);
+  fs::remove_all(root);
+}
+
+// The annotation carries ARKitScenes' full key set, so its own scripts read synthetic scenes.
+TEST(Synth, AnnotationHasTheArkitScenesKeySet) {
+  const fs::path root = tmp("keys");
+  SynthOptions o;
+  o.scenes = 1;
+  o.frames = 1;
+  write_synthetic_scenes(root.string(), o);
+  const auto ann = nlohmann::json::parse(read_text(root / "41000001" / "41000001_3dod_annotation.json"));
+  for (const char* key : {"data", "stats", "comment", "confirm", "skipped"}) EXPECT_TRUE(ann.contains(key)) << key;
+  EXPECT_EQ(ann["skipped"], false);
+  ASSERT_GE(ann["data"].size(), 4u);
+  for (const auto& box : ann["data"]) {
+    for (const char* key : {"uid", "label", "modelId", "children", "objectId", "hierarchy", "isInGroup",
+                            "labelType", "attributes", "segments"})
+      EXPECT_TRUE(box.contains(key)) << key;
+    const auto& obb = box["segments"]["obbAligned"];
+    EXPECT_EQ(obb["centroid"].size(), 3u);
+    EXPECT_EQ(obb["axesLengths"].size(), 3u);
+    EXPECT_EQ(obb["normalizedAxes"].size(), 9u);
+  }
+  fs::remove_all(root);
 }

@@ -1,5 +1,5 @@
-// `mmism eval --pred DIR --gt SCENE_OR_ROOT [--json FILE]`: the table on stdout, everything in
-// --json. Exit 0 when every file read (missing prediction files are counted, not failures),
+// `mmism eval --pred DIR --gt SCENE_OR_ROOT [--json FILE] [--baseline lidar-bilinear|lidar-nearest]`:
+// the table on stdout (with the baseline's depth row beside the model's), everything in --json. Exit 0 when every file read (missing prediction files are counted, not failures),
 // 1 when some file was unreadable (listed), 2 for an unusable --pred / --gt or --json path.
 #include <exception>
 
@@ -11,10 +11,19 @@
 namespace mmism::cli {
 
 int cmd_eval(const std::string& pred, const std::string& gt, const std::string& json_path,
-             std::ostream& out, std::ostream& err) {
+             const std::string& baseline, std::ostream& out, std::ostream& err) {
+  eval::EvalOptions opt;
+  if (!baseline.empty()) {
+    try {
+      opt.baseline = eval::parse_depth_baseline(baseline);
+    } catch (const std::exception& e) {
+      err << "mmism eval: --baseline: " << e.what() << "\n";
+      return kUsage;
+    }
+  }
   eval::EvalReport rep;
   try {
-    rep = eval::evaluate(pred, gt);
+    rep = eval::evaluate(pred, gt, opt);
   } catch (const io::SceneError& e) {
     err << "mmism eval: " << e.what() << "\n";
     return kUsage;

@@ -1,5 +1,5 @@
-// `mmism synth --out DIR [--scenes N] [--frames N] [--seed S]`: synthetic ARKitScenes-style
-// scenes (src/io/synth.h); prints where they went.
+// `mmism synth --out DIR [--scenes N] [--frames N] [--seed S] [--min-people N] [--max-people N]`:
+// synthetic ARKitScenes-style scenes (src/io/synth.h); prints where they went.
 #include <exception>
 #include <filesystem>
 
@@ -8,20 +8,20 @@
 
 namespace mmism::cli {
 
-int cmd_synth(const std::string& out_dir, int scenes, int frames, unsigned seed, std::ostream& out,
+int cmd_synth(const std::string& out_dir, const io::SynthOptions& opt, std::ostream& out,
               std::ostream& err) {
   if (out_dir.empty()) {
     err << "mmism synth: --out DIR is required\n";
     return kUsage;
   }
-  if (scenes < 1 || frames < 1) {
+  if (opt.scenes < 1 || opt.frames < 1) {
     err << "mmism synth: --scenes and --frames must be at least 1\n";
     return kUsage;
   }
-  io::SynthOptions opt;
-  opt.scenes = scenes;
-  opt.frames = frames;
-  opt.seed = seed;
+  if (opt.min_people < 0 || opt.max_people > 3 || opt.min_people > opt.max_people) {
+    err << "mmism synth: need 0 <= --min-people <= --max-people <= 3\n";
+    return kUsage;
+  }
   std::vector<io::SynthScene> made;
   try {
     made = io::write_synthetic_scenes(out_dir, opt);
@@ -31,10 +31,10 @@ int cmd_synth(const std::string& out_dir, int scenes, int frames, unsigned seed,
   }
   std::error_code ec;
   const std::string root = std::filesystem::absolute(out_dir, ec).lexically_normal().string();
-  out << "synth: " << made.size() << " scene(s) x " << frames << " frames (seed " << seed << ") in "
+  out << "synth: " << made.size() << " scene(s) x " << opt.frames << " frames (seed " << opt.seed << ") in "
       << (ec ? out_dir : root) << "\n";
   for (const auto& s : made)
-    out << "  " << s.dir << "  (" << s.frames << " frames, " << s.boxes << " boxes)\n";
+    out << "  " << s.dir << "  (" << s.frames << " frames, " << s.boxes << " boxes, " << s.people << " people)\n";
   return kOk;
 }
 

@@ -3,6 +3,8 @@
 #include <ostream>
 #include <string>
 
+#include "src/io/synth.h"
+
 namespace mmism::cli {
 
 // Exit codes (docs/interfaces.md): 0 all done, 1 some frames failed, 2 usage / unusable input.
@@ -14,11 +16,13 @@ int cmd_info(const std::string& path, std::ostream& out, std::ostream& err);
 }  // namespace mmism::cli
 
 namespace mmism::cli {
-// `mmism eval --pred DIR --gt SCENE_OR_ROOT [--json FILE]` (cmd_eval.cpp)
+// `mmism eval --pred DIR --gt SCENE_OR_ROOT [--json FILE] [--baseline lidar-bilinear|lidar-nearest]`
+// (cmd_eval.cpp); `baseline` empty for none.
 int cmd_eval(const std::string& pred, const std::string& gt, const std::string& json_path,
-             std::ostream& out, std::ostream& err);
-// `mmism synth --out DIR [--scenes N] [--frames N] [--seed S]` (cmd_synth.cpp)
-int cmd_synth(const std::string& out_dir, int scenes, int frames, unsigned seed, std::ostream& out,
+             const std::string& baseline, std::ostream& out, std::ostream& err);
+// `mmism synth --out DIR [--scenes N] [--frames N] [--seed S] [--min-people N] [--max-people N]`
+// (cmd_synth.cpp)
+int cmd_synth(const std::string& out_dir, const io::SynthOptions& opt, std::ostream& out,
               std::ostream& err);
 }  // namespace mmism::cli
 

@@ -50,11 +50,14 @@ int main(int argc, char** argv) {
   c_run->add_flag("!--no-progress", run.progress, "no progress line on stderr");
   c_run->add_option("inputs", run.inputs, "scene folders or folders of scenes")->required();
 
-  std::string e_pred, e_gt, e_json;
+  std::string e_pred, e_gt, e_json, e_baseline;
   auto* c_eval = app.add_subcommand("eval", "score `mmism run` outputs against ground truth");
   c_eval->add_option("--pred", e_pred, "output folder of mmism run")->required();
   c_eval->add_option("--gt", e_gt, "scene folder or folder of scenes")->required();
   c_eval->add_option("--json", e_json, "also write the metrics here");
+  c_eval->add_option("--baseline", e_baseline,
+                     "also score a trivial depth completion on the same pixels: lidar-bilinear or "
+                     "lidar-nearest (the 64x48 sparse LiDAR grid upsampled)");
 
   BenchOptions bench;
   auto* c_bench = app.add_subcommand("bench", "latency per frame and per stage at 1 and N threads");
@@ -93,13 +96,15 @@ int main(int argc, char** argv) {
   c_dump->add_option("--out", dump.out, "output folder")->required();
 
   std::string s_out;
-  int s_scenes = 1, s_frames = 10;
-  unsigned s_seed = 0;
+  mmism::io::SynthOptions s_opt;
+  s_opt.scenes = 1;
   auto* c_synth = app.add_subcommand("synth", "make synthetic ARKitScenes-style scenes");
   c_synth->add_option("--out", s_out, "output root")->required();
-  c_synth->add_option("--scenes", s_scenes, "number of scenes")->check(CLI::PositiveNumber);
-  c_synth->add_option("--frames", s_frames, "frames per scene")->check(CLI::PositiveNumber);
-  c_synth->add_option("--seed", s_seed, "random seed");
+  c_synth->add_option("--scenes", s_opt.scenes, "number of scenes")->check(CLI::PositiveNumber);
+  c_synth->add_option("--frames", s_opt.frames, "frames per scene")->check(CLI::PositiveNumber);
+  c_synth->add_option("--seed", s_opt.seed, "random seed (scene k of seed S is the same for any --scenes)");
+  c_synth->add_option("--min-people", s_opt.min_people, "fewest people per room (0-3, default 0)");
+  c_synth->add_option("--max-people", s_opt.max_people, "most people per room (0-3, default 3)");
 
   try {
     app.parse(argc, argv);
@@ -116,7 +121,7 @@ int main(int argc, char** argv) {
       }
       return cmd_run(run, std::cout, std::cerr);
     }
-    if (*c_eval) return cmd_eval(e_pred, e_gt, e_json, std::cout, std::cerr);
+    if (*c_eval) return cmd_eval(e_pred, e_gt, e_json, e_baseline, std::cout, std::cerr);
     if (*c_bench) {
       if (bench.weights.empty() && !bench.random) {
         std::cerr << "mmism bench: give --weights FILE or --random\n";
@@ -127,7 +132,7 @@ int main(int argc, char** argv) {
     if (*c_info) return cmd_info(info_file, std::cout, std::cerr);
     if (*c_verify) return cmd_verify(verify_file, verify_threads, std::cout, std::cerr);
     if (*c_dump) return cmd_dump(dump, std::cout, std::cerr);
-    if (*c_synth) return cmd_synth(s_out, s_scenes, s_frames, s_seed, std::cout, std::cerr);
+    if (*c_synth) return cmd_synth(s_out, s_opt, std::cout, std::cerr);
   } catch (const std::exception& e) {
     std::cerr << "mmism: " << e.what() << "\n";
     return kUsage;
