@@ -194,15 +194,17 @@ def export(a):
     prefixes = prefixes_for_tasks(tasks, cfg)
     tensors = {k: v.detach().cpu().numpy() for k, v in model.state_dict().items()
                if not k.endswith("num_batches_tracked") and k.startswith(prefixes)}
-    extra = None
+    extra = {}
     if a.selftest:
         tensors.update(selftest_tensors(model, a.seed))
-        extra = {"selftest": "1"}
+        extra["selftest"] = "1"
+    if a.random:  # so every output made from these weights can say they are untrained
+        extra["random_init"] = "true"
     out_dir = os.path.dirname(os.path.abspath(a.out))
     if not os.path.isdir(out_dir):
         raise ExportError(f"--out: directory {out_dir} does not exist")
     mmism_weights.save(a.out, tensors, cfg, dtype=dtype, keep_f32=("selftest.",),
-                       metadata_extra=extra)
+                       metadata_extra=extra or None)
     n_self = sum(1 for k in tensors if k.startswith("selftest."))
     print(f"export: wrote {a.out}: tasks {','.join(tasks)}, {len(tensors) - n_self} weight tensors"
           f" ({dtype}), {n_self} self-test tensors, {os.path.getsize(a.out)} bytes")

@@ -117,6 +117,7 @@ class Model {
   int point_feature_dim() const;  // d of Frame::points' (N, 3+d) rows
   std::string config_json() const;
   std::string checksum() const;  // FNV-1a 64 of the weights file, 16 hex digits
+  bool random_init() const;      // metadata "random_init" is "true": random, untrained weights
   const std::string& source() const;  // the path (or name) the model was loaded from
   int threads() const;                // resolved Options.threads
 

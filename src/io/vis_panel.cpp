@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <stdexcept>
 
 #include <opencv2/imgcodecs.hpp>
@@ -48,9 +49,46 @@ std::array<double, 16> camera_to_world(const PanelInput& in) {
   return {1, 0, 0, 0, 0, 0, 1, 0, 0, -1, 0, 0, 0, 0, 0, 1};
 }
 
-void caption(cv::Mat& tile, const std::string& text) {
-  cv::putText(tile, text, {6, 18}, cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0), 3, cv::LINE_AA);
-  cv::putText(tile, text, {6, 18}, cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
+// Text with a dark outline, readable on any background.
+void label(cv::Mat& tile, const std::string& text, cv::Point at, double scale, const cv::Scalar& colour) {
+  cv::putText(tile, text, at, cv::FONT_HERSHEY_SIMPLEX, scale, cv::Scalar(0, 0, 0), 3, cv::LINE_AA);
+  cv::putText(tile, text, at, cv::FONT_HERSHEY_SIMPLEX, scale, colour, 1, cv::LINE_AA);
+}
+
+void caption(cv::Mat& tile, const std::string& text) { label(tile, text, {6, 18}, 0.5, cv::Scalar(255, 255, 255)); }
+
+void stamp_random(cv::Mat& tile) {
+  const std::string text = "RANDOM WEIGHTS";
+  int base = 0;
+  const cv::Size sz = cv::getTextSize(text, cv::FONT_HERSHEY_SIMPLEX, 0.7, 2, &base);
+  const cv::Point at(tile.cols - sz.width - 8, tile.rows - 10);
+  cv::rectangle(tile, at + cv::Point(-4, base), at + cv::Point(sz.width + 4, -sz.height - 4), cv::Scalar(0, 0, 160), -1);
+  cv::putText(tile, text, at, cv::FONT_HERSHEY_SIMPLEX, 0.7, cv::Scalar(255, 255, 255), 2, cv::LINE_AA);
+}
+
+// Indices of the items scoring at least min_score, best first, at most max_count.
+template <class T>
+std::vector<size_t> best(const std::vector<T>* items, float min_score, int max_count) {
+  std::vector<size_t> idx;
+  if (!items) return idx;
+  for (size_t i = 0; i < items->size(); ++i)
+    if ((*items)[i].score >= min_score) idx.push_back(i);
+  std::stable_sort(idx.begin(), idx.end(), [&](size_t a, size_t b) { return (*items)[a].score > (*items)[b].score; });
+  if (static_cast<int>(idx.size()) > max_count) idx.resize(std::max(0, max_count));
+  return idx;
+}
+
+// The 8 world corners of a box (corner k: bit 0/1/2 = -/+ half length along axis 0/1/2).
+std::array<std::array<double, 3>, 8> box_corners(const Box3D& b) {
+  std::array<std::array<double, 3>, 8> w{};
+  for (int k = 0; k < 8; ++k) {
+    const double s[3] = {(k & 1) ? 0.5 : -0.5, (k & 2) ? 0.5 : -0.5, (k & 4) ? 0.5 : -0.5};
+    for (int i = 0; i < 3; ++i) {
+      w[k][i] = b.centroid[i];
+      for (int a = 0; a < 3; ++a) w[k][i] += b.axes[a * 3 + i] * s[a] * b.lengths[a];
+    }
+  }
+  return w;
 }
 
 cv::Mat rgb_tile(const PanelInput& in) {
@@ -61,22 +99,16 @@ cv::Mat rgb_tile(const PanelInput& in) {
 }
 
 void draw_boxes(cv::Mat& tile, const PanelInput& in) {
-  if (!in.boxes) return;
   const auto world_to_cam = invert_rigid(camera_to_world(in));
-  for (const Box3D& b : *in.boxes) {
+  for (size_t bi : best(in.boxes, in.min_score, in.max_boxes)) {
+    const Box3D& b = (*in.boxes)[bi];
     cv::Scalar colour = class_colour(b.label);
     double cam[8][3];
-    for (int k = 0; k < 8; ++k) {
-      double s[3] = {(k & 1) ? 0.5 : -0.5, (k & 2) ? 0.5 : -0.5, (k & 4) ? 0.5 : -0.5};
-      double w[3];
-      for (int i = 0; i < 3; ++i) {
-        w[i] = b.centroid[i];
-        for (int a = 0; a < 3; ++a) w[i] += b.axes[a * 3 + i] * s[a] * b.lengths[a];
-      }
+    const auto w = box_corners(b);
+    for (int k = 0; k < 8; ++k)
       for (int i = 0; i < 3; ++i)
-        cam[k][i] = world_to_cam[i * 4] * w[0] + world_to_cam[i * 4 + 1] * w[1] +
-                    world_to_cam[i * 4 + 2] * w[2] + world_to_cam[i * 4 + 3];
-    }
+        cam[k][i] = world_to_cam[i * 4] * w[k][0] + world_to_cam[i * 4 + 1] * w[k][1] +
+                    world_to_cam[i * 4 + 2] * w[k][2] + world_to_cam[i * 4 + 3];
     auto project = [&](const double* p) {
       return cv::Point2d((in.fx * p[0] / p[2] + in.cx) * kScale, (in.fy * p[1] / p[2] + in.cy) * kScale);
     };
@@ -103,30 +135,37 @@ void draw_boxes(cv::Mat& tile, const PanelInput& in) {
         cv::line(tile, u, v, colour, 2, cv::LINE_AA);
       }
     // Label at the top-front corner nearest the camera.
-    int best = -1;
+    int nearest = -1;
     for (int k = 0; k < 8; ++k)
-      if (cam[k][2] > kNear && (best < 0 || cam[k][2] < cam[best][2])) best = k;
-    if (best >= 0 && in.det_class_names && b.label >= 0 && size_t(b.label) < in.det_class_names->size()) {
+      if (cam[k][2] > kNear && (nearest < 0 || cam[k][2] < cam[nearest][2])) nearest = k;
+    if (nearest >= 0 && in.det_class_names && b.label >= 0 && size_t(b.label) < in.det_class_names->size()) {
       char txt[96];
       std::snprintf(txt, sizeof txt, "%s %.2f", (*in.det_class_names)[b.label].c_str(), b.score);
-      cv::Point2d at = project(cam[best]);
-      cv::putText(tile, txt, at, cv::FONT_HERSHEY_SIMPLEX, 0.4, colour, 1, cv::LINE_AA);
+      const cv::Point2d at = project(cam[nearest]);
+      label(tile, txt, cv::Point(int(std::clamp(at.x, 0.0, tile.cols - 60.0)), int(std::clamp(at.y, 12.0, tile.rows - 4.0))),
+            0.45, colour);
     }
   }
 }
 
 void draw_people(cv::Mat& tile, const PanelInput& in) {
-  if (!in.people) return;
-  for (const Person& p : *in.people) {
+  for (size_t pi : best(in.people, in.min_score, in.max_people)) {
+    const Person& p = (*in.people)[pi];
+    const cv::Scalar yellow(0, 255, 255);
     cv::rectangle(tile, cv::Point2d(p.x1 * kScale, p.y1 * kScale), cv::Point2d(p.x2 * kScale, p.y2 * kScale),
-                  cv::Scalar(0, 255, 255), 1, cv::LINE_AA);
+                  yellow, 1, cv::LINE_AA);
+    char txt[48];
+    std::snprintf(txt, sizeof txt, "person %.2f", p.score);
+    label(tile, txt, cv::Point(int(p.x1 * kScale), int(std::max(12.f, p.y1 * kScale - 3))), 0.45, yellow);
+    auto shown = [&](const Keypoint& k) { return k.score >= in.min_keypoint_score; };
     for (const auto& e : kEdges) {
       const Keypoint &a = p.keypoints[e[0]], &b = p.keypoints[e[1]];
+      if (!shown(a) || !shown(b)) continue;
       cv::line(tile, cv::Point2d(a.x * kScale, a.y * kScale), cv::Point2d(b.x * kScale, b.y * kScale),
                cv::Scalar(255, 128, 0), 2, cv::LINE_AA);
     }
     for (const Keypoint& k : p.keypoints)
-      cv::circle(tile, cv::Point2d(k.x * kScale, k.y * kScale), 3, cv::Scalar(0, 0, 255), -1, cv::LINE_AA);
+      if (shown(k)) cv::circle(tile, cv::Point2d(k.x * kScale, k.y * kScale), 3, cv::Scalar(0, 0, 255), -1, cv::LINE_AA);
   }
 }
 
@@ -138,17 +177,50 @@ cv::Mat blank_tile(const PanelInput& in, const std::string& note) {
 
 cv::Mat depth_tile(const PanelInput& in) {
   if (!in.depth) return blank_tile(in, "no depth (task depth/det not run)");
+  const size_t n = static_cast<size_t>(in.width) * in.height;
+  float lo = std::numeric_limits<float>::infinity(), hi = 0;
+  for (size_t i = 0; i < n; ++i)
+    if (std::isfinite(in.depth[i]) && in.depth[i] > 0) {
+      lo = std::min(lo, in.depth[i]);
+      hi = std::max(hi, in.depth[i]);
+    }
+  if (!(hi > lo)) {  // no valid depth, or a flat frame
+    lo = std::isfinite(lo) ? lo : 0.f;
+    hi = lo + 1.f;
+  }
+  // near = warm (turbo's high end); invalid pixels black
+  auto level = [&](float d) { return static_cast<uint8_t>(std::lround(255.f * (1.f - std::clamp((d - lo) / (hi - lo), 0.f, 1.f)))); };
   cv::Mat grey(in.height, in.width, CV_8UC1), colour, big;
   for (int y = 0; y < in.height; ++y)
     for (int x = 0; x < in.width; ++x) {
-      float d = in.depth[int64_t(y) * in.width + x];
-      float t = std::isfinite(d) ? std::clamp(d / in.max_depth, 0.f, 1.f) : 0.f;
-      grey.at<uint8_t>(y, x) = static_cast<uint8_t>(std::lround(255.f * (1.f - t)));  // near = warm
+      const float d = in.depth[int64_t(y) * in.width + x];
+      grey.at<uint8_t>(y, x) = std::isfinite(d) && d > 0 ? level(d) : 0;
     }
   cv::applyColorMap(grey, colour, cv::COLORMAP_TURBO);
+  for (int y = 0; y < in.height; ++y)
+    for (int x = 0; x < in.width; ++x) {
+      const float d = in.depth[int64_t(y) * in.width + x];
+      if (!(std::isfinite(d) && d > 0)) colour.at<cv::Vec3b>(y, x) = cv::Vec3b(0, 0, 0);
+    }
   cv::resize(colour, big, {in.width * kScale, in.height * kScale}, 0, 0, cv::INTER_NEAREST);
+  // Colour bar on the right: far at the top, near at the bottom.
+  const int bx = big.cols - 30, by0 = 40, by1 = big.rows - 40;
+  cv::Mat bar_grey(by1 - by0, 1, CV_8UC1), bar;
+  for (int y = 0; y < bar_grey.rows; ++y) bar_grey.at<uint8_t>(y, 0) = level(hi - (hi - lo) * y / (bar_grey.rows - 1.f));
+  cv::applyColorMap(bar_grey, bar, cv::COLORMAP_TURBO);
+  cv::resize(bar, bar, {14, bar_grey.rows}, 0, 0, cv::INTER_NEAREST);
+  bar.copyTo(big(cv::Rect(bx, by0, 14, bar.rows)));
+  cv::rectangle(big, cv::Rect(bx - 1, by0 - 1, 16, bar.rows + 2), cv::Scalar(255, 255, 255), 1);
   char txt[64];
-  std::snprintf(txt, sizeof txt, "depth 0-%.0f m", in.max_depth);
+  for (int k = 0; k <= 4; ++k) {
+    const float d = hi - (hi - lo) * k / 4.f;
+    const int y = by0 + (bar.rows - 1) * k / 4;
+    std::snprintf(txt, sizeof txt, "%.1f", d);
+    int base = 0;
+    const cv::Size sz = cv::getTextSize(txt, cv::FONT_HERSHEY_SIMPLEX, 0.4, 1, &base);
+    label(big, txt, {bx - sz.width - 4, y + 4}, 0.4, cv::Scalar(255, 255, 255));
+  }
+  std::snprintf(txt, sizeof txt, "depth %.2f-%.2f m", lo, hi);
   caption(big, txt);
   return big;
 }
@@ -164,6 +236,27 @@ cv::Mat label_tile(const PanelInput& in, const cv::Mat& rgb_big) {
   cv::resize(lab, big, {in.width * kScale, in.height * kScale}, 0, 0, cv::INTER_NEAREST);
   cv::addWeighted(rgb_big, 0.45, big, 0.55, 0, out);
   caption(out, "labels");
+  // Legend: the classes present, largest first (at most 8).
+  std::array<long long, 256> count{};
+  for (int64_t i = 0; i < int64_t(in.width) * in.height; ++i) ++count[in.labels[i]];
+  std::vector<int> present;
+  for (int k = 0; k < 256; ++k)
+    if (count[k] > 0) present.push_back(k);
+  std::stable_sort(present.begin(), present.end(), [&](int a, int b) { return count[a] > count[b]; });
+  if (present.size() > 8) present.resize(8);
+  int y = out.rows - 10 - 16 * static_cast<int>(present.size() - 1);
+  for (int k : present) {
+    std::string name = in.seg_class_names && size_t(k) < in.seg_class_names->size() ? (*in.seg_class_names)[k]
+                                                                                    : "class " + std::to_string(k);
+    name = name.substr(0, name.find(','));  // ADE names: "floor, flooring" -> "floor"
+    const cv::Vec3b c = palette()[k];
+    cv::rectangle(out, cv::Rect(6, y - 10, 12, 12), cv::Scalar(c[0], c[1], c[2]), -1);
+    cv::rectangle(out, cv::Rect(6, y - 10, 12, 12), cv::Scalar(0, 0, 0), 1);
+    char pct[16];
+    std::snprintf(pct, sizeof pct, " %.0f%%", 100.0 * count[k] / (double(in.width) * in.height));
+    label(out, name + pct, {22, y}, 0.42, cv::Scalar(255, 255, 255));
+    y += 16;
+  }
   return out;
 }
 
@@ -171,7 +264,13 @@ cv::Mat label_tile(const PanelInput& in, const cv::Mat& rgb_big) {
 cv::Mat bev_tile(const PanelInput& in) {
   const int W = in.width * kScale, H = in.height * kScale;
   cv::Mat t(H, W, CV_8UC3, cv::Scalar(24, 24, 24));
-  const double ppm = (H - 20) / double(in.max_depth);  // pixels per metre
+  // Range: the frame's farthest depth (whole metres, 2 m at least), so the room fills the tile.
+  double range = 2;
+  if (in.depth)
+    for (int64_t i = 0; i < int64_t(in.width) * in.height; ++i)
+      if (std::isfinite(in.depth[i]) && in.depth[i] <= in.max_depth) range = std::max(range, double(in.depth[i]));
+  range = std::min(std::ceil(range), double(in.max_depth));
+  const double ppm = (H - 20) / range;  // pixels per metre
   auto to_px = [&](double x, double y) { return cv::Point2d(W / 2.0 + x * ppm, H - 10 - y * ppm); };
   const auto T = camera_to_world(in);
   const double fx_w = T[2], fy_w = T[6];  // R_cw [0,0,1]
@@ -183,8 +282,27 @@ cv::Mat bev_tile(const PanelInput& in) {
     uy = s * x + c * y;
     uz = wz;
   };
-  for (int r = 1; r <= int(in.max_depth); ++r)
-    cv::circle(t, to_px(0, 0), int(r * ppm), cv::Scalar(48, 48, 48), 1, cv::LINE_AA);
+  for (int r = 1; r <= int(range); ++r) {
+    cv::circle(t, to_px(0, 0), int(r * ppm), cv::Scalar(70, 70, 70), 1, cv::LINE_AA);
+  }
+  // Camera field of view.
+  const double half = std::atan2(in.width / 2.0, in.fx);
+  cv::line(t, to_px(0, 0), to_px(range * std::sin(half), range * std::cos(half)), cv::Scalar(120, 120, 120), 1,
+           cv::LINE_AA);
+  cv::line(t, to_px(0, 0), to_px(-range * std::sin(half), range * std::cos(half)), cv::Scalar(120, 120, 120), 1,
+           cv::LINE_AA);
+  // Boxes first (footprint: the 4 corners of one end of the vertical axis), points over them.
+  for (size_t bi : best(in.boxes, in.min_score, in.max_boxes)) {
+    const Box3D& b = (*in.boxes)[bi];
+    const auto w = box_corners(b);
+    std::vector<cv::Point> poly;
+    for (int k : {0, 1, 3, 2}) {  // corners (-,-), (+,-), (+,+), (-,+) of box axes 0 and 1
+      double ux, uy, uz;
+      upright(w[k][0], w[k][1], w[k][2], ux, uy, uz);
+      poly.push_back(to_px(ux, uy));
+    }
+    cv::polylines(t, poly, true, class_colour(b.label), 2, cv::LINE_AA);
+  }
   if (in.depth) {
     std::vector<float> xyz;
     std::vector<uint8_t> rgb;
@@ -200,23 +318,11 @@ cv::Mat bev_tile(const PanelInput& in) {
           t.at<cv::Vec3b>(p.y + 1, p.x + 1) = c;  // 2x2 dots: visible after JPEG
     }
   }
-  // Camera field of view.
-  const double half = std::atan2(in.width / 2.0, in.fx);
-  cv::line(t, to_px(0, 0), to_px(in.max_depth * std::sin(half), in.max_depth * std::cos(half)),
-           cv::Scalar(120, 120, 120), 1, cv::LINE_AA);
-  cv::line(t, to_px(0, 0), to_px(-in.max_depth * std::sin(half), in.max_depth * std::cos(half)),
-           cv::Scalar(120, 120, 120), 1, cv::LINE_AA);
-  if (in.boxes) {
-    for (const Box3D& b : *in.boxes) {
-      const double ch = std::cos(b.heading), sh = std::sin(b.heading);
-      std::vector<cv::Point> poly;
-      for (auto [a, bb] : {std::pair{1, 1}, {-1, 1}, {-1, -1}, {1, -1}}) {
-        double lx = a * b.size[0] / 2, ly = bb * b.size[1] / 2;
-        poly.push_back(to_px(b.center[0] + ch * lx - sh * ly, b.center[1] + sh * lx + ch * ly));
-      }
-      cv::polylines(t, poly, true, class_colour(b.label), 2, cv::LINE_AA);
+  for (int r = 1; r <= int(range); ++r)  // ring labels last, over the points
+    if (r % 2 == 0 || range <= 6) {
+      const cv::Point2d at = to_px(0.0, r);
+      label(t, std::to_string(r) + " m", cv::Point(int(at.x) + 3, int(at.y) + 12), 0.4, cv::Scalar(220, 220, 220));
     }
-  }
   caption(t, "bird's-eye view (upright frame)");
   return t;
 }
@@ -230,9 +336,12 @@ std::string render_panel_jpg(const PanelInput& in, int quality) {
   draw_boxes(first, in);
   draw_people(first, in);
   caption(first, in.title.empty() ? std::string("rgb") : in.title);
+  cv::Mat tiles[4] = {first, depth_tile(in), label_tile(in, rgb_big), bev_tile(in)};
+  if (in.random_weights)
+    for (auto& t : tiles) stamp_random(t);
   cv::Mat top, bottom, panel;
-  cv::hconcat(first, depth_tile(in), top);
-  cv::hconcat(label_tile(in, rgb_big), bev_tile(in), bottom);
+  cv::hconcat(tiles[0], tiles[1], top);
+  cv::hconcat(tiles[2], tiles[3], bottom);
   cv::vconcat(top, bottom, panel);
   std::vector<uchar> buf;
   if (!cv::imencode(".jpg", panel, buf, {cv::IMWRITE_JPEG_QUALITY, quality}))

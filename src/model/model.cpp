@@ -19,6 +19,7 @@ namespace mmism {
 struct Model::Impl {
   std::string source;
   std::string checksum;
+  bool random_init = false;  // metadata "random_init" = "true": untrained test weights
   std::string config_text;
   Config cfg;
   Tasks available;
@@ -73,6 +74,8 @@ std::unique_ptr<Model::Impl> build(WeightsFile weights, const Options& opts) {
   impl->log = opts.log;
   impl->progress = opts.progress;
   impl->checksum = weights.checksum();
+  const auto ri = weights.metadata().find("random_init");
+  impl->random_init = ri != weights.metadata().end() && ri->second == "true";
   impl->config_text = weights.config_json();
   impl->cfg = parse_config(impl->config_text, weights.source());
   const Config& cfg = impl->cfg;
@@ -142,6 +145,7 @@ float Model::max_depth() const { return impl_->cfg.max_depth; }
 int Model::point_feature_dim() const { return impl_->cfg.point_feature_dim(); }
 std::string Model::config_json() const { return impl_->config_text; }
 std::string Model::checksum() const { return impl_->checksum; }
+bool Model::random_init() const { return impl_->random_init; }
 const std::string& Model::source() const { return impl_->source; }
 int Model::threads() const { return impl_->threads; }
 

@@ -96,6 +96,9 @@ std::string describe_weights(const WeightsFile& w) {
       o << "\n";
     }
   }
+  const auto ri = w.metadata().find("random_init");
+  if (ri != w.metadata().end() && ri->second == "true")
+    o << "weights:    RANDOM (random_init = true): untrained test weights, outputs are noise\n";
   o << "selftest:   " << (selftest ? "yes (" + std::to_string(selftest) + " tensors)" : std::string("no")) << "\n";
   for (const auto& [k, v] : w.metadata())
     if (k != "format" && k != "format_version" && k != "config") o << "metadata:   " << k << " = " << v << "\n";

@@ -137,6 +137,7 @@ def main():
         s = check_scene_outputs(out, sd)
         check(s["frames_done"] == 3 and s["frames_failed"] == 0 and s["failed"] == [], "summary: 3 done")
         check(len(s["weights_checksum"]) == 16, "summary: weights checksum")
+        check(s["random_init"] is True, "summary: random_init of export.py --random weights")
         check(any(st["name"] == "total" for st in s["stage_ms_mean"]), "summary: stage times")
 
     # --- resume: nothing redone -------------------------------------------------------------

@@ -58,6 +58,7 @@ class Export(unittest.TestCase):
         t, meta, cfg = mmism_weights.load(out)
         self.assertEqual(meta["format"], "mmism")
         self.assertEqual(meta["format_version"], "1")
+        self.assertEqual(meta["random_init"], "true")  # random weights say so
         self.assertEqual(set(t), set(self.ref))
         for k, v in self.ref.items():
             self.assertEqual(t[k].shape, v.shape, k)
@@ -134,7 +135,8 @@ class Export(unittest.TestCase):
             out = self.path(f"ck_{name}.safetensors")
             rc, err = run_export([ck, "--out", out])
             self.assertEqual(rc, 0, f"{name}: {err}")
-            t, _, cfg = mmism_weights.load(out)
+            t, meta, cfg = mmism_weights.load(out)
+            self.assertNotIn("random_init", meta, name)  # trained weights: no flag
             self.assertEqual(cfg["tasks"], ALL, name)
             self.assertEqual(set(t), set(self.ref), name)
             for k in t:

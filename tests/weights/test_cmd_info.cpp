@@ -2,6 +2,8 @@
 // exit 2 with the reader's message on stderr for a bad one.
 #include <gtest/gtest.h>
 
+#include <nlohmann/json.hpp>
+
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -52,4 +54,26 @@ TEST(CmdInfo, ExitCodesAndStreams) {
 }
 
 }  // namespace
+// Weights made by `export.py --random` carry "random_init": "true"; `mmism info` says so.
+TEST(CmdInfo, ShowsRandomInit) {
+  auto dir = std::filesystem::temp_directory_path() / ("mmism_info_random_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  auto parts = test::base_parts();
+  auto meta = nlohmann::json::parse(parts.metadata);
+  const std::string trained_path = (dir / "trained.safetensors").string();
+  const auto trained = parts.bytes();
+  std::ofstream(trained_path, std::ios::binary).write(reinterpret_cast<const char*>(trained.data()), trained.size());
+  meta["random_init"] = "true";
+  parts.metadata = meta.dump();
+  const std::string random_path = (dir / "random.safetensors").string();
+  const auto random = parts.bytes();
+  std::ofstream(random_path, std::ios::binary).write(reinterpret_cast<const char*>(random.data()), random.size());
+  std::ostringstream out, err, out2;
+  EXPECT_EQ(cli::cmd_info(random_path, out, err), cli::kOk) << err.str();
+  EXPECT_NE(out.str().find("RANDOM"), std::string::npos) << out.str();
+  EXPECT_EQ(cli::cmd_info(trained_path, out2, err), cli::kOk) << err.str();
+  EXPECT_EQ(out2.str().find("RANDOM"), std::string::npos) << out2.str();
+  std::filesystem::remove_all(dir);
+}
+
 }  // namespace mmism

@@ -246,6 +246,11 @@ void Runner::write_frame(const Paths& p, const io::LoadedFrame& f, const Result&
     v.pose = f.pose.cam_to_world;
     v.max_depth = model_->max_depth();
     v.title = id;
+    v.random_weights = model_->random_init();
+    v.seg_class_names = &model_->seg_class_names();
+    v.min_score = opts_.vis_min_score;
+    v.max_boxes = opts_.vis_max_boxes;
+    v.max_people = opts_.vis_max_people;
     io::write_panel_jpg(p.vis(id), v);
   }
   if (opts_.save_points) {
@@ -415,6 +420,7 @@ void Runner::finish_scene(const SceneJob& job, const Paths& p, const std::vector
             {"scene_dir", sc.dir},
             {"weights", model_->source()},
             {"weights_checksum", model_->checksum()},
+            {"random_init", model_->random_init()},
             {"tasks", tasks_.str()},
             {"every", opts_.every},
             {"shard", std::to_string(opts_.shard_index) + "/" + std::to_string(opts_.shard_count)},

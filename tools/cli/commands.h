@@ -36,6 +36,8 @@ struct RunOptions {
   int threads = 0, every = 1, shard_index = 0, shard_count = 1;
   bool resume = false, no_vis = false, save_points = false;
   bool progress = true;  // the progress line on stderr
+  float vis_min_score = 0.3f;           // panels draw boxes / people scoring at least this,
+  int vis_max_boxes = 15, vis_max_people = 10;  // at most this many of the best
 };
 int cmd_run(const RunOptions& opts, std::ostream& out, std::ostream& err);
 

@@ -46,6 +46,9 @@ int main(int argc, char** argv) {
   c_run->add_flag("--resume", run.resume, "skip frames whose outputs already exist");
   c_run->add_option("--shard", shard, "I/N: process only scene k with k mod N == I (0-based, scenes sorted by video id)");
   c_run->add_flag("--no-vis", run.no_vis, "do not write the vis/ panels");
+  c_run->add_option("--vis-min-score", run.vis_min_score, "panels: draw boxes and people scoring at least this (default 0.3)");
+  c_run->add_option("--vis-max-boxes", run.vis_max_boxes, "panels: at most this many 3D boxes, the best (default 15)");
+  c_run->add_option("--vis-max-people", run.vis_max_people, "panels: at most this many people, the best (default 10)");
   c_run->add_flag("--save-points", run.save_points, "write points/<id>_<ts>.ply (predicted depth, world frame)");
   c_run->add_flag("!--no-progress", run.progress, "no progress line on stderr");
   c_run->add_option("inputs", run.inputs, "scene folders or folders of scenes")->required();
