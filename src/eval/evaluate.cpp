@@ -335,10 +335,11 @@ std::string format_report(const EvalReport& r) {
     o << pad("", 10) << "ground truth: gt_depth/ in " << r.depth_gt_exact << " frames, lowres_depth in "
       << r.depth_frames - r.depth_gt_exact << "\n";
   if (r.baseline != DepthBaseline::kNone && r.baseline_depth.pixels > 0)
-    o << pad("  baseline", 10) << "frames " << r.baseline_frames << "   AbsRel " << num(r.baseline_depth.abs_rel)
-      << "   RMS " << num(r.baseline_depth.rms) << " m   d<1.25 " << num(r.baseline_depth.delta1) << "   ("
-      << depth_baseline_name(r.baseline) << ", 64x48 LiDAR grid upsampled"
-      << (r.has_depth() ? ", same pixels" : "") << ")\n";
+    o << pad("", 10) << "baseline " << depth_baseline_name(r.baseline) << " (64x48 LiDAR grid upsampled, "
+      << r.baseline_frames << " frames" << (r.has_depth() ? ", same pixels" : "") << ")\n"
+      << pad("", 10) << "frames " << r.baseline_frames << "/" << depth_gt << "   AbsRel "
+      << num(r.baseline_depth.abs_rel) << "   RMS " << num(r.baseline_depth.rms) << " m   d<1.25 "
+      << num(r.baseline_depth.delta1) << "   (" << r.baseline_depth.pixels << " px)\n";
   const int posed = r.frames - r.det_frames_no_pose;
   o << pad("3D boxes", 10) << "frames " << r.det_frames << "/" << posed << " posed";
   if (r.det_frames_no_pose) o << " (" << r.det_frames_no_pose << " without pose/GT left out)";
@@ -375,8 +376,8 @@ std::string format_report(const EvalReport& r) {
   if (r.has_ego())
     o << "RPE " << num(r.rpe.mean_trans()) << " m  " << num(r.rpe.mean_rot_deg(), 3) << " deg per frame pair ("
       << r.rpe.pairs << " pairs)\n"
-      << pad("  identity", 10) << "           RPE " << num(r.rpe.identity_trans()) << " m  "
-      << num(r.rpe.identity_rot_deg(), 3) << " deg (no motion predicted)\n";
+      << pad("", 10) << "identity  RPE " << num(r.rpe.identity_trans()) << " m  "
+      << num(r.rpe.identity_rot_deg(), 3) << " deg per frame pair (baseline: no motion)\n";
   else
     o << "no ego-motion predictions\n";
   o << "\nmissing prediction files: depth " << r.depth_missing << ", boxes " << r.det_missing

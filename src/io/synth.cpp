@@ -230,6 +230,7 @@ std::vector<SynthScene> write_synthetic_scenes(const std::string& out_dir, const
     coco["categories"] = {synth::coco_person_category()};
     write_text_atomic((fdir / "person_keypoints.json").string(), coco.dump(1) + "\n");
     write_text_atomic((dir / (id + "_3dod_annotation.json")).string(), annotation_json(id, room).dump(1) + "\n");
+    if (opt.mesh) write_text_atomic((dir / (id + "_3dod_mesh.ply")).string(), synth::room_mesh_ply(room));
 
     SynthScene info;
     info.video_id = id;

@@ -17,6 +17,7 @@ struct SynthOptions {
   unsigned seed = 0;
   long long first_video_id = 41000001;  // scene k gets first_video_id + k
   int min_people = 0, max_people = 3;     // people per room, 0..3
+  bool mesh = false;                      // also write <id>/<id>_3dod_mesh.ply
 };
 
 struct SynthScene {
@@ -42,6 +43,7 @@ struct SynthScene {
 //        the frames (id 1.. in time order, file_name "lowres_wide/<id>_<ts>.png"), annotations
 //        with keypoints [x, y, v] x 17 (v 0 outside the image, 1 occluded, 2 visible), bbox,
 //        area, num_keypoints; categories = COCO's person with its keypoint names and skeleton
+//   <id>/<id>_3dod_mesh.ply (with `mesh`)                 the room as a coloured triangle mesh
 // The annotation has ARKitScenes' key set (data, stats, comment, confirm, skipped; per box uid,
 // label, modelId, children, objectId, hierarchy, isInGroup, labelType, attributes, segments).
 // Timestamps 1000.000, 1000.100, ... Throws std::runtime_error naming the file on I/O errors.

@@ -8,6 +8,7 @@
 #include <array>
 #include <cstdint>
 #include <random>
+#include <string>
 #include <vector>
 
 namespace mmism::io::synth {
@@ -142,5 +143,8 @@ RenderedFrame render(const Room& room, const Camera& cam, Rng& noise);
 nlohmann::json person_annotations(const Room& room, const Camera& cam, const RenderedFrame& im,
                                   int image_id, int* next_id);
 nlohmann::json coco_person_category();
+
+// synth_mesh.cpp: the room as a coloured triangle mesh, ASCII PLY text.
+std::string room_mesh_ply(const Room& room);
 
 }  // namespace mmism::io::synth

@@ -142,7 +142,10 @@ void draw_boxes(cv::Mat& tile, const PanelInput& in) {
       char txt[96];
       std::snprintf(txt, sizeof txt, "%s %.2f", (*in.det_class_names)[b.label].c_str(), b.score);
       const cv::Point2d at = project(cam[nearest]);
-      label(tile, txt, cv::Point(int(std::clamp(at.x, 0.0, tile.cols - 60.0)), int(std::clamp(at.y, 12.0, tile.rows - 4.0))),
+      int base = 0;
+      const int w = cv::getTextSize(txt, cv::FONT_HERSHEY_SIMPLEX, 0.45, 1, &base).width;
+      label(tile, txt,
+            cv::Point(int(std::clamp(at.x, 2.0, std::max(2.0, tile.cols - w - 2.0))), int(std::clamp(at.y, 14.0, tile.rows - 4.0))),
             0.45, colour);
     }
   }

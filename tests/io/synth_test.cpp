@@ -339,3 +339,43 @@ TEST(Synth, AnnotationHasTheArkitScenesKeySet) {
   }
   fs::remove_all(root);
 }
+
+// With `mesh`, <id>_3dod_mesh.ply is a valid ASCII PLY: 8 vertices and 12 triangles per box
+// (room shell, furniture parts, limbs), every face index in range, vertices inside the room.
+TEST(Synth, OptionalMeshIsAValidPly) {
+  const fs::path root = tmp("mesh");
+  SynthOptions o;
+  o.scenes = 1;
+  o.frames = 1;
+  write_synthetic_scenes(root.string(), o);
+  EXPECT_FALSE(fs::exists(root / "41000001" / "41000001_3dod_mesh.ply"));
+  o.mesh = true;
+  write_synthetic_scenes(root.string(), o);
+  std::istringstream in(read_text(root / "41000001" / "41000001_3dod_mesh.ply"));
+  std::string line;
+  int nv = -1, nf = -1;
+  while (std::getline(in, line) && line != "end_header") {
+    if (line.rfind("element vertex ", 0) == 0) nv = std::stoi(line.substr(15));
+    if (line.rfind("element face ", 0) == 0) nf = std::stoi(line.substr(13));
+  }
+  ASSERT_EQ(line, "end_header");
+  ASSERT_GT(nv, 8 * 5);
+  EXPECT_EQ(nv % 8, 0);
+  EXPECT_EQ(nf, nv / 8 * 12);
+  for (int i = 0; i < nv; ++i) {
+    double x, y, z;
+    int r, g, b;
+    ASSERT_TRUE(in >> x >> y >> z >> r >> g >> b) << "vertex " << i;
+    EXPECT_TRUE(x > -0.5 && x < 8 && y > -0.5 && y < 9 && z > -0.1 && z < 3.1) << x << " " << y << " " << z;
+    EXPECT_TRUE(r >= 0 && r <= 255 && g >= 0 && g <= 255 && b >= 0 && b <= 255);
+  }
+  for (int i = 0; i < nf; ++i) {
+    int n, a, b, c;
+    ASSERT_TRUE(in >> n >> a >> b >> c) << "face " << i;
+    EXPECT_EQ(n, 3);
+    for (int v : {a, b, c}) EXPECT_TRUE(v >= 0 && v < nv);
+  }
+  std::string rest;
+  EXPECT_FALSE(in >> rest) << "trailing data";
+  fs::remove_all(root);
+}

@@ -20,8 +20,8 @@ namespace mmism::cli {
 // (cmd_eval.cpp); `baseline` empty for none.
 int cmd_eval(const std::string& pred, const std::string& gt, const std::string& json_path,
              const std::string& baseline, std::ostream& out, std::ostream& err);
-// `mmism synth --out DIR [--scenes N] [--frames N] [--seed S] [--min-people N] [--max-people N]`
-// (cmd_synth.cpp)
+// `mmism synth --out DIR [--scenes N] [--frames N] [--seed S] [--min-people N] [--max-people N]
+// [--mesh]` (cmd_synth.cpp)
 int cmd_synth(const std::string& out_dir, const io::SynthOptions& opt, std::ostream& out,
               std::ostream& err);
 }  // namespace mmism::cli

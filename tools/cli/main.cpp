@@ -108,6 +108,7 @@ int main(int argc, char** argv) {
   c_synth->add_option("--seed", s_opt.seed, "random seed (scene k of seed S is the same for any --scenes)");
   c_synth->add_option("--min-people", s_opt.min_people, "fewest people per room (0-3, default 0)");
   c_synth->add_option("--max-people", s_opt.max_people, "most people per room (0-3, default 3)");
+  c_synth->add_flag("--mesh", s_opt.mesh, "also write <id>_3dod_mesh.ply, the room as a coloured triangle mesh");
 
   try {
     app.parse(argc, argv);
