@@ -28,6 +28,7 @@ using StateImpl = Access::StateImpl;
 struct Model::Impl {
   std::string source;
   std::string checksum;
+  bool random_init = false;  // metadata "random_init" = "true": untrained test weights
   std::string config_text;
   Config cfg;
   Tasks available;

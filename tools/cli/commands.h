@@ -3,6 +3,8 @@
 #include <ostream>
 #include <string>
 
+#include "src/io/synth.h"
+
 namespace mmism::cli {
 
 // Exit codes (docs/interfaces.md): 0 all done, 1 some frames failed, 2 usage / unusable input.
@@ -14,11 +16,13 @@ int cmd_info(const std::string& path, std::ostream& out, std::ostream& err);
 }  // namespace mmism::cli
 
 namespace mmism::cli {
-// `mmism eval --pred DIR --gt SCENE_OR_ROOT [--json FILE]` (cmd_eval.cpp)
+// `mmism eval --pred DIR --gt SCENE_OR_ROOT [--json FILE] [--baseline lidar-bilinear|lidar-nearest]`
+// (cmd_eval.cpp); `baseline` empty for none.
 int cmd_eval(const std::string& pred, const std::string& gt, const std::string& json_path,
-             std::ostream& out, std::ostream& err);
-// `mmism synth --out DIR [--scenes N] [--frames N] [--seed S]` (cmd_synth.cpp)
-int cmd_synth(const std::string& out_dir, int scenes, int frames, unsigned seed, std::ostream& out,
+             const std::string& baseline, std::ostream& out, std::ostream& err);
+// `mmism synth --out DIR [--scenes N] [--frames N] [--seed S] [--min-people N] [--max-people N]
+// [--mesh]` (cmd_synth.cpp)
+int cmd_synth(const std::string& out_dir, const io::SynthOptions& opt, std::ostream& out,
               std::ostream& err);
 }  // namespace mmism::cli
 
@@ -32,6 +36,8 @@ struct RunOptions {
   int threads = 0, every = 1, shard_index = 0, shard_count = 1;
   bool resume = false, no_vis = false, save_points = false;
   bool progress = true;  // the progress line on stderr
+  float vis_min_score = 0.3f;           // panels draw boxes / people scoring at least this,
+  int vis_max_boxes = 15, vis_max_people = 10;  // at most this many of the best
 };
 int cmd_run(const RunOptions& opts, std::ostream& out, std::ostream& err);
 

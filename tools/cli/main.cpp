@@ -128,16 +128,22 @@ int main(int argc, char** argv) {
   c_run->add_flag("--resume", run.resume, "skip frames whose outputs already exist");
   c_run->add_option("--shard", shard, "I/N: process only scene k with k mod N == I (0-based, scenes sorted by video id)");
   c_run->add_flag("--no-vis", run.no_vis, "do not write the vis/ panels");
+  c_run->add_option("--vis-min-score", run.vis_min_score, "panels: draw boxes and people scoring at least this (default 0.3)");
+  c_run->add_option("--vis-max-boxes", run.vis_max_boxes, "panels: at most this many 3D boxes, the best (default 15)");
+  c_run->add_option("--vis-max-people", run.vis_max_people, "panels: at most this many people, the best (default 10)");
   c_run->add_flag("--save-points", run.save_points, "write points/<id>_<ts>.ply (predicted depth, world frame)");
   bool no_progress = false;
   c_run->add_flag("--no-progress", no_progress, "no progress line on stderr");
   c_run->add_option("inputs", run.inputs, "scene folders or folders of scenes")->required()->default_str("");
 
-  std::string e_pred, e_gt, e_json;
+  std::string e_pred, e_gt, e_json, e_baseline;
   auto* c_eval = app.add_subcommand("eval", "score `mmism run` outputs against ground truth");
   c_eval->add_option("--pred", e_pred, "output folder of mmism run")->required();
   c_eval->add_option("--gt", e_gt, "scene folder or folder of scenes")->required();
   c_eval->add_option("--json", e_json, "also write the metrics here");
+  c_eval->add_option("--baseline", e_baseline,
+                     "also score a trivial depth completion on the same pixels: lidar-bilinear or "
+                     "lidar-nearest (the 64x48 sparse LiDAR grid upsampled)");
 
   BenchOptions bench;
   auto* c_bench = app.add_subcommand("bench", "latency per frame and per stage at 1 and N threads");
@@ -177,13 +183,16 @@ int main(int argc, char** argv) {
   c_dump->add_option("--out", dump.out, "output folder (required with --tensor)");
 
   std::string s_out;
-  int s_scenes = 1, s_frames = 10;
-  unsigned s_seed = 0;
+  mmism::io::SynthOptions s_opt;
+  s_opt.scenes = 1;
   auto* c_synth = app.add_subcommand("synth", "make synthetic ARKitScenes-style scenes");
   c_synth->add_option("--out", s_out, "output root")->required();
-  add_at_least(c_synth, "--scenes", s_scenes, "number of scenes", 1);
-  add_at_least(c_synth, "--frames", s_frames, "frames per scene", 1);
-  c_synth->add_option("--seed", s_seed, "random seed");
+  add_at_least(c_synth, "--scenes", s_opt.scenes, "number of scenes", 1);
+  add_at_least(c_synth, "--frames", s_opt.frames, "frames per scene", 1);
+  c_synth->add_option("--seed", s_opt.seed, "random seed (scene k of seed S is the same for any --scenes)");
+  add_at_least(c_synth, "--min-people", s_opt.min_people, "fewest people per room (0-3)", 0);
+  add_at_least(c_synth, "--max-people", s_opt.max_people, "most people per room (0-3)", 0);
+  c_synth->add_flag("--mesh", s_opt.mesh, "also write <id>_3dod_mesh.ply, the room as a coloured triangle mesh");
 
   for (CLI::App* sub : all_subcommands(app)) sub->allow_extras();
 
@@ -211,7 +220,7 @@ int main(int argc, char** argv) {
       run.progress = !no_progress;
       return cmd_run(run, std::cout, std::cerr);
     }
-    if (*c_eval) return cmd_eval(e_pred, e_gt, e_json, std::cout, std::cerr);
+    if (*c_eval) return cmd_eval(e_pred, e_gt, e_json, e_baseline, std::cout, std::cerr);
     if (*c_bench) {
       if (bench.weights.empty() && !bench.random) {
         std::cerr << "mmism bench: give --weights FILE or --random\n";
@@ -222,7 +231,7 @@ int main(int argc, char** argv) {
     if (*c_info) return cmd_info(info_file, std::cout, std::cerr);
     if (*c_verify) return cmd_verify(verify_file, verify_threads, std::cout, std::cerr);
     if (*c_dump) return cmd_dump(dump, std::cout, std::cerr);
-    if (*c_synth) return cmd_synth(s_out, s_scenes, s_frames, s_seed, std::cout, std::cerr);
+    if (*c_synth) return cmd_synth(s_out, s_opt, std::cout, std::cerr);
   } catch (const std::exception& e) {
     std::cerr << "mmism: " << e.what() << "\n";
     return kUsage;
