@@ -57,6 +57,8 @@ struct Pose { bool valid = false; std::array<double, 16> cam_to_world{}; };
 class Trajectory {
  public:
   static Trajectory load(const std::string& path);
+  // The same from the file's text (`path` names it in messages); load() = read + parse.
+  static Trajectory parse(const std::string& text, const std::string& path);
   // Line whose ts rounds (3 decimals) to `time`, else nearest within 0.005 s (interpolated).
   Pose lookup(double time) const;
   bool empty() const { return times_.empty(); }
@@ -86,6 +88,7 @@ struct LoadedFrame {
   std::vector<uint8_t> confidence;      // empty if absent
   float fx = 0, fy = 0, cx = 0, cy = 0; // scaled to width x height
   Pose pose;
+  bool pose_missing = false;  // the scene has a trajectory but no pose for this frame (allowed)
 };
 
 // Reads one frame and resizes to width x height (bilinear; INTER_AREA when shrinking; depth
@@ -96,9 +99,13 @@ struct LoadedFrame {
 // .pincam's own width x height and is scaled so pixel centres map onto pixel centres:
 // fx' = fx·sx, cx' = (cx + 0.5)·sx − 0.5 (sx = width / pincam width; same for y). Nearest
 // resizing of depth/confidence takes source pixel floor((x + 0.5)·src/dst). The pose comes from
-// traj.lookup(f.time), which may throw FrameError for a bad .traj line (see Trajectory).
+// traj.lookup(f.time), which may throw FrameError for a bad .traj line (see Trajectory). A frame
+// with no pose in a non-empty trajectory throws FrameError, unless allow_missing_pose: then it
+// has no pose (camera coordinates) and pose_missing is set.
+// Files that exist but cannot be read (symlink loop, permission, a folder) are errors, never
+// taken as absent; images are refused above max_image_pixels() from their header.
 LoadedFrame load_frame(const Scene& scene, const FrameRef& f, const Trajectory& traj, int width,
-                       int height);
+                       int height, bool allow_missing_pose = false);
 
 struct GtBox {
   std::string label;  // normalised (" ", "-", "/" -> "_")
@@ -115,6 +122,10 @@ std::vector<GtBox> read_annotation(const std::string& path);
 // A prediction box file (`boxes/<id>_<ts>.json` of `mmism run`): the annotation schema plus
 // "score" per box, which is required here. Throws FrameError naming the file (and box index).
 std::vector<GtBox> read_boxes_json(const std::string& path, std::vector<float>* scores);
+// The parsers of read_annotation / read_boxes_json on text already read (`path` for messages).
+std::vector<GtBox> parse_annotation_text(const std::string& text, const std::string& path);
+std::vector<GtBox> parse_boxes_text(const std::string& text, const std::string& path,
+                                    std::vector<float>* scores);
 
 // "<label>" normalised: " ", "-", "/" -> "_".
 std::string normalize_label(const std::string& label);
@@ -136,6 +147,16 @@ struct Intrinsics {
 // lowres_wide_intrinsics/<id>_<ts>.pincam, else ts-0.001, else ts+0.001. Throws FrameError.
 Intrinsics read_pincam(const Scene& scene, const FrameRef& f);
 Intrinsics parse_pincam_file(const std::string& path);  // throws FrameError naming the file
+Intrinsics parse_pincam_text(const std::string& text, const std::string& path);
+
+// Images are refused from their PNG/JPEG header, before decoding, when width x height exceeds
+// this cap (default a few times the 1920x1440 of ARKit's wide camera); <= 0 restores the default.
+constexpr long long kDefaultMaxImagePixels = 4LL * 1920 * 1440;
+void set_max_image_pixels(long long pixels);
+long long max_image_pixels();
+// Decodes the image file at `path` (an output checked by `mmism run --resume`): throws
+// FrameError naming it when unreadable, corrupt or (width, height > 0) of another size.
+void check_image_file(const std::string& path, int width, int height);
 
 // A 16-bit single-channel PNG (depth in mm, the lowres_depth encoding) at its own size.
 // Throws FrameError naming the file ("missing", "cannot decode", "wrong bit depth").

@@ -7,6 +7,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "src/io/file_probe.h"
 #include "src/io/scene.h"
 
 namespace mmism::io {
@@ -15,14 +16,19 @@ namespace {
 using json = nlohmann::json;
 
 template <class Error>
-std::vector<GtBox> parse_boxes(const std::string& path, std::vector<float>* scores) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw Error(path + ": cannot open box file");
-  std::stringstream ss;
-  ss << in.rdbuf();
+std::string read_text(const std::string& path) {
+  try {
+    return read_file_bytes(path, "box file");
+  } catch (const FrameError& e) {
+    throw Error(e.what());
+  }
+}
+
+template <class Error>
+std::vector<GtBox> parse_boxes(const std::string& text, const std::string& path, std::vector<float>* scores) {
   json j;
   try {
-    j = json::parse(ss.str());
+    j = json::parse(text);
   } catch (const json::exception& e) {
     throw Error(path + ": malformed JSON: " + e.what());
   }
@@ -80,14 +86,23 @@ std::vector<GtBox> parse_boxes(const std::string& path, std::vector<float>* scor
 
 std::vector<GtBox> read_annotation(const std::string& path) {
   if (path.empty()) return {};
-  return parse_boxes<SceneError>(path, nullptr);
+  return parse_annotation_text(read_text<SceneError>(path), path);
+}
+
+std::vector<GtBox> parse_annotation_text(const std::string& text, const std::string& path) {
+  return parse_boxes<SceneError>(text, path, nullptr);
 }
 
 std::vector<GtBox> read_boxes_json(const std::string& path, std::vector<float>* scores) {
+  return parse_boxes_text(read_text<FrameError>(path), path, scores);
+}
+
+std::vector<GtBox> parse_boxes_text(const std::string& text, const std::string& path,
+                                    std::vector<float>* scores) {
   std::vector<float> local;
   std::vector<float>* s = scores ? scores : &local;
   s->clear();
-  return parse_boxes<FrameError>(path, s);
+  return parse_boxes<FrameError>(text, path, s);
 }
 
 }  // namespace mmism::io

@@ -70,9 +70,16 @@ bool is_dir(const fs::path& p) {
   std::error_code ec;
   return fs::is_directory(p, ec);
 }
-bool is_file(const fs::path& p) {
+// Something is at `p` (possibly unreadable: a symlink loop, no permission): the readers then
+// report what is wrong with it instead of the file being silently taken as absent.
+bool something_at(const fs::path& p) {
   std::error_code ec;
-  return fs::is_regular_file(p, ec);
+  const fs::file_status st = fs::symlink_status(p, ec);
+  return !ec ? fs::exists(st) : ec != std::errc::no_such_file_or_directory;
+}
+bool is_folder_entry(const fs::directory_entry& e) {
+  std::error_code ec;
+  return e.is_directory(ec);  // a broken link or loop is not a folder: it stays a frame
 }
 
 struct Candidate {
@@ -130,7 +137,8 @@ bool try_scene(const fs::path& dir, Scene* out) {
   const fs::path rgb_dir = frames_dir / "lowres_wide";
   for (fs::directory_iterator it(rgb_dir, ec), end; !ec && it != end; it.increment(ec)) {
     Candidate c;
-    if (!is_file(it->path()) || !parse_rgb_name(it->path().filename().string(), &c)) continue;
+    // Every frame-named entry but a folder is a frame: an unreadable one fails when loaded.
+    if (is_folder_entry(*it) || !parse_rgb_name(it->path().filename().string(), &c)) continue;
     c.frame.rgb_path = it->path().string();
     cands.push_back(std::move(c));
   }
@@ -157,9 +165,9 @@ bool try_scene(const fs::path& dir, Scene* out) {
   });
   for (auto& f : frames) s.frames.push_back(std::move(f.second));
   const fs::path ann = dir / (id + "_3dod_annotation.json");
-  if (is_file(ann)) s.annotation_path = ann.string();
+  if (something_at(ann)) s.annotation_path = ann.string();
   const fs::path traj = frames_dir / "lowres_wide.traj";
-  if (is_file(traj)) s.traj_path = traj.string();
+  if (something_at(traj)) s.traj_path = traj.string();
   *out = std::move(s);
   return true;
 }

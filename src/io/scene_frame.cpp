@@ -10,16 +10,13 @@
 #include <fstream>
 #include <sstream>
 
+#include "src/io/file_probe.h"
+#include "src/io/image_read.h"
 #include "src/io/scene.h"
 
 namespace mmism::io {
 namespace fs = std::filesystem;
 namespace {
-
-bool exists_file(const std::string& p) {
-  std::error_code ec;
-  return fs::is_regular_file(p, ec);
-}
 
 std::string describe(const cv::Mat& m) {
   const int d = m.depth();
@@ -29,10 +26,7 @@ std::string describe(const cv::Mat& m) {
 }
 
 cv::Mat read_image(const std::string& path, const char* what) {
-  if (!exists_file(path)) throw FrameError(path + ": missing " + what);
-  cv::Mat m = cv::imread(path, cv::IMREAD_UNCHANGED);
-  if (m.empty()) throw FrameError(path + ": cannot decode " + what + " (corrupt or not an image)");
-  return m;
+  return decode_image(read_file_bytes(path, what), path, what);
 }
 
 // Shrinking uses INTER_AREA (no aliasing), enlarging bilinear (docs/model.md §0).
@@ -65,8 +59,11 @@ cv::Mat resize_nearest(const cv::Mat& m, int w, int h) {
 }  // namespace
 
 Intrinsics parse_pincam_file(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw FrameError(path + ": cannot open intrinsics file");
+  return parse_pincam_text(read_file_bytes(path, "intrinsics file"), path);
+}
+
+Intrinsics parse_pincam_text(const std::string& text, const std::string& path) {
+  std::istringstream in(text);
   std::vector<double> v;
   std::string tok;
   while (in >> tok) {
@@ -84,6 +81,14 @@ Intrinsics parse_pincam_file(const std::string& path) {
   if (v[0] < 1 || v[1] < 1 || v[0] != std::floor(v[0]) || v[1] != std::floor(v[1]))
     throw FrameError(path + ": width and height must be positive integers");
   if (v[2] <= 0 || v[3] <= 0) throw FrameError(path + ": focal lengths must be positive");
+  // Bounds of a real camera that keep K finite in float32 after scaling: images up to 2^16
+  // pixels a side, |fx|, |fy|, |cx|, |cy| up to 1e6 pixels (a 0.1 degree field of view at 1920).
+  if (v[0] > 65536 || v[1] > 65536)
+    throw FrameError(path + ": image size " + std::to_string(v[0]) + "x" + std::to_string(v[1]) +
+                     " in intrinsics exceeds 65536");
+  for (int i = 2; i < 6; ++i)
+    if (std::fabs(v[i]) > 1e6)
+      throw FrameError(path + ": intrinsics value " + std::to_string(v[i]) + " out of range (|value| <= 1e6)");
   Intrinsics k;
   k.width = static_cast<int>(v[0]);
   k.height = static_cast<int>(v[1]);
@@ -104,7 +109,7 @@ Intrinsics read_pincam(const Scene& scene, const FrameRef& f) {
     FrameRef g = f;
     g.ts = ts;
     const std::string p = frame_path(scene, g, "lowres_wide_intrinsics", ".pincam");
-    if (exists_file(p)) return parse_pincam_file(p);
+    if (file_present(p, "intrinsics file")) return parse_pincam_file(p);
   }
   throw FrameError(frame_path(scene, f, "lowres_wide_intrinsics", ".pincam") +
                    ": missing intrinsics (also tried ts-0.001 and ts+0.001)");
@@ -138,7 +143,7 @@ Gray8 read_gray8_png(const std::string& path) {
 }
 
 LoadedFrame load_frame(const Scene& scene, const FrameRef& f, const Trajectory& traj, int width,
-                       int height) {
+                       int height, bool allow_missing_pose) {
   if (width < 1 || height < 1)
     throw FrameError(f.rgb_path + ": requested size " + std::to_string(width) + "x" +
                      std::to_string(height) + " is not positive");
@@ -171,7 +176,7 @@ LoadedFrame load_frame(const Scene& scene, const FrameRef& f, const Trajectory& 
   out.cy = static_cast<float>((k.cy + 0.5) * sy - 0.5);
 
   const std::string depth_path = frame_path(scene, f, "lowres_depth", ".png");
-  if (exists_file(depth_path)) {
+  if (file_present(depth_path, "depth image")) {
     DepthMM d = read_depth_png_mm(depth_path);
     cv::Mat dm(d.height, d.width, CV_16UC1, d.mm.data());
     cv::Mat dr = resize_nearest<uint16_t>(dm, width, height);
@@ -184,7 +189,7 @@ LoadedFrame load_frame(const Scene& scene, const FrameRef& f, const Trajectory& 
   }
 
   const std::string conf_path = frame_path(scene, f, "confidence", ".png");
-  if (exists_file(conf_path)) {
+  if (file_present(conf_path, "confidence image")) {
     Gray8 g = read_gray8_png(conf_path);
     cv::Mat cm(g.height, g.width, CV_8UC1, g.data.data());
     cv::Mat cr = resize_nearest<uint8_t>(cm, width, height);
@@ -194,6 +199,14 @@ LoadedFrame load_frame(const Scene& scene, const FrameRef& f, const Trajectory& 
   }
 
   out.pose = traj.lookup(f.time);
+  // Boxes of a pose-less frame would land in camera coordinates beside world-frame ones.
+  if (!out.pose.valid && !traj.empty()) {
+    if (!allow_missing_pose)
+      throw FrameError(traj.path() + ": no pose within 0.005 s of the frame at ts " + f.ts + " (" +
+                       std::to_string(traj.size()) +
+                       " poses in the file; --allow-missing-pose runs it in camera coordinates)");
+    out.pose_missing = true;
+  }
   return out;
 }
 

@@ -8,6 +8,7 @@
 #include <numeric>
 #include <sstream>
 
+#include "src/io/file_probe.h"
 #include "src/io/scene.h"
 
 namespace mmism::io {
@@ -66,8 +67,11 @@ std::array<double, 16> interpolate(const std::array<double, 16>& a, const std::a
 }  // namespace
 
 Trajectory Trajectory::load(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw FrameError(path + ": cannot open trajectory file");
+  return parse(read_file_bytes(path, "trajectory file"), path);
+}
+
+Trajectory Trajectory::parse(const std::string& text, const std::string& path) {
+  std::istringstream in(text);
   Trajectory tr;
   tr.path_ = path;
   std::vector<std::pair<double, std::array<double, 16>>> good;

@@ -4,7 +4,9 @@
 #include <unistd.h>
 
 #include <Eigen/Geometry>
+#include <cerrno>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -416,7 +418,7 @@ TEST(Trajectory, UnreadableTimestampFailsOnlyFramesWithoutAGoodMatch) {
   EXPECT_TRUE(traj.lookup(1000.0).valid);
   expect_error<FrameError>([&] { traj.lookup(1000.5); }, {tp.string() + ":2", "not a number"});
   expect_error<FrameError>([&] { Trajectory::load((g_root / "missing.traj").string()); },
-                           {"missing.traj", "cannot open"});
+                           {"missing.traj", "missing trajectory file"});
 }
 
 TEST(Trajectory, NoTrajMeansNoPose) {
@@ -570,4 +572,110 @@ TEST(Annotation, PredictionFilesNeedAScore) {
   write_text(p, R"({"data": [{"label": "chair", "segments": {"obbAligned": {
       "centroid": [1, 2, 3], "axesLengths": [1, 1, 1], "normalizedAxes": [1, 0, 0, 0, 1, 0, 0, 0, 1]}}}]})");
   expect_error<FrameError>([&] { read_boxes_json(p.string(), &scores); }, {p.string(), "score"});
+}
+
+// ---- Reliability (issue 12) -----------------------------------------------------------------
+
+namespace {
+// A PNG signature and IHDR claiming width x height, and nothing else: a few bytes standing for a
+// decompression bomb (its pixels are never reached).
+std::string png_header_only(uint32_t width, uint32_t height, uint8_t bit_depth, uint8_t colour) {
+  std::string s("\x89PNG\r\n\x1a\n", 8);
+  auto be32 = [&](uint32_t v) {
+    for (int k = 3; k >= 0; --k) s.push_back(static_cast<char>((v >> (8 * k)) & 0xFF));
+  };
+  be32(13);
+  s += "IHDR";
+  be32(width);
+  be32(height);
+  s.push_back(static_cast<char>(bit_depth));
+  s.push_back(static_cast<char>(colour));
+  s.append(3, '\0');
+  be32(0);  // CRC (not checked: the size is refused first)
+  return s;
+}
+}  // namespace
+
+TEST(Reliability, ImageSizeRefusedFromTheHeaderBeforeDecoding) {
+  const fs::path dir = copy_scene("bomb");
+  const fs::path fd = frames_dir(dir);
+  const fs::path rgb0 = fd / "lowres_wide" / "41000001_1000.000.png";
+  const fs::path depth1 = fd / "lowres_depth" / "41000001_1000.100.png";
+  write_text(rgb0, png_header_only(30000, 30000, 8, 2));
+  write_text(depth1, png_header_only(65535, 65535, 16, 0));
+  const Scene s = the_scene(dir);
+  const Trajectory traj = Trajectory::load(s.traj_path);
+  expect_error<FrameError>([&] { load_frame(s, s.frames[0], traj, 256, 192); },
+                           {rgb0.string(), "30000x30000", "limit"});
+  expect_error<FrameError>([&] { load_frame(s, s.frames[1], traj, 256, 192); },
+                           {depth1.string(), "65535x65535", "limit"});
+  // The cap is configurable: a normal frame is refused below its size and read at the default.
+  set_max_image_pixels(1000);
+  expect_error<FrameError>([&] { load_frame(s, s.frames[2], traj, 256, 192); }, {"256x192", "limit of 1000"});
+  set_max_image_pixels(0);
+  EXPECT_EQ(max_image_pixels(), kDefaultMaxImagePixels);
+  EXPECT_NO_THROW(load_frame(s, s.frames[2], traj, 256, 192));
+}
+
+TEST(Reliability, FrameWithoutPoseInASceneWithPosesFailsUnlessAllowed) {
+  const fs::path dir = copy_scene("nopose");
+  const Scene s = the_scene(dir);
+  // Keep every pose but the one of frame 2 (ts 1000.200, neighbours 100 ms away).
+  std::istringstream in(read_text(s.traj_path));
+  std::string kept;
+  for (std::string line; std::getline(in, line);)
+    if (line.rfind("1000.2", 0) != 0) kept += line + "\n";
+  write_text(s.traj_path, kept);
+  const Trajectory traj = Trajectory::load(s.traj_path);
+  EXPECT_TRUE(load_frame(s, s.frames[1], traj, 256, 192).pose.valid);
+  expect_error<FrameError>([&] { load_frame(s, s.frames[2], traj, 256, 192); },
+                           {s.traj_path, "no pose", "1000.200", "--allow-missing-pose"});
+  const LoadedFrame f = load_frame(s, s.frames[2], traj, 256, 192, /*allow_missing_pose=*/true);
+  EXPECT_FALSE(f.pose.valid);
+  EXPECT_TRUE(f.pose_missing);
+}
+
+TEST(Reliability, UnreadableIsNotMissing) {
+  const fs::path dir = copy_scene("unreadable");
+  const fs::path fd = frames_dir(dir);
+  const fs::path rgb0 = fd / "lowres_wide" / "41000001_1000.000.png";
+  const fs::path depth1 = fd / "lowres_depth" / "41000001_1000.100.png";
+  const fs::path depth2 = fd / "lowres_depth" / "41000001_1000.200.png";
+  const fs::path pincam3 = fd / "lowres_wide_intrinsics" / "41000001_1000.300.pincam";
+  fs::remove(rgb0);
+  fs::create_symlink(rgb0.filename(), rgb0);  // a symlink loop (root reads anything else)
+  fs::remove(depth1);
+  fs::create_directory(depth1);  // a folder where the file belongs
+  fs::remove(depth2);
+  fs::create_symlink(depth2.filename(), depth2);
+  fs::remove(pincam3);
+  fs::create_symlink(pincam3.filename(), pincam3);
+  const Scene s = the_scene(dir);
+  ASSERT_EQ(s.frames.size(), 6u);  // the looping RGB is a frame, not silently dropped
+  const Trajectory traj = Trajectory::load(s.traj_path);
+  expect_error<FrameError>([&] { load_frame(s, s.frames[0], traj, 256, 192); },
+                           {rgb0.string(), "cannot read RGB image", std::strerror(ELOOP)});
+  expect_error<FrameError>([&] { load_frame(s, s.frames[1], traj, 256, 192); },
+                           {depth1.string(), "not a regular file"});
+  expect_error<FrameError>([&] { load_frame(s, s.frames[2], traj, 256, 192); },
+                           {depth2.string(), std::strerror(ELOOP)});
+  expect_error<FrameError>([&] { load_frame(s, s.frames[3], traj, 256, 192); },
+                           {pincam3.string(), std::strerror(ELOOP)});
+  // A trajectory that is a loop is an error for every frame, not "no trajectory".
+  fs::remove(s.traj_path);
+  fs::create_symlink(fs::path(s.traj_path).filename(), s.traj_path);
+  const Scene s2 = the_scene(dir);
+  ASSERT_EQ(s2.traj_path, s.traj_path);
+  expect_error<FrameError>([&] { Trajectory::load(s2.traj_path); }, {s2.traj_path, std::strerror(ELOOP)});
+}
+
+TEST(Reliability, PincamValuesBeyondFloatOrAnyCameraNameTheFile) {
+  const fs::path dir = copy_scene("pincam_bounds");
+  const fs::path p = frames_dir(dir) / "lowres_wide_intrinsics" / "41000001_1000.000.pincam";
+  const Scene s = the_scene(dir);
+  for (const char* text : {"256 192 1e39 212 127.5 95.5\n", "256 192 212 212 1e30 95.5\n",
+                           "1e12 192 212 212 127.5 95.5\n"}) {
+    write_text(p, text);
+    expect_error<FrameError>([&] { read_pincam(s, s.frames[0]); }, {p.string()});
+  }
 }
