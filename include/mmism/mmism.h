@@ -45,6 +45,8 @@ struct Options {
   int threads = 0;            // 0 = std::thread::hardware_concurrency(); honoured by every kernel
   LogCallback log;            // optional; nothing is printed without it
   ProgressCallback progress;  // optional
+  // Model::load refuses a config whose run needs more than this (estimated; 0 = no limit).
+  int64_t memory_limit_mb = 4096;
 };
 
 // One input frame. Images are row-major; rgb is interleaved 8-bit RGB of width x height, which

@@ -12,6 +12,7 @@
 #include "runtime/stage_timer.h"
 #include "runtime/tensor.h"
 #include "weights/config.h"
+#include "weights/model_limits.h"
 #include "weights/weights_file.h"
 
 namespace mmism {
@@ -76,6 +77,9 @@ std::unique_ptr<Model::Impl> build(WeightsFile weights, const Options& opts) {
   impl->config_text = weights.config_json();
   impl->cfg = parse_config(impl->config_text, weights.source());
   const Config& cfg = impl->cfg;
+  check_config_runnable(cfg, weights.source());
+  check_memory_estimate(cfg, weights.file_size(), opts.memory_limit_mb, weights.source());
+  check_tensors_finite(weights);
   if (cfg.input_height % 32 != 0 || cfg.input_width % 32 != 0 || cfg.input_height <= 0 ||
       cfg.input_width <= 0)
     throw Error(weights.source() + ": config input size " + std::to_string(cfg.input_width) + "x" +

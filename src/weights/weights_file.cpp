@@ -278,6 +278,10 @@ std::vector<float> WeightsFile::floats(const std::string& name, const Shape& exp
   return floats(name);
 }
 
+const uint8_t* WeightsFile::stored_bytes(const std::string& name) const {
+  return bytes_->data() + data_offset_ + entry(name).begin;
+}
+
 Tensor WeightsFile::tensor(const std::string& name) const {
   const TensorEntry& e = entry(name);
   Tensor t(e.shape);

@@ -50,6 +50,8 @@ class WeightsFile {
   std::vector<float> floats(const std::string& name) const;
   std::vector<float> floats(const std::string& name, const Shape& expect) const;
   Tensor tensor(const std::string& name) const;
+  // The tensor's stored bytes (entry(name).end - begin of them, in its own dtype).
+  const uint8_t* stored_bytes(const std::string& name) const;
 
  private:
   std::string source_;

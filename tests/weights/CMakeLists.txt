@@ -2,7 +2,7 @@
 mmism_add_golden(NAME weights_files SCRIPT tests/weights/make_weights_files.py)
 
 mmism_add_gtest(NAME test_weights
-  SOURCES test_weights_reader.cpp test_weights_roundtrip.cpp test_config.cpp test_describe.cpp
+  SOURCES test_weights_reader.cpp test_weights_roundtrip.cpp test_config.cpp test_describe.cpp test_model_limits.cpp
           weights_builder.cpp
   LIBS mmism_weights
   FIXTURES weights_files)
