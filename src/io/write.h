@@ -17,8 +17,12 @@ namespace mmism::io {
 // this; these images are small, the pool buys nothing).
 void set_image_threads(int threads);
 
-// Writes `bytes` to `path` via `<dir>/.<name>.tmp<pid>` + rename.
+// Writes `bytes` to `path` via `<dir>/.<name>.tmp<pid>` (fsynced) + rename + fsync of the
+// folder. Fault injection for tests: MMISM_FAULT=abort_after_temp_write[:<path part>] aborts
+// between the temp write and the rename; MMISM_FAULT=fail_write[:<path part>] fails as ENOSPC.
 void write_file_atomic(const std::string& path, const std::string& bytes);
+std::string temp_path_for(const std::string& path);  // the temp file write_file_atomic uses
+bool is_temp_name(const std::string& name);  // ".<name>.tmp<digits>", a file name without folder
 // Creates the directory and its parents; throws naming it.
 void make_dirs(const std::string& dir);
 bool file_exists(const std::string& path);

@@ -1,10 +1,12 @@
 // Atomic file writing (temp file in the same directory + rename) and small 4x4 helpers.
+#include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <stdexcept>
 
@@ -41,27 +43,83 @@ void make_dirs(const std::string& dir) {
   }
 }
 
-void write_file_atomic(const std::string& path, const std::string& bytes) {
-  size_t slash = path.rfind('/');
-  std::string dir = slash == std::string::npos ? std::string(".") : path.substr(0, slash);
-  std::string name = slash == std::string::npos ? path : path.substr(slash + 1);
+namespace {
+
+// MMISM_FAULT=<fault>[:<part of the path>], for the fault-injection tests of `mmism run`:
+//   abort_after_temp_write  the process aborts after the temp file is written, before rename
+//   fail_write              the write fails as on a full disk (ENOSPC)
+bool fault(const char* name, const std::string& path) {
+  const char* env = std::getenv("MMISM_FAULT");
+  if (!env) return false;
+  const std::string f(env);
+  const size_t colon = f.find(':');
+  if (f.compare(0, colon, name) != 0) return false;
+  return colon == std::string::npos || path.find(f.substr(colon + 1)) != std::string::npos;
+}
+
+bool write_all(int fd, const std::string& bytes) {
+  size_t done = 0;
+  while (done < bytes.size()) {
+    const ssize_t n = ::write(fd, bytes.data() + done, bytes.size() - done);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) return false;
+    done += size_t(n);
+  }
+  return true;
+}
+
+// The rename is durable only once the directory entry is on disk too.
+void sync_dir(const std::string& dir, const std::string& path) {
+  const int fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (fd < 0) throw std::runtime_error(path + ": cannot open its folder to sync: " + errno_text());
+  const bool ok = ::fsync(fd) == 0 || errno == EINVAL;  // some filesystems cannot sync folders
+  const std::string why = errno_text();
+  ::close(fd);
+  if (!ok) throw std::runtime_error(path + ": folder sync failed: " + why);
+}
+
+}  // namespace
+
+std::string temp_path_for(const std::string& path) {
+  const size_t slash = path.rfind('/');
+  const std::string dir = slash == std::string::npos ? std::string(".") : path.substr(0, slash);
+  const std::string name = slash == std::string::npos ? path : path.substr(slash + 1);
   // The pid keeps two processes (shards sharing a folder by mistake) from sharing a temp file.
-  std::string tmp = dir + "/." + name + ".tmp" + std::to_string(::getpid());
-  FILE* f = std::fopen(tmp.c_str(), "wb");
-  if (!f) throw std::runtime_error(path + ": cannot write: " + errno_text());
-  bool ok = bytes.empty() || std::fwrite(bytes.data(), 1, bytes.size(), f) == bytes.size();
-  ok = (std::fflush(f) == 0) && ok;
-  ok = (std::fclose(f) == 0) && ok;
+  return dir + "/." + name + ".tmp" + std::to_string(::getpid());
+}
+
+bool is_temp_name(const std::string& name) {
+  const size_t t = name.rfind(".tmp");
+  return name.size() > 1 && name[0] == '.' && t != std::string::npos && t > 1 && t + 4 < name.size() &&
+         name.find_first_not_of("0123456789", t + 4) == std::string::npos;
+}
+
+void write_file_atomic(const std::string& path, const std::string& bytes) {
+  const size_t slash = path.rfind('/');
+  const std::string dir = slash == std::string::npos ? std::string(".") : path.substr(0, slash);
+  const std::string tmp = temp_path_for(path);
+  if (fault("fail_write", path))
+    throw std::runtime_error(path + ": write failed: " + std::strerror(ENOSPC) + " (MMISM_FAULT)");
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0666);
+  if (fd < 0) throw std::runtime_error(path + ": cannot write: " + errno_text());
+  // fsync before rename: after a crash the name points at the whole new file or the old one.
+  bool ok = write_all(fd, bytes) && ::fsync(fd) == 0;
+  std::string why = errno_text();
+  if (::close(fd) != 0 && ok) {
+    ok = false;
+    why = errno_text();
+  }
   if (!ok) {
-    std::string why = errno_text();
     std::remove(tmp.c_str());
     throw std::runtime_error(path + ": write failed: " + why);
   }
+  if (fault("abort_after_temp_write", path)) std::abort();
   if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    std::string why = errno_text();
+    why = errno_text();
     std::remove(tmp.c_str());
     throw std::runtime_error(path + ": rename failed: " + why);
   }
+  sync_dir(dir, path);
 }
 
 std::array<double, 16> multiply(const std::array<double, 16>& A, const std::array<double, 16>& B) {

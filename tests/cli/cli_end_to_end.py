@@ -13,29 +13,12 @@ import json
 import os
 import shutil
 import struct
-import subprocess
 import sys
 import zlib
 
 import numpy as np
 
-FAILURES = []
-
-
-def check(cond, what):
-    if not cond:
-        FAILURES.append(what)
-        print("FAIL:", what, flush=True)
-    return cond
-
-
-def run(args, expect=None, **kw):
-    p = subprocess.run(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kw)
-    if expect is not None and p.returncode != expect:
-        print("$", " ".join(args), "\n", p.stdout[-3000:], "\n", p.stderr[-3000:], flush=True)
-        check(False, f"exit {p.returncode} != {expect}: {' '.join(args[:3])}")
-    return p
-
+from cli_common import check, finish, run
 
 def png_info(path):
     """(width, height, bit depth, colour type) from the IHDR chunk; checks the CRC."""
@@ -273,10 +256,7 @@ def main():
     run([M, "run", "--weights", Wt, scenes], expect=2)
     run([M, "frobnicate"], expect=2)
 
-    if FAILURES:
-        print(f"{len(FAILURES)} check(s) failed")
-        sys.exit(1)
-    print("cli end-to-end: all checks passed")
+    finish("cli end-to-end")
 
 
 if __name__ == "__main__":

@@ -22,6 +22,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <functional>
 #include <iomanip>
 #include <map>
 #include <set>
@@ -34,6 +35,7 @@
 #include "io/vis.h"
 #include "io/write.h"
 #include "mmism/mmism.h"
+#include "run_output_dir.h"
 
 namespace mmism::cli {
 
@@ -44,6 +46,7 @@ using Clock = std::chrono::steady_clock;
 
 struct FrameRecord {  // the meta/<id>.json of one done frame
   std::string image_id, ts;
+  bool pose_missing = false;  // --allow-missing-pose ran it in camera coordinates
   std::vector<Person> people;
   bool has_ego = false;
   std::array<double, 6> ego{};
@@ -81,6 +84,7 @@ std::string meta_text(const FrameRecord& r, const Tasks& tasks, const std::strin
             {"people", people},       {"timings", timings}, {"weights_checksum", checksum}};
   j["ego"] = r.has_ego ? json(r.ego) : json(nullptr);
   j["input_pose"] = r.has_pose ? json(r.pose) : json(nullptr);
+  if (r.pose_missing) j["pose_missing"] = true;
   return j.dump() + "\n";
 }
 
@@ -97,6 +101,7 @@ bool read_meta(const std::string& path, const Tasks& want, const std::string& ch
       return false;
     r.image_id = j.at("image_id");
     r.ts = j.at("ts");
+    r.pose_missing = j.value("pose_missing", false);
     r.people.clear();
     for (const auto& p : j.at("people")) r.people.push_back(person_from(p));
     r.has_ego = !j.at("ego").is_null();
@@ -183,7 +188,7 @@ class Runner {
  private:
   void write_frame(const Paths& p, const io::LoadedFrame& f, const Result& r, const std::string& id);
   bool frame_complete(const Paths& p, const std::string& id, FrameRecord& rec) const;
-  void finish_scene(const SceneJob& job, const Paths& p, const std::vector<FrameRecord>& done,
+  bool finish_scene(const SceneJob& job, const Paths& p, const std::vector<FrameRecord>& done,
                     const std::vector<std::pair<std::string, std::string>>& failed, int resumed,
                     double seconds);
 
@@ -196,14 +201,44 @@ class Runner {
   Counters n_;
 };
 
+// A frame counts as done only when every output it should have is there and sound: the meta
+// record for these weights and tasks, PNGs that decode at the model's size, box JSON that
+// parses, a vis panel that decodes, a PLY with its header. Anything else is redone.
 bool Runner::frame_complete(const Paths& p, const std::string& id, FrameRecord& rec) const {
-  if (!read_meta(p.meta(id), tasks_, model_->checksum(), rec)) return false;
-  if (tasks_.depth && !io::file_exists(p.depth(id))) return false;
-  if (tasks_.seg && !io::file_exists(p.seg(id))) return false;
-  if (tasks_.det && !io::file_exists(p.boxes(id))) return false;
-  if (!opts_.no_vis && !io::file_exists(p.vis(id))) return false;
-  if (opts_.save_points && !io::file_exists(p.points(id))) return false;
+  if (!read_meta(p.meta(id), tasks_, model_->checksum(), rec) || rec.image_id != id) return false;
+  const int W = model_->input_width(), H = model_->input_height();
+  try {
+    if (tasks_.depth) io::check_image_file(p.depth(id), W, H);
+    if (tasks_.seg) io::check_image_file(p.seg(id), W, H);
+    if (tasks_.det) io::read_boxes_json(p.boxes(id), nullptr);
+    if (!opts_.no_vis) io::check_image_file(p.vis(id), 0, 0);
+  } catch (const std::exception&) {
+    return false;
+  }
+  if (opts_.save_points) {
+    std::ifstream ply(p.points(id), std::ios::binary);
+    char magic[4] = {};
+    if (!ply.read(magic, 4) || std::string(magic, 4) != "ply\n") return false;
+  }
   return true;
+}
+
+// NaN or Inf in an output is an error for the frame: nothing of it is written as a result.
+void check_finite(const Result& r) {
+  auto finite = [](auto first, auto last) { return std::all_of(first, last, [](double v) { return std::isfinite(v); }); };
+  auto fail = [](const char* what) { throw io::FrameError(std::string("non-finite values in the network's ") + what); };
+  if (!finite(r.depth.begin(), r.depth.end())) fail("depth");
+  for (const Person& p : r.people) {
+    const float box[5] = {p.x1, p.y1, p.x2, p.y2, p.score};
+    if (!finite(box, box + 5)) fail("people");
+    for (const Keypoint& k : p.keypoints)
+      if (!std::isfinite(k.x) || !std::isfinite(k.y) || !std::isfinite(k.score)) fail("keypoints");
+  }
+  for (const Box3D& b : r.boxes)
+    if (!std::isfinite(b.score) || !finite(b.centroid.begin(), b.centroid.end()) ||
+        !finite(b.axes.begin(), b.axes.end()) || !finite(b.lengths.begin(), b.lengths.end()))
+      fail("3D boxes");
+  if (r.has_ego && !finite(r.ego.begin(), r.ego.end())) fail("ego-motion");
 }
 
 Frame to_frame(const io::LoadedFrame& f, std::vector<float>& empty_grid) {
@@ -261,6 +296,10 @@ void Runner::write_frame(const Paths& p, const io::LoadedFrame& f, const Result&
 bool Runner::run_scene(const SceneJob& job) {
   const io::Scene& sc = job.scene;
   Paths p{opts_.out + "/" + sc.video_id};
+  io::make_dirs(p.dir);
+  const SceneLock lock(p.dir);
+  if (opts_.overwrite) remove_outputs(p.dir);
+  remove_stale_temps(p.dir);
   io::make_dirs(p.dir + "/meta");
   if (tasks_.depth) io::make_dirs(p.dir + "/depth");
   if (tasks_.seg) io::make_dirs(p.dir + "/seg");
@@ -306,7 +345,8 @@ bool Runner::run_scene(const SceneJob& job) {
       if (tasks_.ego && k > 0 && net_prev != long(k) - 1 && !done.empty() &&
           done.back().image_id == sc.video_id + "_" + sc.frames[job.frames[k - 1]].ts) {
         try {
-          io::LoadedFrame prev = io::load_frame(sc, sc.frames[job.frames[k - 1]], traj, W, H);
+          io::LoadedFrame prev =
+              io::load_frame(sc, sc.frames[job.frames[k - 1]], traj, W, H, opts_.allow_missing_pose);
           Tasks ego_only;
           ego_only.ego = true;
           model_->run(to_frame(prev, empty_grid), ego_only, *state_);
@@ -316,7 +356,7 @@ bool Runner::run_scene(const SceneJob& job) {
         }
       }
       const auto t_load = Clock::now();
-      io::LoadedFrame f = io::load_frame(sc, fr, traj, W, H);
+      io::LoadedFrame f = io::load_frame(sc, fr, traj, W, H, opts_.allow_missing_pose);
       const double load_ms = std::chrono::duration<double, std::milli>(Clock::now() - t_load).count();
       Result r;
       try {
@@ -329,6 +369,7 @@ bool Runner::run_scene(const SceneJob& job) {
         throw;
       }
       try {
+        check_finite(r);
         const auto t_write = Clock::now();
         write_frame(p, f, r, id);
         r.timings.push_back({"io.read_frame", load_ms, 0});
@@ -341,6 +382,7 @@ bool Runner::run_scene(const SceneJob& job) {
         rec.ego = r.ego;
         rec.has_pose = f.pose.valid;
         rec.pose = f.pose.cam_to_world;
+        rec.pose_missing = f.pose_missing;
         rec.timings = r.timings;
         io::write_file_atomic(p.meta(id), meta_text(rec, tasks_, model_->checksum()));
       } catch (...) {
@@ -359,20 +401,33 @@ bool Runner::run_scene(const SceneJob& job) {
     }
     progress_.update(n_.done, n_.failed, n_.skipped, n_.computed, sc.video_id);
   }
-  finish_scene(job, p, done, failed, resumed, std::chrono::duration<double>(Clock::now() - t0).count());
+  const bool written =
+      finish_scene(job, p, done, failed, resumed, std::chrono::duration<double>(Clock::now() - t0).count());
   progress_.update(n_.done, n_.failed, n_.skipped, n_.computed, sc.video_id, false);
-  return failed.empty();
+  return failed.empty() && written;
 }
 
-void Runner::finish_scene(const SceneJob& job, const Paths& p, const std::vector<FrameRecord>& done,
+// poses.json and egomotion.traj are each written on their own: one failing (a full disk) is
+// recorded in summary.json, which is written regardless. False if any of them failed.
+bool Runner::finish_scene(const SceneJob& job, const Paths& p, const std::vector<FrameRecord>& done,
                           const std::vector<std::pair<std::string, std::string>>& failed, int resumed,
                           double seconds) {
   const io::Scene& sc = job.scene;
+  json write_errors = json::array();
+  auto attempt = [&](const std::function<void()>& write) {
+    try {
+      write();
+    } catch (const std::exception& e) {
+      write_errors.push_back(e.what());
+      err_ << (opts_.progress && ::isatty(2) ? "\r\033[K" : "") << "mmism run: scene " << sc.video_id
+           << ": " << e.what() << "\n";
+    }
+  };
   if (tasks_.pose) {
     std::vector<io::PoseRecord> recs;
     for (const auto& r : done)
       for (const auto& person : r.people) recs.push_back({r.image_id, person});
-    io::write_poses_json(p.dir + "/poses.json", recs);
+    attempt([&] { io::write_poses_json(p.dir + "/poses.json", recs); });
   }
   if (tasks_.ego) {
     std::vector<io::TrajEntry> entries;
@@ -389,7 +444,7 @@ void Runner::finish_scene(const SceneJob& job, const Paths& p, const std::vector
       have = true;
       entries.push_back({r.ts, W});
     }
-    io::write_traj(p.dir + "/egomotion.traj", entries);
+    attempt([&] { io::write_traj(p.dir + "/egomotion.traj", entries); });
   }
   // Per-stage means over every done frame (this run's and resumed ones), in first-seen order.
   std::vector<std::string> order;
@@ -407,8 +462,11 @@ void Runner::finish_scene(const SceneJob& job, const Paths& p, const std::vector
     double ms = sum[name].first / count[name], gf = sum[name].second / count[name];
     stages.push_back({{"name", name}, {"ms", ms}, {"gflop", gf}, {"frames", count[name]}});
   }
-  json done_ids = json::array(), failed_list = json::array();
-  for (const auto& r : done) done_ids.push_back(r.image_id);
+  json done_ids = json::array(), failed_list = json::array(), without_pose = json::array();
+  for (const auto& r : done) {
+    done_ids.push_back(r.image_id);
+    if (r.pose_missing) without_pose.push_back(r.image_id);
+  }
   for (const auto& f : failed) failed_list.push_back({{"image_id", f.first}, {"reason", f.second}});
   int computed = int(done.size()) - resumed;
   json j = {{"video_id", sc.video_id},
@@ -424,20 +482,25 @@ void Runner::finish_scene(const SceneJob& job, const Paths& p, const std::vector
             {"frames_resumed", resumed},
             {"done", done_ids},
             {"failed", failed_list},
+            {"frames_without_pose", without_pose},  // --allow-missing-pose: camera coordinates
+            {"write_errors", write_errors},
             {"stage_ms_mean", stages},
             {"seconds", seconds},
             {"frames_per_second", seconds > 0 ? computed / seconds : 0.0},
             {"mmism_version", "0.1.0"}};
   io::write_file_atomic(p.dir + "/summary.json", j.dump(1) + "\n");
+  return write_errors.empty();
 }
 
 }  // namespace
 
 int cmd_run(const RunOptions& opts, std::ostream& out, std::ostream& err) {
   io::set_image_threads(1);
+  io::set_max_image_pixels(opts.max_image_pixels);
   std::shared_ptr<const Model> model;
   Options mo;
   mo.threads = opts.threads;
+  mo.memory_limit_mb = opts.memory_limit_mb;
   try {
     model = Model::load(opts.weights, mo);
   } catch (const std::exception& e) {
@@ -513,6 +576,8 @@ int cmd_run(const RunOptions& opts, std::ostream& out, std::ostream& err) {
   }
   try {
     io::make_dirs(opts.out);
+    // Unwritable --out (read-only, full) and outputs of other weights: usage errors, before any frame.
+    claim_output_dir(opts.out, opts.weights, model->checksum(), tasks.str(), opts.overwrite);
   } catch (const std::exception& e) {
     err << "mmism run: " << e.what() << "\n";
     return kUsage;

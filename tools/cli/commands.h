@@ -32,6 +32,10 @@ struct RunOptions {
   int threads = 0, every = 1, shard_index = 0, shard_count = 1;
   bool resume = false, no_vis = false, save_points = false;
   bool progress = true;  // the progress line on stderr
+  bool overwrite = false;           // replace outputs made with other weights
+  bool allow_missing_pose = false;  // run pose-less frames of posed scenes in camera coordinates
+  long long max_image_pixels = 0;   // 0 = io::kDefaultMaxImagePixels
+  long long memory_limit_mb = 4096; // Options::memory_limit_mb (0 = no limit)
 };
 int cmd_run(const RunOptions& opts, std::ostream& out, std::ostream& err);
 

@@ -48,6 +48,13 @@ int main(int argc, char** argv) {
   c_run->add_flag("--no-vis", run.no_vis, "do not write the vis/ panels");
   c_run->add_flag("--save-points", run.save_points, "write points/<id>_<ts>.ply (predicted depth, world frame)");
   c_run->add_flag("!--no-progress", run.progress, "no progress line on stderr");
+  c_run->add_flag("--overwrite", run.overwrite, "replace the outputs of a run with other weights in --out");
+  c_run->add_flag("--allow-missing-pose", run.allow_missing_pose,
+                  "run frames without a pose in a scene with a trajectory in camera coordinates");
+  c_run->add_option("--max-image-pixels", run.max_image_pixels, "refuse input images above this many pixels")
+      ->check(CLI::NonNegativeNumber);
+  c_run->add_option("--memory-limit-mb", run.memory_limit_mb, "refuse weights whose run needs more (0 = no limit)")
+      ->check(CLI::NonNegativeNumber);
   c_run->add_option("inputs", run.inputs, "scene folders or folders of scenes")->required();
 
   std::string e_pred, e_gt, e_json;
