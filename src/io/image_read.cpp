@@ -77,7 +77,7 @@ cv::Mat decode_image(const std::string& bytes, const std::string& path, const ch
   if (!read_image_header(d, bytes.size(), &h))
     throw FrameError(path + ": cannot decode " + what + " (corrupt or not an image: no PNG or JPEG header)");
   const long long cap = max_image_pixels();
-  if (h.width < 1 || h.height < 1 || h.width * h.height > cap)
+  if (h.width < 1 || h.height < 1 || h.width > cap / h.height)  // w·h > cap without overflow
     throw FrameError(path + ": " + what + " header says " + std::to_string(h.width) + "x" +
                      std::to_string(h.height) + " (" + h.format + "), beyond the limit of " +
                      std::to_string(cap) + " pixels (not decoded; raise --max-image-pixels)");

@@ -1,5 +1,5 @@
 // libFuzzer target: arbitrary bytes as a weights file. Everything the library does with a file
-// it has just opened (validate, list, convert every tensor, parse the config, describe it) must
+// it has just opened (validate, list, convert every tensor, parse the config, describe it, the load-time limits) must
 // end in success or a WeightsError; anything else (crash, sanitizer report, other exception,
 // leak) is a bug.
 #include <cstddef>
@@ -7,6 +7,7 @@
 
 #include "weights/config.h"
 #include "weights/describe.h"
+#include "weights/model_limits.h"
 #include "weights/weights_file.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
@@ -21,6 +22,9 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     mmism::Config c = mmism::parse_config(w.config_json(), w.source());
     (void)mmism::config_to_json(c);
     (void)mmism::describe_weights(w);
+    mmism::check_config_runnable(c, w.source());
+    mmism::check_memory_estimate(c, w.file_size(), 4096, w.source());
+    mmism::check_tensors_finite(w);
   } catch (const mmism::WeightsError&) {
   }
   return 0;

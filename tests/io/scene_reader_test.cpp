@@ -609,6 +609,8 @@ TEST(Reliability, ImageSizeRefusedFromTheHeaderBeforeDecoding) {
                            {rgb0.string(), "30000x30000", "limit"});
   expect_error<FrameError>([&] { load_frame(s, s.frames[1], traj, 256, 192); },
                            {depth1.string(), "65535x65535", "limit"});
+  write_text(rgb0, png_header_only(0xFFFFFFFFu, 0xFFFFFFFFu, 8, 2));  // w·h overflows int64 (fuzz_frame)
+  expect_error<FrameError>([&] { load_frame(s, s.frames[0], traj, 256, 192); }, {rgb0.string(), "limit"});
   // The cap is configurable: a normal frame is refused below its size and read at the default.
   set_max_image_pixels(1000);
   expect_error<FrameError>([&] { load_frame(s, s.frames[2], traj, 256, 192); }, {"256x192", "limit of 1000"});
