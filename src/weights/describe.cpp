@@ -1,5 +1,7 @@
 #include "weights/describe.h"
 
+#include "weights/model_limits.h"
+
 #include <algorithm>
 #include <cstdio>
 #include <map>
@@ -95,6 +97,16 @@ std::string describe_weights(const WeightsFile& w) {
       for (const auto& m : missing) o << " " << m;
       o << "\n";
     }
+  }
+  // What Model::load would refuse (non-finite tensors, values the model cannot run), said here
+  // too so `mmism info` never shows a broken file as fine.
+  try {
+    check_config_runnable(c, w.source());
+    check_memory_estimate(c, w.file_size(), kDefaultMemoryLimitMb, w.source());
+    check_tensors_finite(w);
+    o << "loadable:   yes\n";
+  } catch (const WeightsError& e) {
+    o << "loadable:   NO: " << e.what() << "\n";
   }
   o << "selftest:   " << (selftest ? "yes (" + std::to_string(selftest) + " tensors)" : std::string("no")) << "\n";
   for (const auto& [k, v] : w.metadata())

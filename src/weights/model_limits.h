@@ -25,6 +25,8 @@ void check_config_runnable(const Config& c, const std::string& source);
 // Bytes a run is expected to need: the layers' float copies of the weights plus activations per
 // input pixel, per point and per proposal (rounded up from the network's widest stages).
 int64_t estimate_run_bytes(const Config& c, uint64_t weights_file_bytes);
+// The default of Options::memory_limit_mb (include/mmism/mmism.h).
+constexpr int64_t kDefaultMemoryLimitMb = 4096;
 // Throws when estimate_run_bytes exceeds limit_mb megabytes (limit_mb <= 0: no limit).
 void check_memory_estimate(const Config& c, uint64_t weights_file_bytes, int64_t limit_mb,
                            const std::string& source);

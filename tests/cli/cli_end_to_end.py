@@ -51,6 +51,11 @@ def check_boxes_json(path):
     return ok
 
 
+def scene_outputs(out):
+    """The scene folders of a run's --out (beside its mmism_output.json record)."""
+    return sorted(d for d in os.listdir(out) if os.path.isdir(os.path.join(out, d)))
+
+
 def frame_ids(scene_dir):
     vid = os.path.basename(scene_dir)
     d = os.path.join(scene_dir, vid + "_frames", "lowres_wide")
@@ -185,8 +190,8 @@ def main():
         run([M, "run", "--weights", Wt, "--out", out_sh, "--shard", f"{i}/2", "--tasks", "depth",
              "--no-vis", scenes], expect=0)
         if i == 0:
-            check(os.listdir(out_sh) == [os.path.basename(scene_dirs[0])], "shard 0/2 = the first scene only")
-    check(sorted(os.listdir(out_sh)) == [os.path.basename(d) for d in scene_dirs], "2 shards cover both scenes")
+            check(scene_outputs(out_sh) == [os.path.basename(scene_dirs[0])], "shard 0/2 = the first scene only")
+    check(scene_outputs(out_sh) == [os.path.basename(d) for d in scene_dirs], "2 shards cover both scenes")
     for sd in scene_dirs:
         with open(os.path.join(out_sh, os.path.basename(sd), "summary.json")) as f:
             s = json.load(f)

@@ -7,6 +7,7 @@
 #include <limits>
 
 #include "weights/config.h"
+#include "weights/describe.h"
 #include "weights/model_limits.h"
 #include "weights/weights_file.h"
 #include "weights_builder.h"
@@ -58,6 +59,11 @@ TEST(ModelLimits, NonFiniteTensorsAreNamedInEveryDtype) {
     check_tensors_finite(WeightsFile::open(MMISM_GOLDEN_DIR "/weights_files/rt_BF16.safetensors"));
   });
   EXPECT_NE(e.find("tensor 'head_depth.values'"), std::string::npos) << e;
+  // `mmism info` says so too.
+  const std::string d =
+      describe_weights(WeightsFile::open(MMISM_GOLDEN_DIR "/weights_files/rt_BF16.safetensors"));
+  EXPECT_NE(d.find("loadable:   NO: "), std::string::npos) << d;
+  EXPECT_NE(d.find("tensor 'head_depth.values'"), std::string::npos) << d;
 }
 
 std::string config_error(const std::string& extra) {
