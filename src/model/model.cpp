@@ -10,6 +10,7 @@
 #include "src/model/model_impl.h"
 #include "src/runtime/stage_timer.h"
 #include "src/weights/weights_file.h"
+#include "src/weights/model_limits.h"
 
 namespace mmism {
 
@@ -40,6 +41,9 @@ std::unique_ptr<detail::ModelImpl> build(WeightsFile weights, const Options& opt
   impl->config_text = weights.config_json();
   impl->cfg = parse_config(impl->config_text, weights.source());
   const Config& cfg = impl->cfg;
+  check_config_runnable(cfg, weights.source());
+  check_memory_estimate(cfg, weights.file_size(), opts.memory_limit_mb, weights.source());
+  check_tensors_finite(weights);
   if (cfg.input_height % 32 != 0 || cfg.input_width % 32 != 0 || cfg.input_height <= 0 ||
       cfg.input_width <= 0)
     throw Error(weights.source() + ": config input size " + std::to_string(cfg.input_width) + "x" +

@@ -1,5 +1,7 @@
 #include "src/weights/describe.h"
 
+#include "src/weights/model_limits.h"
+
 #include <algorithm>
 #include <cstdio>
 #include <map>
@@ -99,6 +101,16 @@ std::string describe_weights(const WeightsFile& w) {
   const auto ri = w.metadata().find("random_init");
   if (ri != w.metadata().end() && ri->second == "true")
     o << "weights:    RANDOM (random_init = true): untrained test weights, outputs are noise\n";
+  // What Model::load would refuse (non-finite tensors, values the model cannot run), said here
+  // too so `mmism info` never shows a broken file as fine.
+  try {
+    check_config_runnable(c, w.source());
+    check_memory_estimate(c, w.file_size(), kDefaultMemoryLimitMb, w.source());
+    check_tensors_finite(w);
+    o << "loadable:   yes\n";
+  } catch (const WeightsError& e) {
+    o << "loadable:   NO: " << e.what() << "\n";
+  }
   o << "selftest:   " << (selftest ? "yes (" + std::to_string(selftest) + " tensors)" : std::string("no")) << "\n";
   for (const auto& [k, v] : w.metadata())
     if (k != "format" && k != "format_version" && k != "config") o << "metadata:   " << k << " = " << v << "\n";

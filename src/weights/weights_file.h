@@ -51,6 +51,8 @@ class WeightsFile {
   std::vector<float> floats(const std::string& name) const;
   std::vector<float> floats(const std::string& name, const Shape& expect) const;
   Tensor tensor(const std::string& name) const;
+  // The tensor's stored bytes (entry(name).end - begin of them, in its own dtype).
+  const uint8_t* stored_bytes(const std::string& name) const;
 
   // floats() and tensor() record the tensors they read, in a record every copy of this file
   // shares. A model reads every tensor its layers use while it is built; then this throws a

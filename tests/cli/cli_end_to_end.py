@@ -13,29 +13,12 @@ import json
 import os
 import shutil
 import struct
-import subprocess
 import sys
 import zlib
 
 import numpy as np
 
-FAILURES = []
-
-
-def check(cond, what):
-    if not cond:
-        FAILURES.append(what)
-        print("FAIL:", what, flush=True)
-    return cond
-
-
-def run(args, expect=None, **kw):
-    p = subprocess.run(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kw)
-    if expect is not None and p.returncode != expect:
-        print("$", " ".join(args), "\n", p.stdout[-3000:], "\n", p.stderr[-3000:], flush=True)
-        check(False, f"exit {p.returncode} != {expect}: {' '.join(args[:3])}")
-    return p
-
+from cli_common import check, finish, run
 
 def png_info(path):
     """(width, height, bit depth, colour type) from the IHDR chunk; checks the CRC."""
@@ -66,6 +49,11 @@ def check_boxes_json(path):
             R = np.array(obb["normalizedAxes"]).reshape(3, 3)
             ok &= np.allclose(R @ R.T, np.eye(3), atol=1e-4)
     return ok
+
+
+def scene_outputs(out):
+    """The scene folders of a run's --out (beside its mmism_output.json record)."""
+    return sorted(d for d in os.listdir(out) if os.path.isdir(os.path.join(out, d)))
 
 
 def frame_ids(scene_dir):
@@ -203,8 +191,8 @@ def main():
         run([M, "run", "--weights", Wt, "--out", out_sh, "--shard", f"{i}/2", "--tasks", "depth",
              "--no-vis", scenes], expect=0)
         if i == 0:
-            check(os.listdir(out_sh) == [os.path.basename(scene_dirs[0])], "shard 0/2 = the first scene only")
-    check(sorted(os.listdir(out_sh)) == [os.path.basename(d) for d in scene_dirs], "2 shards cover both scenes")
+            check(scene_outputs(out_sh) == [os.path.basename(scene_dirs[0])], "shard 0/2 = the first scene only")
+    check(scene_outputs(out_sh) == [os.path.basename(d) for d in scene_dirs], "2 shards cover both scenes")
     for sd in scene_dirs:
         with open(os.path.join(out_sh, os.path.basename(sd), "summary.json")) as f:
             s = json.load(f)
@@ -276,10 +264,7 @@ def main():
     run([M, "run", "--weights", Wt, scenes], expect=2)
     run([M, "frobnicate"], expect=2)
 
-    if FAILURES:
-        print(f"{len(FAILURES)} check(s) failed")
-        sys.exit(1)
-    print("cli end-to-end: all checks passed")
+    finish("cli end-to-end")
 
 
 if __name__ == "__main__":

@@ -38,6 +38,10 @@ struct RunOptions {
   bool progress = true;  // the progress line on stderr
   float vis_min_score = 0.3f;           // panels draw boxes / people scoring at least this,
   int vis_max_boxes = 15, vis_max_people = 10;  // at most this many of the best
+  bool overwrite = false;           // replace outputs made with other weights
+  bool allow_missing_pose = false;  // run pose-less frames of posed scenes in camera coordinates
+  long long max_image_pixels = 0;   // 0 = io::kDefaultMaxImagePixels
+  long long memory_limit_mb = 4096; // Options::memory_limit_mb (0 = no limit)
 };
 int cmd_run(const RunOptions& opts, std::ostream& out, std::ostream& err);
 

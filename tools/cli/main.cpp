@@ -134,6 +134,13 @@ int main(int argc, char** argv) {
   c_run->add_flag("--save-points", run.save_points, "write points/<id>_<ts>.ply (predicted depth, world frame)");
   bool no_progress = false;
   c_run->add_flag("--no-progress", no_progress, "no progress line on stderr");
+  c_run->add_flag("--overwrite", run.overwrite, "replace the outputs of a run with other weights in --out");
+  c_run->add_flag("--allow-missing-pose", run.allow_missing_pose,
+                  "run frames without a pose in a scene with a trajectory in camera coordinates");
+  add_at_least(c_run, "--max-image-pixels", run.max_image_pixels,
+               "refuse input images above this many pixels (0 = the default cap, 4x1920x1440)", 0);
+  add_at_least(c_run, "--memory-limit-mb", run.memory_limit_mb,
+               "refuse weights whose run needs more (0 = no limit)", 0);
   c_run->add_option("inputs", run.inputs, "scene folders or folders of scenes")->required()->default_str("");
 
   std::string e_pred, e_gt, e_json, e_baseline;

@@ -30,7 +30,8 @@ endif()
 # scene reader's sources itself so the installed library needs no internal target; shared
 # (hidden, like the core) with MMISM_SHARED, so that a consumer needs no OpenCV either.
 if(MMISM_BUILD_IO)
-  file(GLOB mmism_frame_io_sources CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/io/scene_*.cpp)
+  file(GLOB mmism_frame_io_sources CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/io/scene_*.cpp
+    ${PROJECT_SOURCE_DIR}/src/io/file_probe.cpp ${PROJECT_SOURCE_DIR}/src/io/image_read.cpp)
   if(MMISM_SHARED)
     add_library(mmism_frame_io SHARED ${PROJECT_SOURCE_DIR}/src/io/frame_io.cpp ${mmism_frame_io_sources})
     set_target_properties(mmism_frame_io PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}
