@@ -6,6 +6,7 @@
 //   head_depth.depth     max |ref - ours| / |ref| <= 1e-3
 //   head_seg.labels      equal on >= 99.9% of pixels
 //   head_pose.detections one-to-one: score +-1e-4, box and joints +-0.05 px at output scale
+//                        (unmatched only at ties: the top-K boundary or 3x3 NMS, within 1e-4)
 //   *_inds               identical
 //   det.boxes            one-to-one: same class, score +-1e-4, oriented 3D IoU >= 0.99
 // The frame is run twice (the reference feeds it as previous and current frame to the
@@ -15,6 +16,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <functional>
 #include <set>
 #include <sstream>
 #include <utility>
@@ -148,9 +150,11 @@ Check compare_exact(const std::string& name, const Arr& ref, const Arr& ours) {
 // Rows of `width` values; score at column `score_col`. A reference row must find a partner
 // unless its score is within `score_tol` of the lowest reference score (top-K boundary ties:
 // which of two equal-within-tolerance candidates makes the cut is not defined).
+// `excused(is_ref, row)` may excuse an unmatched row for a reason of its own (pose: NMS ties).
 template <class Match>
 Check match_rows(const std::string& name, const std::string& rule, const Arr& ref, const Arr& ours,
-                 int width, int score_col, double score_tol, bool boundary_ties, Match&& matches) {
+                 int width, int score_col, double score_tol, bool boundary_ties, Match&& matches,
+                 const std::function<bool(bool, const float*)>& excused = {}) {
   Check c{name, rule};
   const size_t nr = ref.v.size() / width, no = ours.v.size() / width;
   double low = INFINITY;
@@ -165,17 +169,53 @@ Check match_rows(const std::string& name, const std::string& rule, const Arr& re
           matches(r, &ours.v[j * width]))
         best = long(j);
     if (best >= 0) used[best] = true;
-    else if (!(boundary_ties && r[score_col] <= low + score_tol)) ++unmatched_ref;
+    else if (!(boundary_ties && r[score_col] <= low + score_tol) && !(excused && excused(true, r)))
+      ++unmatched_ref;
   }
   for (size_t j = 0; j < no; ++j)
-    if (!used[j] && !(boundary_ties && ours.v[j * width + score_col] <= low + score_tol)) ++unmatched_ours;
+    if (!used[j] && !(boundary_ties && ours.v[j * width + score_col] <= low + score_tol) &&
+        !(excused && excused(false, &ours.v[j * width])))
+      ++unmatched_ours;
   c.pass = unmatched_ref == 0 && unmatched_ours == 0 && (boundary_ties || nr == no);
   c.detail = std::to_string(nr) + " ref / " + std::to_string(no) + " ours, unmatched " +
              std::to_string(unmatched_ref) + " ref, " + std::to_string(unmatched_ours) + " ours";
   return c;
 }
 
-Check compare_pose(const std::string& name, const Arr& ref, const Arr& ours, float px_tol) {
+// The heat map and centre offsets one side decoded its detections from (output stride 4).
+struct PoseMaps {
+  Arr hm, reg;  // 1 x 1 x H x W raw logits, 1 x 2 x H x W
+};
+
+// Peak NMS keeps a cell whose sigmoid equals its 3x3 maximum, so two neighbouring cells whose
+// scores differ by less than the score tolerance are a tie: which of them (or both, when the
+// float sigmoid rounds them equal) survives is not defined by the bounds of §10, exactly like
+// two candidates at the top-K boundary. A detection counts as such a tie when its cell (found
+// from its score and centre: centre = cell + reg) has a neighbour within `tol` of its score.
+bool nms_tie(const PoseMaps& m, const float* det, double tol) {
+  if (m.hm.shape.size() != 4 || m.reg.shape.size() != 4) return false;
+  const int H = int(m.hm.shape[2]), W = int(m.hm.shape[3]);
+  if (m.reg.v.size() != size_t(2) * H * W || m.hm.v.size() != size_t(H) * W) return false;
+  auto sig = [&](int y, int x) { return 1.0 / (1.0 + std::exp(-double(m.hm.v[size_t(y) * W + x]))); };
+  const double cx = (double(det[0]) + det[2]) / 8, cy = (double(det[1]) + det[3]) / 8;
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x) {
+      const size_t i = size_t(y) * W + x;
+      if (std::fabs(sig(y, x) - det[4]) > tol || std::fabs(x + m.reg.v[i] - cx) > 0.01 ||
+          std::fabs(y + m.reg.v[size_t(H) * W + i] - cy) > 0.01)
+        continue;
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx) {
+          const int ny = y + dy, nx = x + dx;
+          if ((dy || dx) && ny >= 0 && ny < H && nx >= 0 && nx < W && std::fabs(sig(ny, nx) - sig(y, x)) <= tol)
+            return true;
+        }
+    }
+  return false;
+}
+
+Check compare_pose(const std::string& name, const Arr& ref, const Arr& ours, float px_tol,
+                   const PoseMaps& ref_maps, const PoseMaps& our_maps) {
   double worst = 0;
   auto m = [&](const float* r, const float* o) {
     double d = 0;
@@ -185,9 +225,25 @@ Check compare_pose(const std::string& name, const Arr& ref, const Arr& ours, flo
     worst = std::max(worst, d);
     return true;
   };
+  int ties = 0;
+  // Excused only when the other side has no detection at that centre at all (the cell lost
+  // the tie there): a detection on both sides that differs in its joints is a real mismatch.
+  auto centre_in = [&](const Arr& a, const float* row) {
+    for (size_t j = 0; j + 40 <= a.v.size(); j += 40)
+      if (std::fabs((a.v[j] + a.v[j + 2]) - (row[0] + row[2])) <= 2 * px_tol &&
+          std::fabs((a.v[j + 1] + a.v[j + 3]) - (row[1] + row[3])) <= 2 * px_tol)
+        return true;
+    return false;
+  };
+  auto tie = [&](bool is_ref, const float* row) {
+    const bool t = !centre_in(is_ref ? ours : ref, row) && nms_tie(is_ref ? ref_maps : our_maps, row, 1e-4);
+    ties += t;
+    return t;
+  };
   Check c = match_rows(name, "one-to-one, score +-1e-4, coords +-" + fmt(px_tol) + " px", ref, ours, 40, 4,
-                       1e-4, true, m);
+                       1e-4, true, m, tie);
   c.detail += ", max coord d " + fmt(worst);
+  if (ties) c.detail += ", " + std::to_string(ties) + " unmatched at NMS ties";
   return c;
 }
 
@@ -323,7 +379,14 @@ int cmd_verify(const std::string& path, int threads, std::ostream& out, std::ost
     if (name == "head_depth.depth") checks.push_back(compare_depth(name, ref, ours));
     else if (name == "head_seg.labels") checks.push_back(compare_labels(name, ref, ours));
     else if (ends_with(name, "_inds")) checks.push_back(compare_exact(name, ref, ours));
-    else if (name == "head_pose.detections") checks.push_back(compare_pose(name, ref, ours, 0.05f * 4));
+    else if (name == "head_pose.detections") {
+      PoseMaps rm, om;  // without the maps in the file, no tie can be shown
+      if (wf.has("selftest.head_pose.hm") && wf.has("selftest.head_pose.reg"))
+        rm = {ref_of("head_pose.hm"), ref_of("head_pose.reg")};
+      ours_of("head_pose.hm", om.hm);
+      ours_of("head_pose.reg", om.reg);
+      checks.push_back(compare_pose(name, ref, ours, 0.05f * 4, rm, om));
+    }
     else if (name == "det.boxes") checks.push_back(compare_boxes(name, ref, ours));
     else if (name == "det.proposal_counts" && wf.has("selftest.pnet.scores"))
       checks.push_back(compare_counts(name, ref, ours, ref_of("pnet.scores"), model->config_json()));
