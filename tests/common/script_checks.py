@@ -1,4 +1,5 @@
 """Helpers of the Python test scripts: collect failed checks, run commands, report at the end."""
+import os
 import subprocess
 import sys
 
@@ -13,12 +14,14 @@ def check(cond, what):
     return cond
 
 
-def run(args, expect=None, env=None):
-    """Runs a command (text output captured); with `expect`, an other exit code is a failure."""
-    p = subprocess.run(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+def run(args, expect=None, env=None, **kw):
+    """Runs a command (text output captured); `env` adds to the inherited environment; with
+    `expect`, an other exit code is a failure (the output is printed)."""
+    full_env = dict(os.environ, **env) if env else None
+    p = subprocess.run(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=full_env, **kw)
     if expect is not None and p.returncode != expect:
-        print("$", " ".join(args), "\n", p.stdout[-2000:], "\n", p.stderr[-2000:], flush=True)
-        check(False, f"exit {p.returncode} != {expect}: {' '.join(args[1:4])}")
+        print("$", " ".join(args), "\n", p.stdout[-3000:], "\n", p.stderr[-3000:], flush=True)
+        check(False, f"exit {p.returncode} != {expect}: {' '.join(args[:4])}")
     return p
 
 
