@@ -50,7 +50,11 @@ std::array<double, 16> camera_to_world(const PanelInput& in) {
 }
 
 // Text with a dark outline, readable on any background.
+// Shifted left where it would run off the tile's right edge (detections at the image border).
 void label(cv::Mat& tile, const std::string& text, cv::Point at, double scale, const cv::Scalar& colour) {
+  int base = 0;
+  const int w = cv::getTextSize(text, cv::FONT_HERSHEY_SIMPLEX, scale, 3, &base).width;
+  at.x = std::max(2, std::min(at.x, tile.cols - w - 2));
   cv::putText(tile, text, at, cv::FONT_HERSHEY_SIMPLEX, scale, cv::Scalar(0, 0, 0), 3, cv::LINE_AA);
   cv::putText(tile, text, at, cv::FONT_HERSHEY_SIMPLEX, scale, colour, 1, cv::LINE_AA);
 }
@@ -215,10 +219,13 @@ cv::Mat depth_tile(const PanelInput& in) {
   bar.copyTo(big(cv::Rect(bx, by0, 14, bar.rows)));
   cv::rectangle(big, cv::Rect(bx - 1, by0 - 1, 16, bar.rows + 2), cv::Scalar(255, 255, 255), 1);
   char txt[64];
+  // Enough decimals that the five ticks differ (a near-flat depth map spans millimetres).
+  const double step = (hi - lo) / 4.0;
+  const int decimals = step > 0 ? std::clamp(int(std::ceil(-std::log10(step))), 1, 3) : 1;
   for (int k = 0; k <= 4; ++k) {
     const float d = hi - (hi - lo) * k / 4.f;
     const int y = by0 + (bar.rows - 1) * k / 4;
-    std::snprintf(txt, sizeof txt, "%.1f", d);
+    std::snprintf(txt, sizeof txt, "%.*f", decimals, d);
     int base = 0;
     const cv::Size sz = cv::getTextSize(txt, cv::FONT_HERSHEY_SIMPLEX, 0.4, 1, &base);
     label(big, txt, {bx - sz.width - 4, y + 4}, 0.4, cv::Scalar(255, 255, 255));
