@@ -8,7 +8,6 @@ with the rest done (exit 1); --shard I/N splits the scenes; --every, --save-poin
 `dump` (float32 / int32 .npy); `verify` passes on the file, fails on a perturbed self-test,
 says 2 without one; usage errors exit 2.
 """
-import argparse
 import json
 import os
 import shutil
@@ -18,7 +17,7 @@ import zlib
 
 import numpy as np
 
-from cli_common import check, finish, run
+from cli_common import check, finish, parse_cli_args, run
 
 def png_info(path):
     """(width, height, bit depth, colour type) from the IHDR chunk; checks the CRC."""
@@ -103,15 +102,8 @@ def check_scene_outputs(out, scene_dir, tasks=("depth", "seg", "pose", "det", "e
 
 
 def main():
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--mmism", required=True)
-    ap.add_argument("--weights", required=True)
-    ap.add_argument("--depth-only", required=True)
-    ap.add_argument("--work", required=True)
-    a = ap.parse_args()
+    a = parse_cli_args("--depth-only")
     M, Wt = a.mmism, a.weights
-    shutil.rmtree(a.work, ignore_errors=True)
-    os.makedirs(a.work)
     scenes = os.path.join(a.work, "scenes")
     run([M, "synth", "--out", scenes, "--scenes", "2", "--frames", "3", "--seed", "3"], expect=0)
     scene_dirs = sorted(os.path.join(scenes, d) for d in os.listdir(scenes))

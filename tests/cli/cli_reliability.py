@@ -10,14 +10,13 @@ same --out is refused (exit 2) unless --overwrite; a held scene lock stops a sec
 summary.json is written when poses.json cannot be (ENOSPC, MMISM_FAULT); an unwritable --out
 is exit 2.
 """
-import argparse
 import fcntl
 import json
 import os
 import shutil
 import struct
 
-from cli_common import check, finish, run
+from cli_common import check, finish, parse_cli_args, run
 
 def load_json(path):
     with open(path) as f:
@@ -44,14 +43,8 @@ def listing(d):
 
 
 def main():
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--mmism", required=True)
-    ap.add_argument("--weights", required=True)
-    ap.add_argument("--work", required=True)
-    a = ap.parse_args()
+    a = parse_cli_args()
     M, W = a.mmism, a.weights
-    shutil.rmtree(a.work, ignore_errors=True)
-    os.makedirs(a.work)
     scenes = os.path.join(a.work, "scenes")
     run([M, "synth", "--out", scenes, "--scenes", "1", "--frames", "4", "--seed", "5"], expect=0)
     scene = os.path.join(scenes, sorted(os.listdir(scenes))[0])
