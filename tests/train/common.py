@@ -53,9 +53,14 @@ def write_coco(path, image_dir, n_images=4, seed=0):
     return path
 
 
-def run_train(args, check=True, env=None):
-    r = subprocess.run([TRAIN] + list(args), capture_output=True, text=True,
-                       env=dict(os.environ, **(env or {})))
+def run_train(args, check=True, env=None, timeout=900):
+    """tools/train ARGS; a run that outlives `timeout` seconds fails with its output so far."""
+    try:
+        r = subprocess.run([TRAIN] + list(args), capture_output=True, text=True,
+                           env=dict(os.environ, **(env or {})), timeout=timeout)
+    except subprocess.TimeoutExpired as e:
+        err = e.stderr.decode(errors="replace") if isinstance(e.stderr, bytes) else (e.stderr or "")
+        raise AssertionError(f"tools/train {' '.join(args)}: no result after {timeout} s\n{err[-3000:]}")
     if check and r.returncode != 0:
         raise AssertionError(f"tools/train {' '.join(args)} -> {r.returncode}\n{r.stderr[-3000:]}")
     return r

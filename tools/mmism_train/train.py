@@ -9,6 +9,7 @@ Exit codes: 0 done, 2 usage error or unusable data, 130 interrupted (checkpoint 
 """
 import argparse
 import contextlib
+import datetime
 import json
 import os
 import signal
@@ -252,7 +253,8 @@ def init_distributed(args):
     if world <= 1:
         return 0, 1
     backend = "nccl" if args.device == "cuda" else "gloo"
-    dist.init_process_group(backend)
+    # A peer that never arrives is an error after two minutes, not a hang.
+    dist.init_process_group(backend, timeout=datetime.timedelta(seconds=120))
     if args.device == "cuda":
         torch.cuda.set_device(int(os.environ.get("LOCAL_RANK", "0")))
     return dist.get_rank(), world
