@@ -108,9 +108,13 @@ def build_model(args):
     if args.init:
         obj = torch.load(args.init, map_location="cpu")
         sd = obj.get("state_dict", obj) if isinstance(obj, dict) else obj
-        missing, _ = model.load_state_dict(sd, strict=False)
+        missing, unexpected = model.load_state_dict(sd, strict=False)
+        # Tensors of tasks this stage does not build (e.g. the pose and ego heads in a det-only
+        # stage after a 2D stage) ride along unchanged into every checkpoint of this run, so a
+        # staged schedule ends in one complete checkpoint.
+        model.carried_tensors = {k: sd[k] for k in unexpected}
         print(f"mmism_train: --init {args.init}: {len(sd)} tensors, {len(missing)} left as "
-              "initialised", file=sys.stderr)
+              f"initialised, {len(unexpected)} carried unchanged", file=sys.stderr)
     frozen = [n for n in args.freeze.split(",") if n.strip()]
     for n in frozen:
         if not isinstance(getattr(model, n, None), torch.nn.Module):
@@ -191,7 +195,10 @@ def steps_per_epoch(frames, coco, args, world):
 
 def save_checkpoint(path, model, opt, epoch, step, global_step, args):
     tmp = path + ".tmp"
-    torch.save({"state_dict": model.state_dict(), "config": model.cfg,
+    state = model.state_dict()
+    for k, v in getattr(model, "carried_tensors", {}).items():
+        state.setdefault(k, v)
+    torch.save({"state_dict": state, "config": model.cfg,
                 "optimizer": opt.state_dict(), "epoch": epoch, "step": step,
                 "global_step": global_step, "tasks": list(args.tasks),
                 "args": {k: v for k, v in vars(args).items()}}, tmp)
@@ -283,7 +290,9 @@ def train(args):
         if not os.path.isfile(last):
             raise TrainError(f"--resume: {last} does not exist")
         ck = torch.load(last, map_location="cpu")
-        model.load_state_dict(ck["state_dict"])
+        own = model.state_dict()
+        model.load_state_dict({k: v for k, v in ck["state_dict"].items() if k in own})
+        model.carried_tensors = {k: v for k, v in ck["state_dict"].items() if k not in own}
         opt.load_state_dict(ck["optimizer"])
         epoch, step, global_step = ck["epoch"], ck["step"], ck["global_step"]
         if rank == 0:

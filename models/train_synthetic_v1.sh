@@ -1,0 +1,39 @@
+#!/usr/bin/env bash
+# Trains models/mmism-synthetic-v1.safetensors from scratch on synthetic scenes (the model card,
+# models/README.md, has the numbers). One command; re-running it resumes where it stopped.
+#   RUN    work folder: scenes, checkpoints, logs (default runs/synthetic-v1, git-ignored)
+#   MMISM  the mmism command line (default build/mmism)
+#   OUT    the weights file written at the end (default models/mmism-synthetic-v1.safetensors)
+# Schedule (≈ 65 min on 2 cores): stage 2d trains depth, seg, pose and ego together (depth with
+# the dense LiDAR term, the photometric loss on the t-1/t+1 neighbours); stage 3d trains the
+# VoteNet branch on LiDAR points with everything 2D frozen (docs/training.md §3, staged).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+RUN=${RUN:-runs/synthetic-v1}
+MMISM=${MMISM:-build/mmism}
+OUT=${OUT:-models/mmism-synthetic-v1.safetensors}
+THREADS=${THREADS:-2}
+
+# Seeds: 1 trains (16 scenes x 40 frames), 2 validates during training; the model card's
+# held-out table uses seed 3, which training never sees.
+[ -f "$RUN/train/.done" ] || { rm -rf "$RUN/train"; "$MMISM" synth --out "$RUN/train" --scenes 16 --frames 40 --seed 1; touch "$RUN/train/.done"; }
+[ -f "$RUN/val/.done" ] || { rm -rf "$RUN/val"; "$MMISM" synth --out "$RUN/val" --scenes 3 --frames 20 --seed 2 --min-people 1; touch "$RUN/val/.done"; }
+
+stage() {  # stage NAME TRAIN-ARGS...: runs once; resumes from its last checkpoint
+  local name=$1; shift
+  [ -f "$RUN/$name/.done" ] && return 0
+  local resume=()
+  [ -f "$RUN/$name/last.pth" ] && resume=(--resume)
+  echo "train_synthetic_v1: stage $name ($(date -u +%H:%M:%S))"
+  tools/train "$RUN/train" --out "$RUN/$name" "${resume[@]}" --threads "$THREADS" --seed 0 \
+    --mmism "$MMISM" --val "$RUN/val" --no-progress "$@"
+  touch "$RUN/$name/.done"
+}
+
+stage 2d --tasks depth,seg,pose,ego --dense-lidar --batch 4 --epochs 12 --val-every 6
+stage 3d --init "$RUN/2d/last.pth" --tasks det --det-points lidar \
+  --freeze backbone_rgb,backbone_spd,neck,head_depth,head_seg --batch 4 --epochs 5 --val-every 5
+
+tools/export "$RUN/3d/last.pth" --tasks depth,seg,pose,det,ego --fp16 --selftest --out "$OUT"
+"$MMISM" verify "$OUT"
+echo "train_synthetic_v1: wrote $OUT ($(date -u +%H:%M:%S))"
