@@ -4,7 +4,7 @@
 #   RUN    work folder: scenes, checkpoints, logs (default runs/synthetic-v1, git-ignored)
 #   MMISM  the mmism command line (default build/mmism)
 #   OUT    the weights file written at the end (default models/mmism-synthetic-v1.safetensors)
-# Schedule (≈ 65 min on 2 cores): stage 2d trains depth, seg, pose and ego together (depth with
+# Schedule (≈ 55 min on 2 quiet cores): stage 2d trains depth, seg, pose and ego together (depth with
 # the dense LiDAR term, the photometric loss on the t-1/t+1 neighbours); stage 3d trains the
 # VoteNet branch on LiDAR points with everything 2D frozen (docs/training.md §3, staged).
 set -euo pipefail
@@ -30,9 +30,9 @@ stage() {  # stage NAME TRAIN-ARGS...: runs once; resumes from its last checkpoi
   touch "$RUN/$name/.done"
 }
 
-stage 2d --tasks depth,seg,pose,ego --dense-lidar --batch 4 --epochs 12 --val-every 6
+stage 2d --tasks depth,seg,pose,ego --dense-lidar --batch 4 --epochs 8 --val-every 8
 stage 3d --init "$RUN/2d/last.pth" --tasks det --det-points lidar \
-  --freeze backbone_rgb,backbone_spd,neck,head_depth,head_seg --batch 4 --epochs 5 --val-every 5
+  --freeze backbone_rgb,backbone_spd,neck,head_depth,head_seg --batch 4 --epochs 2 --val-every 2
 
 tools/export "$RUN/3d/last.pth" --tasks depth,seg,pose,det,ego --fp16 --selftest --out "$OUT"
 "$MMISM" verify "$OUT"

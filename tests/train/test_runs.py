@@ -1,12 +1,15 @@
 """Short seeded runs on synthetic scenes: each 2D task's loss goes down, --resume continues
-bit for bit, the 3D loss reaches the depth head through the back-projected points (and not
+bit for bit (also after Ctrl-C, which writes a checkpoint first), the 3D loss reaches the depth head through the back-projected points (and not
 with lidar points), and the staged 3D phase lowers the det loss."""
 import contextlib
 import io
 import math
 import os
 import shutil
+import signal
+import subprocess
 import tempfile
+import time
 import unittest
 
 import common
@@ -62,19 +65,48 @@ class Runs(unittest.TestCase):
                 self.assertTrue(os.path.isfile(os.path.join(out, "curves.png")))
                 self.assertTrue(os.path.isfile(os.path.join(out, "ckpt_1.pth")))
 
-    def test_resume_is_bit_for_bit(self):
-        whole = self.run_task("seg", 12, name="whole")
-        part = self.run_task("seg", 6, name="part")
-        rc, err = quiet_main([self.data, "--out", part, "--tasks", "seg", "--max-steps", "12",
-                              "--resume"] + SMALL)
-        self.assertEqual(rc, 0, err)
+    def assert_same_weights(self, whole, part, steps):
         a = torch.load(os.path.join(whole, "last.pth"))
         b = torch.load(os.path.join(part, "last.pth"))
-        self.assertEqual(a["global_step"], 12)
-        self.assertEqual(b["global_step"], 12)
+        self.assertEqual(a["global_step"], steps)
+        self.assertEqual(b["global_step"], steps)
         for k, v in a["state_dict"].items():
             self.assertTrue(torch.equal(v, b["state_dict"][k]), k)
         self.assertEqual(task_losses(whole, "seg"), task_losses(part, "seg"))
+
+    def test_resume_is_bit_for_bit(self):
+        # 20 frames at batch 2: step 15 is in the middle of the second epoch
+        whole = self.run_task("seg", 30, name="whole")
+        part = self.run_task("seg", 15, name="part")
+        rc, err = quiet_main([self.data, "--out", part, "--tasks", "seg", "--max-steps", "30",
+                              "--resume"] + SMALL)
+        self.assertEqual(rc, 0, err)
+        self.assert_same_weights(whole, part, 30)
+
+    def test_ctrl_c_writes_a_checkpoint_and_resume_continues(self):
+        whole = self.run_task("seg", 12, name="whole_12")
+        out = os.path.join(self.tmp, "interrupted")
+        argv = [self.data, "--out", out, "--tasks", "seg", "--max-steps", "12"] + SMALL
+        proc = subprocess.Popen([common.TRAIN] + argv, stdout=subprocess.DEVNULL,
+                                stderr=subprocess.PIPE, text=True)
+        log = os.path.join(out, "log.jsonl")
+        deadline = time.time() + 300
+        while time.time() < deadline and proc.poll() is None:
+            if os.path.isfile(log) and len(common.read_log(out)) >= 3:
+                break
+            time.sleep(0.05)
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=300)
+        if proc.returncode == 0:
+            self.skipTest("the run finished before the interrupt arrived")
+        self.assertEqual(proc.returncode, 130, err)
+        self.assertIn("interrupted; checkpoint", err)
+        ck = torch.load(os.path.join(out, "last.pth"))
+        self.assertEqual(ck["global_step"], len(common.read_log(out)))
+        self.assertLess(ck["global_step"], 12)
+        rc, err = quiet_main(argv + ["--resume"])
+        self.assertEqual(rc, 0, err)
+        self.assert_same_weights(whole, out, 12)
 
     def test_det_gradient_reaches_depth_head_and_loss_goes_down(self):
         one = os.path.join(self.tmp, "one_frame")
@@ -96,15 +128,30 @@ class Runs(unittest.TestCase):
             g = model.head_depth.dispconv0.conv.weight.grad
             got = g is not None and float(g.abs().sum()) > 0
             self.assertEqual(got, reaches, f"--det-points {mode}")
-        # the staged schedule's 3D phase (lidar points, 2D part frozen) on the one frame; the
-        # loss is noisy step to step (proposals are re-sampled from the moving votes), hence
-        # first two steps against the last two
-        out = self.run_task("det", 8, ["--num-points", "1024", "--batch", "1", "--det-points",
-                                       "lidar", "--freeze", FROZEN_2D], name="det_run")
+        # the staged schedule's 3D phase (lidar points, 2D part frozen), 30 steps on the two
+        # scenes. The per-step loss is too noisy to compare (a different frame each step, and
+        # proposals re-sampled from the moving votes), so the det loss of the initial and the
+        # trained weights is compared on the same fixed frames instead.
+        extra = ["--num-points", "1024", "--batch", "1", "--det-points", "lidar", "--freeze", FROZEN_2D]
+        out = self.run_task("det", 30, extra, name="det_run")
         losses = task_losses(out, "det")
+        self.assertEqual(len(losses), 30)
         self.assertTrue(all(math.isfinite(v) for v in losses), losses)
-        self.assert_lowered(losses, k=2)
+        args = T.parse_args([self.data, "--out", out, "--tasks", "det"] + SMALL + extra)
+        model, frozen = T.build_model(args)  # seeded: the run's initial weights
+        frames, _ = T.build_data(args, model.cfg)
+        fixed = [collate_frames([frames.load(i)]) for i in (0, 5, 10, 15)]
 
+        def det_loss():
+            T.set_train_mode(model, frozen)
+            obj = MultiTaskObjective(model, ("det",), "lidar", ops=ops)
+            with torch.no_grad():
+                return sum(float(obj(fb, None)[1]["det"]) for fb in fixed)
+
+        before = det_loss()
+        model.load_state_dict(torch.load(os.path.join(out, "last.pth"))["state_dict"])
+        after = det_loss()
+        self.assertLess(after, 0.8 * before, f"det loss on fixed frames {before} -> {after}")
 
 if __name__ == "__main__":
     unittest.main()

@@ -3,11 +3,12 @@
 backward + Adam) for the 2D part (depth with the photometric loss's neighbour frames t-1/t+1 and
 ego-motion, seg, pose heads) and for the 3D branch (det, predicted and lidar points), batch 4.
 
-    PYTHONPATH=tools:weights_format /usr/bin/python3 tools/bench/bench_train.py \
+    tools/python-env tools/bench/bench_train.py \
         [--threads 2] [--batch 4] [--iters 3] [--num-points 20000] [--json out.json]
 
 Random frames at 256x192 (no file reading). The 3D branch uses mmism.point_ops when importable
-($MMISM_POINT_OPS_PATH, default build/python), else the reference point ops (printed)."""
+($MMISM_POINT_OPS_PATH, default build/python), else the reference point ops (printed). Run it
+through tools/python-env: it also sets the allocator up as training runs use it."""
 import argparse
 import json
 import time
