@@ -4,9 +4,13 @@
 #   RUN    work folder: scenes, checkpoints, logs (default runs/synthetic-v1, git-ignored)
 #   MMISM  the mmism command line (default build/mmism)
 #   OUT    the weights file written at the end (default models/mmism-synthetic-v1.safetensors)
-# Schedule (≈ 55 min on 2 quiet cores): stage 2d trains depth, seg, pose and ego together (depth with
-# the dense LiDAR term, the photometric loss on the t-1/t+1 neighbours); stage 3d trains the
-# VoteNet branch on LiDAR points with everything 2D frozen (docs/training.md §3, staged).
+# Schedule (about 60 min on 2 quiet cores; see models/README.md for what this run took):
+#   2d   depth, seg, pose and ego together: depth with the dense LiDAR term, the photometric
+#        loss on the t-1/t+1 neighbours; the paper's learning rates.
+#   ego  the ego-motion head again from its initial weights, everything else frozen, at lr 1e-4:
+#        in stage 2d it drifts off at lr 1e-3 (Adam amplifies the tiny gradient the auto-mask
+#        leaves it while the depth is still poor) and never recovers.
+#   3d   the VoteNet branch on LiDAR points with everything 2D frozen (docs/training.md §3).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 RUN=${RUN:-runs/synthetic-v1}
@@ -31,8 +35,10 @@ stage() {  # stage NAME TRAIN-ARGS...: runs once; resumes from its last checkpoi
 }
 
 stage 2d --tasks depth,seg,pose,ego --dense-lidar --batch 4 --epochs 8 --val-every 8
-stage 3d --init "$RUN/2d/last.pth" --tasks det --det-points lidar \
-  --freeze backbone_rgb,backbone_spd,neck,head_depth,head_seg --batch 4 --epochs 2 --val-every 2
+stage ego --init "$RUN/2d/last.pth" --tasks depth,ego --reinit head_egomotion \
+  --freeze backbone_rgb,backbone_spd,head_depth --lr 1e-4 --batch 4 --epochs 1 --val-every 0
+stage 3d --init "$RUN/ego/last.pth" --tasks det --det-points lidar \
+  --freeze backbone_rgb,backbone_spd,neck,head_depth,head_seg --batch 4 --epochs 1 --val-every 1
 
 tools/export "$RUN/3d/last.pth" --tasks depth,seg,pose,det,ego --fp16 --selftest --out "$OUT"
 "$MMISM" verify "$OUT"

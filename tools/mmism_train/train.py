@@ -50,6 +50,9 @@ def parse_args(argv):
     p.add_argument("--dense-lidar", action="store_true", help="L_sparse also over every lidar pixel")
     p.add_argument("--freeze", default="", help="comma list of top-level modules to freeze")
     p.add_argument("--init", help="state_dict to start from (partial, e.g. a 2D-trained model)")
+    p.add_argument("--reinit", default="",
+                   help="comma list of top-level modules that start from their seeded initial "
+                        "weights instead of --init's (e.g. a head to train again)")
     p.add_argument("--lr", type=float, default=1e-3)
     p.add_argument("--lr-depth", type=float, default=1e-4, help="learning rate of head_depth.*")
     p.add_argument("--batch", type=int, default=4, help="samples per process and micro-batch")
@@ -105,6 +108,12 @@ def build_model(args):
     model = MMISM(cfg)
     if "det" in args.tasks and not model.has_det3d:
         raise TrainError("task det: the 3D branch (tools/mmism_ref/det3d.py) is not available")
+    reinit = [n for n in args.reinit.split(",") if n.strip()]
+    for n in reinit:
+        if not isinstance(getattr(model, n, None), torch.nn.Module):
+            raise TrainError(f"--reinit: no module {n!r} in the model "
+                             f"(has {', '.join(k for k, _ in model.named_children())})")
+    fresh = {k: v.clone() for k, v in model.state_dict().items() if k.split(".")[0] in reinit}
     if args.init:
         obj = torch.load(args.init, map_location="cpu")
         sd = obj.get("state_dict", obj) if isinstance(obj, dict) else obj
@@ -115,6 +124,7 @@ def build_model(args):
         model.carried_tensors = {k: sd[k] for k in unexpected}
         print(f"mmism_train: --init {args.init}: {len(sd)} tensors, {len(missing)} left as "
               f"initialised, {len(unexpected)} carried unchanged", file=sys.stderr)
+    model.load_state_dict(fresh, strict=False)
     frozen = [n for n in args.freeze.split(",") if n.strip()]
     for n in frozen:
         if not isinstance(getattr(model, n, None), torch.nn.Module):
