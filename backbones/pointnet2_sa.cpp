@@ -7,6 +7,7 @@
 
 #include "src/kernels/fps.h"
 #include "src/kernels/point_common.h"
+#include "src/kernels/xyz_linear_relu.h"
 #include "src/layers/load_layers.h"
 #include "src/runtime/stage_timer.h"
 
@@ -85,43 +86,16 @@ void SetAbstraction::gather_rows(const float* xyz, int xs, const float* centre, 
   const int ld1 = c1_pad_;
   const float r = spec_.radius;
   const bool has_f = spec_.in_features > 0;
-  const float* W0 = w1x_.data();
-  const float* W1 = W0 + c1_pad_;
-  const float* W2 = W1 + c1_pad_;
-  const float* B = b1_.data();
   const float cx = centre[0], cy = centre[1], cz = centre[2];
   for (int q = 0; q < nrows; ++q) {
     const int32_t p = ids[q];
-    if (has_f && q + 4 < nrows) {  // pf rows are scattered over a table larger than L2
-#ifdef __AVX512F__
-      const char* nxt = reinterpret_cast<const char*>(pf + int64_t(ids[q + 4]) * ld1);
-      for (int b = 0; b < ld1 * 4; b += 64) _mm_prefetch(nxt + b, _MM_HINT_T0);
-#endif
-    }
+    if (has_f && q + 4 < nrows)  // pf rows are scattered over a table larger than L2
+      pointops::prefetch(pf + int64_t(ids[q + 4]) * ld1, ld1);
     const float* px = xyz + int64_t(p) * xs;
     // (x - c) / r as a division, as the reference's normalize_xyz.
     const float gx = (px[0] - cx) / r, gy = (px[1] - cy) / r, gz = (px[2] - cz) / r;
-    float* h = H1 + int64_t(q) * ld1;
-    const float* f = has_f ? pf + int64_t(p) * ld1 : nullptr;
-#ifdef __AVX512F__
-    const __m512 vx = _mm512_set1_ps(gx), vy = _mm512_set1_ps(gy), vz = _mm512_set1_ps(gz);
-    const __m512 zero = _mm512_setzero_ps();
-    for (int c = 0; c < ld1; c += 16) {
-      __m512 v = _mm512_add_ps(_mm512_add_ps(_mm512_mul_ps(vx, _mm512_loadu_ps(W0 + c)),
-                                             _mm512_mul_ps(vy, _mm512_loadu_ps(W1 + c))),
-                               _mm512_mul_ps(vz, _mm512_loadu_ps(W2 + c)));
-      if (f) v = _mm512_add_ps(_mm512_loadu_ps(f + c), v);
-      v = _mm512_add_ps(v, _mm512_loadu_ps(B + c));
-      _mm512_storeu_ps(h + c, _mm512_max_ps(v, zero));
-    }
-#else
-    for (int c = 0; c < ld1; ++c) {
-      float v = (gx * W0[c] + gy * W1[c]) + gz * W2[c];
-      if (f) v = f[c] + v;
-      v = v + B[c];
-      h[c] = v > 0.f ? v : 0.f;
-    }
-#endif
+    xyz_linear_relu(gx, gy, gz, w1x_.data(), has_f ? pf + int64_t(p) * ld1 : nullptr, b1_.data(),
+                    H1 + int64_t(q) * ld1, ld1);
   }
 }
 
@@ -181,9 +155,7 @@ namespace {
 void wait_for(const std::atomic<int>& a, int value) {
   for (int spins = 0; a.load(std::memory_order_acquire) < value; ++spins) {
     if (spins < 2000) {
-#ifdef __AVX512F__
-      _mm_pause();
-#endif
+      pointops::spin_pause();
     } else {
       std::this_thread::yield();
     }

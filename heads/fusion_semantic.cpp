@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstring>
 
+#include "src/kernels/bilinear_gather.h"
 #include "src/kernels/point_common.h"
 #include "src/layers/load_layers.h"
 #include "src/runtime/stage_timer.h"
@@ -21,13 +22,12 @@ double clamp_coord(double g, int size) {
 
 void sample_semantics(const float* xyz, int n, ConstCHW prob, const PinholeK& K,
                       const UprightFrame& frame, float* out, int64_t ldo) {
-  const int C = prob.c, H = prob.h, W = prob.w;
+  const int H = prob.h, W = prob.w;
   const double fx = K.fx, fy = K.fy, cx = K.cx, cy = K.cy;
-  // Blocks of points, channel-outer inside a block: each class plane is read while it is in
-  // cache instead of 150 planes per point.
+  // Blocks of points, channel-outer inside a block (bilinear_gather): each class plane is read
+  // while it is in cache instead of 150 planes per point.
   constexpr int kBlock = 64;
-  int32_t off[kBlock][4];
-  double wgt[kBlock][4];
+  BilinearTap taps[kBlock];
   for (int i0 = 0; i0 < n; i0 += kBlock) {
     const int nb = std::min(kBlock, n - i0);
     for (int b = 0; b < nb; ++b) {
@@ -40,44 +40,11 @@ void sample_semantics(const float* xyz, int n, ConstCHW prob, const PinholeK& K,
       const int x0 = int(std::floor(gx)), y0 = int(std::floor(gy));
       const int x1 = std::min(x0 + 1, W - 1), y1 = std::min(y0 + 1, H - 1);
       const double ax = gx - x0, ay = gy - y0;
-      off[b][0] = y0 * W + x0, off[b][1] = y0 * W + x1, off[b][2] = y1 * W + x0, off[b][3] = y1 * W + x1;
-      wgt[b][0] = 1.0 - ax, wgt[b][1] = ax, wgt[b][2] = 1.0 - ay, wgt[b][3] = ay;
+      BilinearTap& t = taps[b];
+      t.off[0] = y0 * W + x0, t.off[1] = y0 * W + x1, t.off[2] = y1 * W + x0, t.off[3] = y1 * W + x1;
+      t.w[0] = 1.0 - ax, t.w[1] = ax, t.w[2] = 1.0 - ay, t.w[3] = ay;
     }
-    int b0 = 0;
-#ifdef __AVX512F__
-    // Eight points at a time: gather the four taps, bilinear in float64, scatter into the rows.
-    for (; b0 + 8 <= nb; b0 += 8) {
-      __m256i o[4];
-      __m512d w[4];
-      alignas(32) int32_t tmp[4][8];
-      alignas(64) double wt[4][8];
-      for (int b = 0; b < 8; ++b)
-        for (int t = 0; t < 4; ++t) tmp[t][b] = off[b0 + b][t], wt[t][b] = wgt[b0 + b][t];
-      for (int t = 0; t < 4; ++t) o[t] = _mm256_load_si256(reinterpret_cast<const __m256i*>(tmp[t])), w[t] = _mm512_load_pd(wt[t]);
-      const __m256i rows = _mm256_mullo_epi32(_mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7), _mm256_set1_epi32(int(ldo)));
-      float* base = out + int64_t(i0 + b0) * ldo;
-      for (int c = 0; c < C; ++c) {
-        const float* p = prob.channel(c);
-        const __m512d p00 = _mm512_cvtps_pd(_mm256_i32gather_ps(p, o[0], 4));
-        const __m512d p01 = _mm512_cvtps_pd(_mm256_i32gather_ps(p, o[1], 4));
-        const __m512d p10 = _mm512_cvtps_pd(_mm256_i32gather_ps(p, o[2], 4));
-        const __m512d p11 = _mm512_cvtps_pd(_mm256_i32gather_ps(p, o[3], 4));
-        const __m512d top = _mm512_add_pd(_mm512_mul_pd(w[0], p00), _mm512_mul_pd(w[1], p01));
-        const __m512d bot = _mm512_add_pd(_mm512_mul_pd(w[0], p10), _mm512_mul_pd(w[1], p11));
-        const __m256 v = _mm512_cvtpd_ps(_mm512_add_pd(_mm512_mul_pd(w[2], top), _mm512_mul_pd(w[3], bot)));
-        _mm256_i32scatter_ps(base + c, rows, v, 4);
-      }
-    }
-#endif
-    for (int c = 0; c < C; ++c) {
-      const float* p = prob.channel(c);
-      for (int b = b0; b < nb; ++b) {
-        // (1-ay)*((1-ax)*P00 + ax*P01) + ay*((1-ax)*P10 + ax*P11) in float64, as det3d.py.
-        const double top = wgt[b][0] * double(p[off[b][0]]) + wgt[b][1] * double(p[off[b][1]]);
-        const double bot = wgt[b][0] * double(p[off[b][2]]) + wgt[b][1] * double(p[off[b][3]]);
-        out[int64_t(i0 + b) * ldo + c] = float(wgt[b][2] * top + wgt[b][3] * bot);
-      }
-    }
+    bilinear_gather(prob, taps, nb, out + int64_t(i0) * ldo, ldo);
   }
 }
 

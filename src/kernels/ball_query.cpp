@@ -141,10 +141,12 @@ void BallQueryGrid::query_one(float cx, float cy, float cz, int nsample, int32_t
   }
   int32_t T = INT_MAX;  // hits at or above the current nsample-th hit cannot matter
   const float r2 = r2_;
-#ifdef __AVX512F__
-  const __m512 vcx = _mm512_set1_ps(cx), vcy = _mm512_set1_ps(cy), vcz = _mm512_set1_ps(cz);
-  const __m512 vr2 = _mm512_set1_ps(r2);
-#endif
+  using namespace Eigen::internal;
+  using pointops::Packet;
+  constexpr int kP = pointops::kPacket;
+  const Packet vcx = pset1<Packet>(cx), vcy = pset1<Packet>(cy), vcz = pset1<Packet>(cz);
+  const Packet vr2 = pset1<Packet>(r2);
+  alignas(64) float d[kP];
   // The non-empty neighbour cells ordered by their lowest point index: the nsample-th hit
   // (T) tightens early, and once a cell starts at or above T every later one does too.
   int cells[27], firsts[27], nc = 0;
@@ -163,35 +165,25 @@ void BallQueryGrid::query_one(float cx, float cy, float cz, int nsample, int32_t
     const int s = start_[cell], e = start_[cell + 1];
     if (order_[s] >= T) break;
     int nh = 0;
-#ifdef __AVX512F__
-    const __m512i vT = _mm512_set1_epi32(T);
-    for (int k = s; k < e; k += 16) {
-      const int cnt = std::min(16, e - k);
-      const __mmask16 live = __mmask16((1u << cnt) - 1u);
-      const __m512i ids = _mm512_maskz_loadu_epi32(live, order_.data() + k);
-      const __m512 d = pointops::sq_norm16(_mm512_sub_ps(vcx, _mm512_maskz_loadu_ps(live, sx_.data() + k)),
-                                           _mm512_sub_ps(vcy, _mm512_maskz_loadu_ps(live, sy_.data() + k)),
-                                           _mm512_sub_ps(vcz, _mm512_maskz_loadu_ps(live, sz_.data() + k)));
-      __mmask16 m = _mm512_mask_cmp_ps_mask(live, d, vr2, _CMP_LT_OQ);
-      m = _mm512_mask_cmplt_epi32_mask(m, ids, vT);
-      _mm512_mask_compressstoreu_epi32(hits + nh, m, ids);
-      nh += __builtin_popcount(unsigned(m));
-      if (nh >= nsample) {
-        nh = nsample;
-        break;
+    // A packet of candidates at a time (the cell arrays carry 16 floats of padding, so the
+    // last packet may read past e; those lanes are ignored), then the hits in index order.
+    for (int k = s; k < e && nh < nsample; k += kP) {
+      const Packet dp = pointops::sq_norm_p(psub(vcx, ploadu<Packet>(sx_.data() + k)),
+                                            psub(vcy, ploadu<Packet>(sy_.data() + k)),
+                                            psub(vcz, ploadu<Packet>(sz_.data() + k)));
+      if (!predux_any(pcmp_lt(dp, vr2))) {
+        if (k + kP < e && order_[k + kP] >= T) break;
+        continue;
       }
-      if (k + 16 < e && order_[k + 16] >= T) break;
-    }
-#else
-    for (int k = s; k < e; ++k) {
-      const int id = order_[k];
-      if (id >= T) break;
-      if (sq_dist(cx, cy, cz, sx_[k], sy_[k], sz_[k]) < r2) {
-        hits[nh++] = id;
-        if (nh >= nsample) break;
+      pstore(d, dp);
+      const int cnt = std::min(kP, e - k);
+      for (int l = 0; l < cnt && nh < nsample; ++l) {
+        const int id = order_[k + l];
+        if (id >= T) break;
+        if (d[l] < r2) hits[nh++] = id;
       }
+      if (k + kP < e && order_[k + kP] >= T) break;
     }
-#endif
     if (nh == 0) continue;
     // Merge two sorted lists, keep the nsample lowest.
     int a = 0, b = 0, o = 0;

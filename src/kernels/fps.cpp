@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cstring>
 #include <limits>
+#include <stdexcept>
+#include <string>
 #include <vector>
 
 #include "src/kernels/point_common.h"
@@ -25,42 +27,33 @@ struct Best {
 // (they come last in every lane and carry larger indices).
 inline Best update_range(const float* X, const float* Y, const float* Z, float* T, int b, int e,
                          float px, float py, float pz) {
-#ifdef __AVX512F__
-  const __m512 vx = _mm512_set1_ps(px), vy = _mm512_set1_ps(py), vz = _mm512_set1_ps(pz);
-  __m512 best = _mm512_set1_ps(-std::numeric_limits<float>::infinity());
-  __m512i bidx = _mm512_setzero_si512();
-  __m512i idx = pointops::lane_indices(b);
-  const __m512i step = _mm512_set1_epi32(kLanes);
-  for (int i = b; i < e; i += kLanes) {
-    const __m512 d = pointops::sq_norm16(_mm512_sub_ps(_mm512_load_ps(X + i), vx),
-                                         _mm512_sub_ps(_mm512_load_ps(Y + i), vy),
-                                         _mm512_sub_ps(_mm512_load_ps(Z + i), vz));
-    const __m512 t = _mm512_min_ps(d, _mm512_load_ps(T + i));  // skipped points stay -1
-    _mm512_store_ps(T + i, t);
-    const __mmask16 gt = _mm512_cmp_ps_mask(t, best, _CMP_GT_OQ);
-    best = _mm512_mask_mov_ps(best, gt, t);
-    bidx = _mm512_mask_mov_epi32(bidx, gt, idx);
-    idx = _mm512_add_epi32(idx, step);
+  using namespace Eigen::internal;
+  using pointops::Packet;
+  constexpr int kP = pointops::kPacket;
+  const Packet vx = pset1<Packet>(px), vy = pset1<Packet>(py), vz = pset1<Packet>(pz);
+  Packet best = pset1<Packet>(-std::numeric_limits<float>::infinity());
+  Packet bidx = pset1<Packet>(0.f);
+  Packet idx = pointops::lane_indices(b);
+  const Packet step = pset1<Packet>(float(kP));
+  for (int i = b; i < e; i += kP) {
+    const Packet d = pointops::sq_norm_p(psub(pload<Packet>(X + i), vx), psub(pload<Packet>(Y + i), vy),
+                                         psub(pload<Packet>(Z + i), vz));
+    const Packet t = pmin(pload<Packet>(T + i), d);  // skipped points stay -1
+    pstore(T + i, t);
+    pointops::max_step(t, idx, best, bidx);
+    idx = padd(idx, step);
   }
   Best r;
-  pointops::first_max16(best, bidx, &r.v, &r.i);
+  pointops::first_max(best, bidx, &r.v, &r.i);
   return r;
-#else
-  Best r{-std::numeric_limits<float>::infinity(), 0};
-  for (int i = b; i < e; ++i) {
-    const float d = sq_dist(X[i], Y[i], Z[i], px, py, pz);
-    const float t = std::min(d, T[i]);
-    T[i] = t;
-    if (t > r.v) r = {t, i};
-  }
-  return r;
-#endif
 }
 
 
 // SoA planes (64-byte aligned inside scratch), padded to 16 with skipped points.
 void init_planes(const float* xyz, int stride, int n, float* scratch, float*& X, float*& Y, float*& Z,
                  float*& T) {
+  if (n > pointops::kMaxPacketIndex)  // lane indices are floats (point_common.h)
+    throw std::length_error("furthest_point_sample: " + std::to_string(n) + " points, at most 2^24");
   const int np = round_up(n, kLanes);
   float* base = pointops::align64(scratch);
   X = base, Y = X + np, Z = Y + np, T = Z + np;

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <stdexcept>
+#include <string>
 
 #include "src/kernels/point_common.h"
 
@@ -10,7 +12,6 @@ namespace mmism {
 namespace {
 
 using pointops::fps_skipped;
-using pointops::sq_dist;
 
 constexpr int kCellsPerAxis = 20;  // <= 8000 dense cells; ~30-60 points per non-empty cell
 constexpr float kInf = std::numeric_limits<float>::infinity();
@@ -31,6 +32,8 @@ void FpsGrid::reserve(int max_points) {
 }
 
 void FpsGrid::build(const float* xyz, int stride, int n) {
+  if (n > pointops::kMaxPacketIndex)  // lane indices are floats (point_common.h)
+    throw std::length_error("FpsGrid: " + std::to_string(n) + " points, at most 2^24");
   if (size_t(n) + 16 > x_.size()) reserve(n);
   double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
   int active = 0;
@@ -92,12 +95,12 @@ void FpsGrid::build(const float* xyz, int stride, int n) {
     }
     lox_[c] = l[0], loy_[c] = l[1], loz_[c] = l[2], hix_[c] = h[0], hiy_[c] = h[1], hiz_[c] = h[2];
     cmax_[c] = 1e10f;
-    cidx_[c] = id_[start_[c]];
+    cidx_[c] = float(id_[start_[c]]);
   }
   // Padding cells: never visited (infinitely far), never the argmax.
   for (int c = ncell_; c < pointops::round_up(ncell_, pointops::kLanes); ++c) {
     lox_[c] = loy_[c] = loz_[c] = kInf, hix_[c] = hiy_[c] = hiz_[c] = kInf;
-    cmax_[c] = -kInf, cidx_[c] = std::numeric_limits<int32_t>::max();
+    cmax_[c] = -kInf, cidx_[c] = float(pointops::kMaxPacketIndex);
   }
 }
 
@@ -111,7 +114,11 @@ void FpsGrid::run(const float* xyz, int stride, int n, int npoint, int32_t* out,
     if (progress) progress->store(npoint, std::memory_order_release);
     return;
   }
-  [[maybe_unused]] const int cells16 = pointops::round_up(ncell_, pointops::kLanes);
+  using namespace Eigen::internal;
+  using pointops::Packet;
+  constexpr int kP = pointops::kPacket;
+  const Packet step = pset1<Packet>(float(kP));
+  const int cells16 = pointops::round_up(ncell_, pointops::kLanes);
   // The first sample is index 0 even when it is itself skipped (distances from it still count).
   float px = xyz[0], py = xyz[1], pz = xyz[2];
   float D = kInf;  // every T <= D: the value of the sample just taken
@@ -120,77 +127,58 @@ void FpsGrid::run(const float* xyz, int stride, int n, int npoint, int32_t* out,
     // Cells to visit: squared distance from p to the cell box, in float with a 1e-5 margin
     // that covers the rounding of both this bound and the points' d2 (see header).
     const float lim = D * (1.0f + 1e-5f);
-#ifdef __AVX512F__
-    const __m512 vx = _mm512_set1_ps(px), vy = _mm512_set1_ps(py), vz = _mm512_set1_ps(pz);
-    const __m512 z0 = _mm512_setzero_ps(), vlim = _mm512_set1_ps(lim);
-    for (int c0 = 0; c0 < cells16; c0 += 16) {
-      const __m512 ex = _mm512_max_ps(_mm512_max_ps(_mm512_sub_ps(_mm512_loadu_ps(&lox_[c0]), vx),
-                                                    _mm512_sub_ps(vx, _mm512_loadu_ps(&hix_[c0]))), z0);
-      const __m512 ey = _mm512_max_ps(_mm512_max_ps(_mm512_sub_ps(_mm512_loadu_ps(&loy_[c0]), vy),
-                                                    _mm512_sub_ps(vy, _mm512_loadu_ps(&hiy_[c0]))), z0);
-      const __m512 ez = _mm512_max_ps(_mm512_max_ps(_mm512_sub_ps(_mm512_loadu_ps(&loz_[c0]), vz),
-                                                    _mm512_sub_ps(vz, _mm512_loadu_ps(&hiz_[c0]))), z0);
-      const __m512 b = pointops::sq_norm16(ex, ey, ez);
-      unsigned visit = _mm512_cmp_ps_mask(b, vlim, _CMP_LE_OQ);
-      if (c0 + 16 > ncell_) visit &= (1u << (ncell_ - c0)) - 1u;  // never the padding cells
-      while (visit) {
-        const int c = c0 + __builtin_ctz(visit);
-        visit &= visit - 1;
+    const Packet vx = pset1<Packet>(px), vy = pset1<Packet>(py), vz = pset1<Packet>(pz);
+    const Packet z0 = pset1<Packet>(0.f), vlim = pset1<Packet>(lim);
+    alignas(64) float box[kP];
+    for (int c0 = 0; c0 < cells16; c0 += kP) {
+      // max(max(lo - p, p - hi), 0) per axis (pmax(a, b) is b where a or b is NaN).
+      const Packet ex = pmax(z0, pmax(psub(vx, ploadu<Packet>(&hix_[c0])), psub(ploadu<Packet>(&lox_[c0]), vx)));
+      const Packet ey = pmax(z0, pmax(psub(vy, ploadu<Packet>(&hiy_[c0])), psub(ploadu<Packet>(&loy_[c0]), vy)));
+      const Packet ez = pmax(z0, pmax(psub(vz, ploadu<Packet>(&hiz_[c0])), psub(ploadu<Packet>(&loz_[c0]), vz)));
+      const Packet b = pointops::sq_norm_p(ex, ey, ez);
+      if (!predux_any(pcmp_le(b, vlim))) continue;
+      pstore(box, b);
+      for (int l = 0, nl = std::min(kP, ncell_ - c0); l < nl; ++l) {  // never the padding cells
+        if (!(box[l] <= lim)) continue;
+        const int c = c0 + l;
         const int s = start_[c], e = start_[c + 1];
-        __m512 best = _mm512_set1_ps(-kInf);
-        __m512i bpos = _mm512_setzero_si512();
-        __m512i pos = pointops::lane_indices(s);
-        for (int k = s; k < e; k += 16) {
-          const __mmask16 live = __mmask16(e - k >= 16 ? 0xFFFFu : (1u << (e - k)) - 1u);
-          const __m512 d = pointops::sq_norm16(_mm512_sub_ps(_mm512_loadu_ps(&x_[k]), vx),
-                                               _mm512_sub_ps(_mm512_loadu_ps(&y_[k]), vy),
-                                               _mm512_sub_ps(_mm512_loadu_ps(&z_[k]), vz));
-          const __m512 t = _mm512_min_ps(d, _mm512_loadu_ps(&t_[k]));
-          _mm512_mask_storeu_ps(&t_[k], live, t);
-          const __mmask16 gt = _mm512_mask_cmp_ps_mask(live, t, best, _CMP_GT_OQ);
-          best = _mm512_mask_mov_ps(best, gt, t);
-          bpos = _mm512_mask_mov_epi32(bpos, gt, pos);
-          pos = _mm512_add_epi32(pos, _mm512_set1_epi32(16));
+        Packet best = pset1<Packet>(-kInf);
+        Packet bpos = pset1<Packet>(0.f);
+        Packet pos = pointops::lane_indices(s);
+        for (int k = s; k < e; k += kP) {
+          const Packet d = pointops::sq_norm_p(psub(ploadu<Packet>(&x_[k]), vx), psub(ploadu<Packet>(&y_[k]), vy),
+                                               psub(ploadu<Packet>(&z_[k]), vz));
+          const Packet old = ploadu<Packet>(&t_[k]);
+          Packet t = pmin(old, d);
+          if (e - k < kP) {  // the cell's last packet: the lanes past e belong to the next cell
+            const Packet live = pcmp_lt(pos, pset1<Packet>(float(e)));
+            t = pselect(live, t, old);
+            pstoreu(&t_[k], t);
+            pointops::max_step(pselect(live, t, pset1<Packet>(-kInf)), pos, best, bpos);
+          } else {
+            pstoreu(&t_[k], t);
+            pointops::max_step(t, pos, best, bpos);
+          }
+          pos = padd(pos, step);
         }
         int bp;
-        pointops::first_max16(best, bpos, &cmax_[c], &bp);
-        cidx_[c] = id_[bp];
+        pointops::first_max(best, bpos, &cmax_[c], &bp);
+        cidx_[c] = float(id_[bp]);
       }
     }
     // Global argmax over the cells: max value, lowest point index among ties.
-    __m512 bv = _mm512_set1_ps(-kInf);
-    __m512i bi = _mm512_set1_epi32(std::numeric_limits<int32_t>::max());
-    for (int c0 = 0; c0 < cells16; c0 += 16) {
-      const __m512 v = _mm512_loadu_ps(&cmax_[c0]);
-      const __m512i i = _mm512_loadu_si512(&cidx_[c0]);
-      const __mmask16 gt = _mm512_cmp_ps_mask(v, bv, _CMP_GT_OQ);
-      const __mmask16 eq = _mm512_mask_cmplt_epi32_mask(_mm512_cmp_ps_mask(v, bv, _CMP_EQ_OQ), i, bi);
-      bv = _mm512_mask_mov_ps(bv, gt | eq, v);
-      bi = _mm512_mask_mov_epi32(bi, gt | eq, i);
+    Packet bv = pset1<Packet>(-kInf);
+    Packet bi = pset1<Packet>(float(pointops::kMaxPacketIndex));
+    for (int c0 = 0; c0 < cells16; c0 += kP) {
+      const Packet v = ploadu<Packet>(&cmax_[c0]);
+      const Packet i = ploadu<Packet>(&cidx_[c0]);
+      const Packet take = por(pcmp_lt(bv, v), pand(pcmp_eq(v, bv), pcmp_lt(i, bi)));
+      bv = pselect(take, v, bv);
+      bi = pselect(take, i, bi);
     }
     float m;
     int old;
-    pointops::first_max16(bv, bi, &m, &old);
-#else
-    for (int c = 0; c < ncell_; ++c) {
-      const float ex = std::max(std::max(lox_[c] - px, px - hix_[c]), 0.f);
-      const float ey = std::max(std::max(loy_[c] - py, py - hiy_[c]), 0.f);
-      const float ez = std::max(std::max(loz_[c] - pz, pz - hiz_[c]), 0.f);
-      if (!(pointops::sq_norm(ex, ey, ez) <= lim)) continue;
-      float best = -kInf;
-      int bp = start_[c];
-      for (int k = start_[c]; k < start_[c + 1]; ++k) {
-        t_[k] = std::min(sq_dist(x_[k], y_[k], z_[k], px, py, pz), t_[k]);
-        if (t_[k] > best) best = t_[k], bp = k;
-      }
-      cmax_[c] = best;
-      cidx_[c] = id_[bp];
-    }
-    float m = -kInf;
-    int old = 0;
-    for (int c = 0; c < ncell_; ++c)
-      if (cmax_[c] > m || (cmax_[c] == m && cidx_[c] < old)) m = cmax_[c], old = cidx_[c];
-#endif
+    pointops::first_max(bv, bi, &m, &old);
     out[j] = old;
     D = m;
     const float* q = xyz + int64_t(old) * stride;

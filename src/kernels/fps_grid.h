@@ -28,7 +28,8 @@ class FpsGrid {
   std::vector<int32_t> start_;             // per cell (+1)
   std::vector<float> lox_, loy_, loz_, hix_, hiy_, hiz_;  // per cell: bounds of its points
   std::vector<float> cmax_;                // per cell: max T
-  std::vector<int32_t> cidx_;              // per cell: lowest point index with that max
+  std::vector<float> cidx_;                // per cell: lowest point index with that max (a float,
+                                           // exact below 2^24, for the packet argmax)
   std::vector<int32_t> grid_;              // dense cell id -> compact cell, scratch
 };
 

@@ -1,27 +1,28 @@
 // Pieces shared by the point ops of the 3D branch (FPS, ball query, three-NN, shared MLP,
 // set abstraction, semantic fusion). The float32 squared distance of docs/model.md §8.5,
-// ((dx*dx + dy*dy) + dz*dz) as separate multiplies and adds (never fused; the project also
-// builds with -ffp-contract=off), is written here once, scalar and 16-lane, and everything
-// that needs it calls these.
-//
-// Include from .cpp files only: the AVX-512 block below silences a GCC false positive for the
-// rest of the translation unit.
+// ((dx*dx + dy*dy) + dz*dz) as separate multiplies and adds (never fused: these kernels are
+// compiled with -ffp-contract=off, src/kernels/CMakeLists.txt), is written here once, scalar and
+// on one Eigen packet (16 lanes on AVX-512, 8 on AVX2, 4 on NEON/SSE), and everything that needs
+// it calls these. Kernel .cpp files only (Eigen's packet math is an implementation detail).
 #pragma once
 #include <cstdint>
 
-#ifdef __AVX512F__
-// GCC 12 flags the undefined-vector idiom inside its own AVX-512 headers (false positive).
+// GCC 12 flags uninitialised lanes inside Eigen's AVX-512 packet intrinsics (false positive).
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 #pragma GCC diagnostic ignored "-Wuninitialized"
-#include <immintrin.h>
-#endif
+#include <Eigen/Core>
 
 #include "src/runtime/parallel.h"
 
 namespace mmism {
 namespace pointops {
 
-constexpr int kLanes = 16;  // floats per AVX-512 vector; SoA planes are padded to this
+// SoA planes are padded to 16 floats: a whole number of packets on every ISA.
+constexpr int kLanes = 16;
+
+using Packet = Eigen::internal::packet_traits<float>::type;
+constexpr int kPacket = Eigen::internal::packet_traits<float>::size;
+static_assert(kLanes % kPacket == 0, "the padding must hold whole packets");
 
 // n rounded up to a multiple of m (m > 0, n >= 0).
 inline int round_up(int n, int m) { return (n + m - 1) / m * m; }
@@ -55,30 +56,55 @@ inline bool fps_skipped(float x, float y, float z) { return double(sq_norm(x, y,
 using kern::team_size;
 using kern::thread_index;
 
-#ifdef __AVX512F__
-// 16 lanes of sq_norm: separate multiply and add instructions, the same rounding.
-inline __m512 sq_norm16(__m512 dx, __m512 dy, __m512 dz) {
-  __m512 s = _mm512_mul_ps(dx, dx);
-  s = _mm512_add_ps(s, _mm512_mul_ps(dy, dy));
-  s = _mm512_add_ps(s, _mm512_mul_ps(dz, dz));
+// sq_norm on every lane: separate multiply and add instructions, the same rounding.
+inline Packet sq_norm_p(const Packet& dx, const Packet& dy, const Packet& dz) {
+  using namespace Eigen::internal;
+  Packet s = pmul(dx, dx);
+  s = padd(s, pmul(dy, dy));
+  s = padd(s, pmul(dz, dz));
   return s;
 }
 
-// 0, 1, ..., 15 plus `base`: the indices of the lanes of a 16-point block starting at `base`.
-inline __m512i lane_indices(int base) {
-  return _mm512_add_epi32(_mm512_set1_epi32(base),
-                          _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15));
+// base, base + 1, ...: the indices of the lanes of a packet of points starting at `base`, as
+// floats (exact below 2^24 points, which max_point_index() guards).
+inline Packet lane_indices(int base) {
+  using namespace Eigen::internal;
+  return padd(pset1<Packet>(float(base)), plset<Packet>(0.f));
+}
+constexpr int kMaxPacketIndex = 1 << 24;
+
+// Reduces per-lane running maxima (value, float index) to the overall maximum and the lowest
+// index among the lanes that hold it.
+inline void first_max(const Packet& value, const Packet& index, float* max_value, int* max_index) {
+  using namespace Eigen::internal;
+  const float m = predux_max(value);
+  const Packet ties = pcmp_eq(value, pset1<Packet>(m));
+  *max_value = m;
+  *max_index = int(predux_min(pselect(ties, index, pset1<Packet>(float(kMaxPacketIndex)))));
 }
 
-// Reduces per-lane running maxima (value, index) to the overall maximum and the lowest index
-// among the lanes that hold it.
-inline void first_max16(__m512 value, __m512i index, float* max_value, int* max_index) {
-  const float m = _mm512_reduce_max_ps(value);
-  const __mmask16 eq = _mm512_cmp_ps_mask(value, _mm512_set1_ps(m), _CMP_EQ_OQ);
-  *max_value = m;
-  *max_index = _mm512_mask_reduce_min_epi32(eq, index);
+// Lane-wise a > b ? a : b with the lane's index: the running argmax step (ties keep the
+// earlier, lower index).
+inline void max_step(const Packet& t, const Packet& idx, Packet& best, Packet& best_idx) {
+  using namespace Eigen::internal;
+  const Packet gt = pcmp_lt(best, t);
+  best = pselect(gt, t, best);
+  best_idx = pselect(gt, idx, best_idx);
 }
+
+// Asks for the n floats at p in cache (a hint; no effect on results).
+inline void prefetch(const float* p, int n) {
+  for (int i = 0; i < n; i += 16) __builtin_prefetch(p + i, 0, 3);
+}
+
+// A spin-wait hint to the core (pause on x86, yield on ARM); nothing elsewhere.
+inline void spin_pause() {
+#if defined(__x86_64__) || defined(__i386__)
+  __builtin_ia32_pause();
+#elif defined(__aarch64__)
+  asm volatile("yield");
 #endif
+}
 
 }  // namespace pointops
 }  // namespace mmism

@@ -12,101 +12,99 @@ namespace {
 
 constexpr int S = PointLinear::kStrip;
 
-#ifdef __AVX512F__
-constexpr int V = 16;  // floats per vector; a strip holds S / V = 2 of them
+using pointops::Packet;
+constexpr int V = pointops::kPacket;  // floats per packet; a strip holds S / V of them
+constexpr int kPerStrip = S / V;
+// Packets of columns per tile: 8 x kMaxNV accumulators, kMaxNV weights and one broadcast fit
+// the 32 vector registers of AVX-512 and NEON with kMaxNV = 3; AVX2 and SSE have 16.
+constexpr int kMaxNV = EIGEN_ARCH_DEFAULT_NUMBER_OF_REGISTERS >= 32 ? 3 : 1;
 
-// 8 rows x NV*16 columns (NV <= 3: 8*NV accumulators, NV weight registers, one broadcast).
-// Wider than one 32-column strip, a tile takes its columns from consecutive strips: W[v] is
-// the k = 0 row of its 16 columns, next rows S floats apart. Each output is still the bias
-// followed by one FMA per k in order, so the tile shape does not change a bit of the result.
+// 8 rows x NV packets of columns. Wider than one 32-column strip, a tile takes its columns
+// from consecutive strips: W[v] is the k = 0 row of its packet, next rows S floats apart. Each
+// output is still the bias followed by one pmadd per k in order (fused where the ISA has FMA),
+// so the tile shape does not change a bit of the result.
 // Accumulators start from the bias (init) or, when init is null, from C (a later K chunk).
 // kMode 0: store (ReLU if relu); 1: running max into C (ReLU implied by C starting at 0).
 template <int kMode, int NV>
 inline void tile8(const float* A, int64_t lda, int K, const float* const* W, const float* init, bool relu,
                   float* C, int64_t ldc) {
-  __m512 c[8][NV];
+  using namespace Eigen::internal;
+  Packet c[8][NV];
   if (init) {
 #pragma GCC unroll 3
     for (int v = 0; v < NV; ++v) {
-      const __m512 b = _mm512_loadu_ps(init + v * V);
+      const Packet b = ploadu<Packet>(init + v * V);
       for (int r = 0; r < 8; ++r) c[r][v] = b;
     }
   } else {
     for (int r = 0; r < 8; ++r)
 #pragma GCC unroll 3
-      for (int v = 0; v < NV; ++v) c[r][v] = _mm512_loadu_ps(C + r * ldc + v * V);
+      for (int v = 0; v < NV; ++v) c[r][v] = ploadu<Packet>(C + r * ldc + v * V);
   }
   const float* a[8];
   for (int r = 0; r < 8; ++r) a[r] = A + r * lda;
   const float* w[NV];
   for (int v = 0; v < NV; ++v) w[v] = W[v];
   for (int k = 0; k < K; ++k) {
-    __m512 wv[NV];
+    Packet wv[NV];
 #pragma GCC unroll 3
-    for (int v = 0; v < NV; ++v) wv[v] = _mm512_load_ps(w[v] + k * S);
+    for (int v = 0; v < NV; ++v) wv[v] = pload<Packet>(w[v] + k * S);
 #pragma GCC unroll 8
     for (int r = 0; r < 8; ++r) {
-      const __m512 x = _mm512_set1_ps(a[r][k]);
+      const Packet x = pset1<Packet>(a[r][k]);
 #pragma GCC unroll 3
-      for (int v = 0; v < NV; ++v) c[r][v] = _mm512_fmadd_ps(x, wv[v], c[r][v]);
+      for (int v = 0; v < NV; ++v) c[r][v] = pmadd(x, wv[v], c[r][v]);
     }
   }
   if (kMode == 0) {
-    const __m512 z = _mm512_setzero_ps();
+    const Packet z = pset1<Packet>(0.f);
     for (int r = 0; r < 8; ++r)
 #pragma GCC unroll 3
-      for (int v = 0; v < NV; ++v)
-        _mm512_storeu_ps(C + r * ldc + v * V, relu ? _mm512_max_ps(c[r][v], z) : c[r][v]);
+      for (int v = 0; v < NV; ++v) pstoreu(C + r * ldc + v * V, relu ? pmax(z, c[r][v]) : c[r][v]);
   } else {
 #pragma GCC unroll 3
     for (int v = 0; v < NV; ++v) {
-      __m512 m = _mm512_loadu_ps(C + v * V);
-      for (int r = 0; r < 8; ++r) m = _mm512_max_ps(m, c[r][v]);
-      _mm512_storeu_ps(C + v * V, m);
+      Packet m = ploadu<Packet>(C + v * V);
+      for (int r = 0; r < 8; ++r) m = pmax(c[r][v], m);
+      pstoreu(C + v * V, m);
     }
   }
 }
 
-// Column groups of a layer: its out_pad / 16 vectors split into as few groups of <= 3 as
-// possible, as even as possible (4 vectors -> 2 + 2, 8 -> 3 + 3 + 2).
+// Column groups of a layer: its out_pad / V packets split into as few groups of <= kMaxNV as
+// possible, as even as possible (AVX-512: 4 packets -> 2 + 2, 8 -> 3 + 3 + 2).
 struct ColGroups {
-  int n = 0;
-  int first[32], size[32];
-  explicit ColGroups(int nvec) {
-    n = (nvec + 2) / 3;
-    for (int g = 0, at = 0; g < n; ++g) {
-      size[g] = nvec / n + (g < nvec % n ? 1 : 0);
-      first[g] = at;
-      at += size[g];
-    }
-  }
+  int n = 0, nvec = 0;
+  explicit ColGroups(int packets) : n((packets + kMaxNV - 1) / kMaxNV), nvec(packets) {}
+  int size(int g) const { return nvec / n + (g < nvec % n ? 1 : 0); }
+  int first(int g) const { return g * (nvec / n) + std::min(g, nvec % n); }
 };
 
-// One 8-row tile over column group g (vectors first..first+size) of K rows k0.. of packed P.
+// One 8-row tile over column group g of K rows k0.. of packed P.
 template <int kMode>
-inline void tile8_group(const float* A, int64_t lda, int K, const float* P, int in, int k0, int first,
-                        int size, const float* bias, bool relu, float* C, int64_t ldc) {
-  const float* W[3];
+inline void tile8_group(const float* A, int64_t lda, int K, const float* P, int in, int k0, const ColGroups& cg,
+                        int g, const float* bias, bool relu, float* C, int64_t ldc) {
+  const int first = cg.first(g), size = cg.size(g);
+  const float* W[kMaxNV];
   for (int v = 0; v < size; ++v) {
     const int q = first + v;
-    W[v] = P + (int64_t(q / 2) * in + k0) * S + (q % 2) * V;
+    W[v] = P + (int64_t(q / kPerStrip) * in + k0) * S + (q % kPerStrip) * V;
   }
   const float* init = bias ? bias + first * V : nullptr;
   float* Cg = C + first * V;
-  if (size == 3)
+  if (kMaxNV >= 3 && size == 3)
     tile8<kMode, 3>(A, lda, K, W, init, relu, Cg, ldc);
-  else if (size == 2)
+  else if (kMaxNV >= 2 && size == 2)
     tile8<kMode, 2>(A, lda, K, W, init, relu, Cg, ldc);
   else
     tile8<kMode, 1>(A, lda, K, W, init, relu, Cg, ldc);
 }
-#endif
 
 // Depth of a K chunk: a 32-column weight strip of it (16 KiB) stays in L1 while every row tile
 // of the call goes through it, instead of the whole weight matrix streaming from L2 per tile.
 constexpr int kKChunk = 128;
 
-// One row, one strip: the remainder path and the portable build.
+// One row, one strip: the rows after the last whole 8-row tile.
 inline void row_strip(const float* a, int K, const float* W, const float* b, float* acc) {
   for (int j = 0; j < S; ++j) acc[j] = b[j];
   for (int k = 0; k < K; ++k) {
@@ -137,12 +135,11 @@ void PointLinear::run(const float* X, int64_t ldx, int rows, float* Y, int64_t l
   const int strips = out_pad_ / S;
   const float* P = packed_.data();
   const int tiled = rows / 8 * 8;
-#ifdef __AVX512F__
   const ColGroups cg(out_pad_ / V);
   if (small_weights()) {  // all of W fits L1 next to an A tile: tile outer
     for (int r0 = 0; r0 < tiled; r0 += 8)
       for (int g = 0; g < cg.n; ++g)
-        tile8_group<0>(X + r0 * ldx, ldx, in_, P, in_, 0, cg.first[g], cg.size[g], bias_.data(), relu_,
+        tile8_group<0>(X + r0 * ldx, ldx, in_, P, in_, 0, cg, g, bias_.data(), relu_,
                        Y + r0 * ldy, ldy);
   } else {
   // Column group outer, K chunk, then row tiles; later chunks continue from the partial sums
@@ -152,15 +149,11 @@ void PointLinear::run(const float* X, int64_t ldx, int rows, float* Y, int64_t l
       const int kl = std::min(kKChunk, in_ - k0);
       const bool last = k0 + kl >= in_;
       for (int r0 = 0; r0 < tiled; r0 += 8)
-        tile8_group<0>(X + r0 * ldx + k0, ldx, kl, P, in_, k0, cg.first[g], cg.size[g],
+        tile8_group<0>(X + r0 * ldx + k0, ldx, kl, P, in_, k0, cg, g,
                        k0 == 0 ? bias_.data() : nullptr, last && relu_, Y + r0 * ldy, ldy);
     }
   }
   int r0 = tiled;
-#else
-  int r0 = 0;
-  (void)tiled;
-#endif
   float acc[S];
   for (; r0 < rows; ++r0)
     for (int s = 0; s < strips; ++s) {
@@ -188,57 +181,33 @@ void PointLinear::run_maxpool(const float* X, int64_t ldx, int rows, int group, 
                               int64_t ldp) const {
   if (!relu_ || group <= 0 || group % kRows != 0 || rows % group != 0)
     throw std::invalid_argument("PointLinear::run_maxpool: needs a ReLU layer and whole groups of 8k rows");
-  [[maybe_unused]] const int strips = out_pad_ / S;
   const float* P = packed_.data();
   for (int g = 0; g < rows / group; ++g) std::memset(pooled + g * ldp, 0, sizeof(float) * out_pad_);
-#ifdef __AVX512F__
   const ColGroups cg(out_pad_ / V);
   for (int r0 = 0; r0 < rows; r0 += 8) {
     float* dst = pooled + (r0 / group) * ldp;
     for (int g = 0; g < cg.n; ++g)
-      tile8_group<1>(X + r0 * ldx, ldx, in_, P, in_, 0, cg.first[g], cg.size[g], bias_.data(), true, dst, 0);
+      tile8_group<1>(X + r0 * ldx, ldx, in_, P, in_, 0, cg, g, bias_.data(), true, dst, 0);
   }
-#else
-  float acc[S];
-  for (int r0 = 0; r0 < rows; ++r0) {
-    float* dst = pooled + (r0 / group) * ldp;
-    for (int s = 0; s < strips; ++s) {
-      row_strip(X + r0 * ldx, in_, P + int64_t(s) * in_ * S, bias_.data() + s * S, acc);
-      for (int j = 0; j < S; ++j) dst[s * S + j] = std::max(dst[s * S + j], acc[j]);
-    }
-  }
-#endif
 }
 
 void PointLinear::run_maxpool_tiles(const float* X, int64_t ldx, int tiles, const int32_t* owner,
                                     float* pooled, int64_t ldp) const {
   if (!relu_) throw std::invalid_argument("PointLinear::run_maxpool_tiles: needs a ReLU layer");
-  [[maybe_unused]] const int strips = out_pad_ / S;
   const float* P = packed_.data();
-#ifdef __AVX512F__
   const ColGroups cg(out_pad_ / V);
   if (!small_weights() && in_ <= kKChunk) {  // group outer: its weights stay in L1 for all tiles
     for (int g = 0; g < cg.n; ++g)
       for (int t = 0; t < tiles; ++t)
-        tile8_group<1>(X + int64_t(t) * 8 * ldx, ldx, in_, P, in_, 0, cg.first[g], cg.size[g], bias_.data(),
+        tile8_group<1>(X + int64_t(t) * 8 * ldx, ldx, in_, P, in_, 0, cg, g, bias_.data(),
                        true, pooled + owner[t] * ldp, 0);
     return;
   }
-#endif
   for (int t = 0; t < tiles; ++t) {
     float* dst = pooled + owner[t] * ldp;
     const float* A = X + int64_t(t) * 8 * ldx;
-#ifdef __AVX512F__
     for (int g = 0; g < cg.n; ++g)
-      tile8_group<1>(A, ldx, in_, P, in_, 0, cg.first[g], cg.size[g], bias_.data(), true, dst, 0);
-#else
-    float acc[S];
-    for (int r = 0; r < 8; ++r)
-      for (int s = 0; s < strips; ++s) {
-        row_strip(A + r * ldx, in_, P + int64_t(s) * in_ * S, bias_.data() + s * S, acc);
-        for (int j = 0; j < S; ++j) dst[s * S + j] = std::max(dst[s * S + j], acc[j]);
-      }
-#endif
+      tile8_group<1>(A, ldx, in_, P, in_, 0, cg, g, bias_.data(), true, dst, 0);
   }
 }
 

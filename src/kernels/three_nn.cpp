@@ -60,25 +60,18 @@ void three_nn_rows(const float* unknown, int us, int j0, int j1, int m, const fl
     const float ux = u[0], uy = u[1], uz = u[2];
     Top3 t;
     t.init();
-#ifdef __AVX512F__
-    const __m512 vx = _mm512_set1_ps(ux), vy = _mm512_set1_ps(uy), vz = _mm512_set1_ps(uz);
-    alignas(64) float d[16];
-    for (int k = 0; k < mp; k += kLanes) {
-      const __m512 s = pointops::sq_norm16(_mm512_sub_ps(vx, _mm512_load_ps(X + k)),
-                                           _mm512_sub_ps(vy, _mm512_load_ps(Y + k)),
-                                           _mm512_sub_ps(vz, _mm512_load_ps(Z + k)));
-      unsigned mask = _mm512_cmp_ps_mask(s, _mm512_set1_ps(t.d[2]), _CMP_LT_OQ);
-      if (!mask) continue;
-      _mm512_store_ps(d, s);
-      while (mask) {  // ascending lanes = ascending indices
-        const int l = __builtin_ctz(mask);
-        mask &= mask - 1;
-        t.push(d[l], k + l);
-      }
+    using namespace Eigen::internal;
+    using pointops::Packet;
+    constexpr int kP = pointops::kPacket;
+    const Packet vx = pset1<Packet>(ux), vy = pset1<Packet>(uy), vz = pset1<Packet>(uz);
+    alignas(64) float d[kP];
+    for (int k = 0; k < mp; k += kP) {
+      const Packet s = pointops::sq_norm_p(psub(vx, pload<Packet>(X + k)), psub(vy, pload<Packet>(Y + k)),
+                                           psub(vz, pload<Packet>(Z + k)));
+      if (!predux_any(pcmp_lt(s, pset1<Packet>(t.d[2])))) continue;
+      pstore(d, s);
+      for (int l = 0; l < kP; ++l) t.push(d[l], k + l);  // ascending lanes = ascending indices
     }
-#else
-    for (int k = 0; k < m; ++k) t.push(sq_dist(ux, uy, uz, X[k], Y[k], Z[k]), k);
-#endif
     for (int q = 0; q < 3; ++q) {
       idx[j * 3 + q] = t.i[q];
       dist[j * 3 + q] = std::sqrt(t.d[q]);

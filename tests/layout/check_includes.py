@@ -6,7 +6,10 @@ Each folder below is one CMake library; it may include its own headers and those
 it depends on (directly or through others), nothing above or beside it. Includes are written from
 the one include root, the repository root ("src/kernels/gemm.h", "heads/seg_head.h"), and the
 public headers as <mmism/...>. A team of threads is opened only by src/runtime/parallel.h
-(kern::parallel, parallel_for, barrier): no "#pragma omp" or <omp.h> anywhere else. Exit status 1 lists every violation as file:line: problem.
+(kern::parallel, parallel_for, barrier): no "#pragma omp" or <omp.h> anywhere else. The
+network folders compose kernels: SIMD intrinsics (<immintrin.h>, <arm_neon.h>, _mm*_ calls,
+__m128/__m256/__m512 types) live in src/kernels only. Exit status 1 lists every violation as
+file:line: problem.
 
   check_includes.py --root REPO   check the repository
   check_includes.py --self-test   check that a tree with known faults is caught
@@ -38,6 +41,9 @@ SOURCE_SUFFIXES = (".h", ".hpp", ".cpp", ".cc")
 INCLUDE_RE = re.compile(r'^\s*#\s*include\s*([<"])([^">]+)[">]')
 OPENMP_RE = re.compile(r'^\s*#\s*(pragma\s+omp\b|include\s*<omp\.h>)')
 OPENMP_HOME = "src/runtime/parallel.h"
+INTRINSICS_RE = re.compile(r'^\s*#\s*include\s*<(immintrin|x86intrin|[a-z]mmintrin|arm_neon)\.h>'
+                           r'|\b_mm\d*_\w+\s*\(|\b__m(128|256|512)[di]?\b')
+NO_INTRINSICS = ("src/layers", "backbones", "neck", "heads", "src/model")
 
 
 def below(folder):
@@ -88,6 +94,9 @@ def check(root):
                 if rel != OPENMP_HOME and OPENMP_RE.match(line):
                     problems.append((rel, lineno, f"raw OpenMP: use kern::parallel ({OPENMP_HOME})"))
                     continue
+                if folder in NO_INTRINSICS and INTRINSICS_RE.search(line):
+                    problems.append((rel, lineno, "SIMD intrinsics outside src/kernels: write a kernel there"))
+                    continue
                 m = INCLUDE_RE.match(line)
                 if not m:
                     continue
@@ -128,6 +137,8 @@ def self_test():
         "tools/other/ignored.cpp": '#include "nowhere.h"\n',
         "src/runtime/parallel.h": "#include <omp.h>\n#pragma omp barrier\n",
         "heads/seg_head.cpp": '#include "heads/pose_decode.h"\n#pragma omp parallel for\n',
+        "neck/bifpn.cpp": '#include <immintrin.h>\nfloat f() { __m512 v = _mm512_setzero_ps(); return 0; }\n',
+        "src/kernels/simd.cpp": '#include <immintrin.h>\n__m512 g() { return _mm512_setzero_ps(); }\n',
     }
     expected = {
         ("src/runtime/bad_public.h", 1),
@@ -136,6 +147,8 @@ def self_test():
         ("src/kernels/sideways.h", 1),
         ("src/unknown/thing.h", 0),
         ("heads/seg_head.cpp", 2),
+        ("neck/bifpn.cpp", 1),
+        ("neck/bifpn.cpp", 2),
     }
     with tempfile.TemporaryDirectory() as root:
         for rel, text in files.items():
@@ -166,7 +179,8 @@ def main():
     if problems:
         print(f"{len(problems)} layout problem(s)")
         return 1
-    print("every #include points down the dependency graph; OpenMP only in kern::parallel")
+    print("every #include points down the dependency graph; OpenMP only in kern::parallel; "
+          "intrinsics only in src/kernels")
     return 0
 
 

@@ -1,5 +1,7 @@
 // Point ops of the 3D branch against their plain oracles (same semantics, docs/model.md §8.5)
-// on random and crafted point sets: FPS, ball query (grid vs full scan), three-NN, the point MLP.
+// on random and crafted point sets: FPS, ball query (grid vs full scan), three-NN, the point MLP,
+// the SA layer-1 row and the semantic sampler's bilinear gather (§8.6). Kernels only: it also
+// runs for ARM64 under qemu (tools/cross-arm64).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -8,10 +10,12 @@
 #include <vector>
 
 #include "src/kernels/ball_query.h"
+#include "src/kernels/bilinear_gather.h"
 #include "src/kernels/fps.h"
 #include "src/kernels/fps_grid.h"
 #include "src/kernels/point_linear.h"
 #include "src/kernels/three_nn.h"
+#include "src/kernels/xyz_linear_relu.h"
 
 namespace mmism {
 namespace {
@@ -246,6 +250,56 @@ TEST(PointLinear, MatchesPlainProductAndPools) {
       }
     }
   }
+}
+
+// Bit for bit: the same float products and sums in the same order, one column at a time.
+TEST(XyzLinearRelu, EqualsOracleBitForBit) {
+  std::mt19937 g(9);
+  std::normal_distribution<float> nd(0.f, 1.f);
+  for (int n : {16, 32, 96}) {
+    std::vector<float> w(size_t(3) * n), f(n), b(n);
+    for (auto* v : {&w, &f, &b})
+      for (auto& x : *v) x = nd(g);
+    for (int rep = 0; rep < 20; ++rep) {
+      const float gx = nd(g), gy = nd(g), gz = nd(g);
+      for (const float* fp : {static_cast<const float*>(nullptr), static_cast<const float*>(f.data())}) {
+        std::vector<float> h(n, NAN), ref(n, NAN);
+        xyz_linear_relu(gx, gy, gz, w.data(), fp, b.data(), h.data(), n);
+        xyz_linear_relu_naive(gx, gy, gz, w.data(), fp, b.data(), ref.data(), n);
+        for (int c = 0; c < n; ++c) ASSERT_EQ(h[c], ref[c]) << n << " " << c;
+      }
+    }
+  }
+}
+
+TEST(BilinearGather, EqualsOracleBitForBitAtAnyCount) {
+  const int C = 5, H = 6, W = 7;
+  std::mt19937 g(10);
+  std::uniform_real_distribution<float> u(0.f, 1.f);
+  std::vector<float> planes(size_t(C) * H * W);
+  for (auto& v : planes) v = u(g);
+  const ConstCHW view(planes.data(), C, H, W);
+  std::vector<BilinearTap> taps(37);
+  std::uniform_int_distribution<int> px(0, W - 1), py(0, H - 1);
+  for (auto& t : taps) {
+    const int x0 = px(g), y0 = py(g), x1 = std::min(x0 + 1, W - 1), y1 = std::min(y0 + 1, H - 1);
+    const double ax = u(g), ay = u(g);
+    t = {{y0 * W + x0, y0 * W + x1, y1 * W + x0, y1 * W + x1}, {1.0 - ax, ax, 1.0 - ay, ay}};
+  }
+  const int ld = C + 3;
+  for (int n = 0; n <= int(taps.size()); ++n) {
+    std::vector<float> out(size_t(n) * ld, -7.f), ref(size_t(n) * ld, -7.f);
+    bilinear_gather(view, taps.data(), n, out.data(), ld);
+    bilinear_gather_naive(view, taps.data(), n, ref.data(), ld);
+    ASSERT_EQ(out, ref) << n;  // the padding columns untouched too
+  }
+  // A hand-computed point: (1-ay)*((1-ax)*P00 + ax*P01) + ay*((1-ax)*P10 + ax*P11).
+  const BilinearTap t{{0, 1, W, W + 1}, {0.75, 0.25, 0.5, 0.5}};
+  float one = 0.f;
+  bilinear_gather(view, &t, 1, &one, 1);
+  const double want = 0.5 * (0.75 * double(planes[0]) + 0.25 * double(planes[1])) +
+                      0.5 * (0.75 * double(planes[W]) + 0.25 * double(planes[W + 1]));
+  EXPECT_EQ(one, float(want));
 }
 
 }  // namespace
