@@ -29,12 +29,9 @@
 #include "src/kernels/point_linear.h"
 #include "src/model/detector3d.h"
 #include "src/runtime/npy.h"
+#include "src/runtime/parallel.h"
 #include "src/weights/config.h"
 #include "src/weights/weights_file.h"
-
-#ifdef _OPENMP
-#include <omp.h>
-#endif
 
 namespace mmism {
 namespace {
@@ -176,20 +173,17 @@ void BM_PointLinear(benchmark::State& st) {
   for (auto& v : x) v = nd(g);
   const int nblocks = rows / block;
   for (auto _ : st) {
-#pragma omp parallel for num_threads(threads) schedule(static)
-    for (int bk = 0; bk < nblocks; ++bk) {
-#ifdef _OPENMP
-      const int t = omp_get_thread_num();
-#else
-      const int t = 0;
-#endif
+    // Contiguous ranges of blocks per thread, as schedule(static).
+    kern::parallel(threads, [&](int t, int nt) {
       const float* X = x.data() + size_t(t) * block * in;
       float* Y = y.data() + size_t(t) * block * L.out_padded();
-      if (pool)
-        L.run_maxpool(X, in, block, 16, Y, L.out_padded());
-      else
-        L.run(X, in, block, Y, L.out_padded());
-    }
+      for (int bk = nblocks * t / nt; bk < nblocks * (t + 1) / nt; ++bk) {
+        if (pool)
+          L.run_maxpool(X, in, block, 16, Y, L.out_padded());
+        else
+          L.run(X, in, block, Y, L.out_padded());
+      }
+    });
   }
   st.counters["GFLOP/s"] = benchmark::Counter(L.flops(int64_t(nblocks) * block) * 1e-9 * st.iterations(),
                                                benchmark::Counter::kIsRate);
