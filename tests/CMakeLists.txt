@@ -8,6 +8,18 @@ if(MMISM_PYTHON STREQUAL "/usr/bin/python3")  # the old default in an existing b
   set(MMISM_PYTHON ${CMAKE_SOURCE_DIR}/tools/python-env CACHE FILEPATH "Runs Python with torch for the tests" FORCE)
 endif()
 set(MMISM_GOLDEN_DIR ${CMAKE_BINARY_DIR}/golden)
+# A cross build (tools/cross-arm64) builds the areas that cover every kernel with only the core
+# and GoogleTest — kernel goldens, point-op oracles and index identity, the 3D branch against the
+# reference — and runs them under CMAKE_CROSSCOMPILING_EMULATOR (qemu); the whole frame is its
+# separate verify step. The Python golden steps stay with the host build, whose golden folder it
+# reads (MMISM_HOST_GOLDEN_DIR).
+set(MMISM_CROSS_TEST_AREAS kernels net3d)
+if(CMAKE_CROSSCOMPILING)
+  if(NOT MMISM_HOST_GOLDEN_DIR)
+    message(FATAL_ERROR "cross-compiled tests need -DMMISM_HOST_GOLDEN_DIR=<host build>/golden")
+  endif()
+  set(MMISM_GOLDEN_DIR ${MMISM_HOST_GOLDEN_DIR})
+endif()
 
 # mmism_add_gtest(NAME name SOURCES a.cpp ... [LIBS ...] [FIXTURES fixture...])
 function(mmism_add_gtest)
@@ -28,6 +40,9 @@ endfunction()
 # into ${MMISM_GOLDEN_DIR}/<fixture> before the tests that need them.
 function(mmism_add_golden)
   cmake_parse_arguments(G "" "NAME;SCRIPT" "ARGS" ${ARGN})
+  if(CMAKE_CROSSCOMPILING)  # the host build writes them
+    return()
+  endif()
   add_test(NAME golden_${G_NAME}
     COMMAND ${MMISM_PYTHON} ${CMAKE_SOURCE_DIR}/${G_SCRIPT} --out ${MMISM_GOLDEN_DIR}/${G_NAME} ${G_ARGS})
   set_tests_properties(golden_${G_NAME} PROPERTIES FIXTURES_SETUP ${G_NAME}
@@ -36,6 +51,10 @@ endfunction()
 
 file(GLOB MMISM_TEST_AREAS LIST_DIRECTORIES true CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*)
 foreach(area ${MMISM_TEST_AREAS})
+  get_filename_component(area_name ${area} NAME)
+  if(CMAKE_CROSSCOMPILING AND NOT area_name IN_LIST MMISM_CROSS_TEST_AREAS)
+    continue()
+  endif()
   if(IS_DIRECTORY ${area} AND EXISTS ${area}/CMakeLists.txt)
     add_subdirectory(${area})
   endif()

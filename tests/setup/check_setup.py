@@ -58,7 +58,7 @@ def main():
         check("Status: auto" in p.stdout, "the system BLAS alternative is left in auto mode")
 
     # --- package groups -------------------------------------------------------------------------
-    heavy = {"clang", "libclang-rt-14-dev", "libomp-dev", "g++-aarch64-linux-gnu"}
+    heavy = {"clang", "libclang-rt-14-dev", "libomp-dev", "g++-aarch64-linux-gnu", "qemu-user-static"}
     for group in ([], ["python"]):
         rc, pkgs = setup_list(a.repo, *group)
         check(rc == 0 and "cmake" in pkgs and not heavy & set(pkgs), f"setup --list {group}: {pkgs}")

@@ -2,6 +2,7 @@
 #   cmake -S . -B build-arm64 -DCMAKE_TOOLCHAIN_FILE=tools/cmake/aarch64-linux-gnu.cmake \
 #         -DMMISM_PORTABLE=ON -DMMISM_BUILD_IO=OFF -DMMISM_BUILD_TESTS=OFF -DMMISM_BUILD_BENCH=OFF
 #   cmake --build build-arm64 --target mmism
+# tools/cross-arm64 does this and also builds and runs the core's tests under qemu.
 set(CMAKE_SYSTEM_NAME Linux)
 set(CMAKE_SYSTEM_PROCESSOR aarch64)
 set(CMAKE_C_COMPILER aarch64-linux-gnu-gcc)
@@ -12,3 +13,9 @@ set(CMAKE_FIND_ROOT_PATH_MODE_PROGRAM NEVER)
 set(CMAKE_FIND_ROOT_PATH_MODE_LIBRARY ONLY)
 set(CMAKE_FIND_ROOT_PATH_MODE_INCLUDE BOTH)
 set(CMAKE_FIND_ROOT_PATH_MODE_PACKAGE BOTH)
+# Tests run through user-mode qemu (Debian's qemu-user-static) with the cross toolchain's
+# loader and libraries: add_test commands get this prefix.
+find_program(MMISM_QEMU_AARCH64 qemu-aarch64-static)
+if(MMISM_QEMU_AARCH64)
+  set(CMAKE_CROSSCOMPILING_EMULATOR ${MMISM_QEMU_AARCH64} -L /usr/aarch64-linux-gnu)
+endif()
