@@ -14,6 +14,7 @@
 
 #include "src/kernels/act_packet.h"
 #include "src/kernels/conv2d_impl.h"
+#include "src/kernels/tile_fma.h"
 #include "src/runtime/parallel.h"
 
 namespace mmism {
@@ -113,19 +114,19 @@ __attribute__((noinline)) void tile_kernel(const float* planes, const int64_t* t
   for (int o = 0; o < kOcb; ++o)
     for (int v = 0; v < V; ++v)
       acc[o][v] = bias8 ? pset1<Packet>(bias8[o]) : ploadu<Packet>(tile_out + o * V * kP + v * kP);
-  for (int st = 0; st < steps; ++st) {
-    const float* src = planes + tap_off[st];
-    Packet x[V];
-    for (int v = 0; v < V; ++v) x[v] = ploadu<Packet>(src + v * kP);
-    for (int o = 0; o < kOcb; ++o) {
-      const Packet wv = pset1<Packet>(w[o]);
-      for (int v = 0; v < V; ++v) acc[o][v] = pmadd(wv, x[v], acc[o][v]);
-    }
-    w += wstep;
-  }
+  for (int st = 0; st < steps; ++st, w += wstep) kern::tile_fma_step(planes + tap_off[st], w, acc);
   for (int o = 0; o < kOcb; ++o)
     for (int v = 0; v < V; ++v)
       pstoreu(tile_out + o * V * kP + v * kP, last ? kern::act_packet(act, acc[o][v]) : acc[o][v]);
+}
+
+// The j in [lo, hi) of a phase row (j < Wq) whose source column j*s + px - pad lies inside a row
+// of W: the part copied from the input rather than padded.
+void phase_row_interior(int W, int pad, int s, int px, int Wq, int* lo, int* hi) {
+  *lo = px >= pad ? 0 : (pad - px + s - 1) / s;
+  *hi = (W - 1 + pad - px) < 0 ? 0 : (W - 1 + pad - px) / s + 1;
+  *lo = std::min(*lo, Wq);
+  *hi = std::max(*lo, std::min(*hi, Wq));
 }
 
 // dst[j] = padded_row[j*s + px] for j < Wq, where padded_row is `row` with `pad` cells of
@@ -133,11 +134,8 @@ __attribute__((noinline)) void tile_kernel(const float* planes, const int64_t* t
 void fill_phase_row(float* dst, const float* row, int W, int pad, int s, int px, int Wq,
                     bool reflect) {
   const int Wp = W + 2 * pad;
-  // j with 0 <= j*s + px - pad < W: the interior copy.
-  int lo = px >= pad ? 0 : (pad - px + s - 1) / s;
-  int hi = (W - 1 + pad - px) < 0 ? 0 : (W - 1 + pad - px) / s + 1;
-  lo = std::min(lo, Wq);
-  hi = std::max(lo, std::min(hi, Wq));
+  int lo, hi;
+  phase_row_interior(W, pad, s, px, Wq, &lo, &hi);
   for (int j = 0; j < lo; ++j) dst[j] = reflect ? row[reflect_index(j * s + px - pad, W)] : 0.f;
   const float* r = row + px - pad;
   if (s == 1) {
@@ -160,12 +158,7 @@ void build_planes_zero_pad(const Conv2d::Spec& s, const Geometry& g, ConstCHW in
   const int H = in.h, W = in.w, S = g.s, pad = s.pad;
   const int64_t ch_floats = int64_t(S) * S * g.plane;
   int lo[2], hi[2];  // per column phase: j range whose source column is inside the row
-  for (int px = 0; px < S; ++px) {
-    lo[px] = px >= pad ? 0 : (pad - px + S - 1) / S;
-    hi[px] = (W - 1 + pad - px) < 0 ? 0 : (W - 1 + pad - px) / S + 1;
-    lo[px] = std::min(lo[px], g.Wq);
-    hi[px] = std::max(lo[px], std::min(hi[px], g.Wq));
-  }
+  for (int px = 0; px < S; ++px) phase_row_interior(W, pad, S, px, g.Wq, &lo[px], &hi[px]);
   for (int c = c0; c < c1; ++c) {
     float* ch = scratch + int64_t(c) * ch_floats;
     if (S == 1) {
@@ -232,6 +225,26 @@ void build_planes(const Conv2d::Spec& s, const Geometry& g, ConstCHW in, float* 
         }
         std::memset(dst + int64_t(g.Hq) * g.Wq, 0, sizeof(float) * size_t(g.plane - int64_t(g.Hq) * g.Wq));
       }
+  }
+}
+
+// Inside kern::parallel: thread t of nt builds its share of the input channels' planes, then waits
+// until every thread has built its share (any tile may read any channel).
+void build_planes_share(const Conv2d::Spec& s, const Geometry& g, ConstCHW in, float* scratch,
+                        int t, int nt) {
+  build_planes(s, g, in, scratch, int(int64_t(s.in_c) * t / nt), int(int64_t(s.in_c) * (t + 1) / nt));
+  kern::barrier();
+}
+
+// Copies the valid pixels of flat indices [p0, p1) (rows of Wq cells, of which the first ow are
+// output pixels) from src (src[0] is flat index p0) into the output plane op.
+void scatter_flat(const float* src, int p0, int p1, int Wq, int ow, float* op) {
+  int oy = p0 / Wq, ox = p0 % Wq;
+  for (int p = p0; p < p1; ++oy, ox = 0) {
+    const int row_left = Wq - ox;                                  // flat cells left in this row
+    const int n = std::min(std::min(p1 - p, row_left), ow - ox);  // valid ones
+    if (n > 0) kern::copy_floats(op + int64_t(oy) * ow + ox, src + (p - p0), n);
+    p += row_left;
   }
 }
 
@@ -307,8 +320,7 @@ void pixel_tile_conv(const Conv2d::Spec& s, const Geometry& g, const float* pack
   const int64_t wstep = shared ? kP : kOcb;
   const bool par = threads > 1 && items > 1;
   kern::parallel(par ? threads : 1, [&](int t, int nt) {
-    build_planes(s, g, in, scratch, int(int64_t(s.in_c) * t / nt), int(int64_t(s.in_c) * (t + 1) / nt));
-kern::barrier();
+    build_planes_share(s, g, in, scratch, t, nt);
     int64_t tap_off[kMaxTapOffsets];
     const int chunk = tap_chunk(s);
     tap_offsets(s, g, chunk, tap_off);
@@ -347,21 +359,10 @@ kern::barrier();
       }
       // Scatter the valid pixels of the tile (bias and activation applied) into the output rows.
       const int p1 = std::min(p0 + g.tile, g.n_flat);
-      const int oy0 = p0 / g.Wq, ox0 = p0 % g.Wq;
       for (int o = 0; o < kOcb; ++o) {
         const int oc_g = ob * kOcb + o;
         if (oc_g >= cout_g) break;
-        const int oc = grp * cout_g + oc_g;
-        const float* sp = tile + o * g.tile;
-        float* op = out.channel(oc);
-        int oy = oy0, ox = ox0;
-        for (int p = p0; p < p1; ++oy, ox = 0) {
-          const int row_left = g.Wq - ox;                 // flat cells left in this phase row
-          const int n = std::min(std::min(p1 - p, row_left), ow - ox);  // valid ones
-          if (n > 0)
-            kern::copy_floats(op + int64_t(oy) * ow + ox, sp + (p - p0), n);
-          p += row_left;
-        }
+        scatter_flat(tile + o * g.tile, p0, p1, g.Wq, ow, out.channel(grp * cout_g + oc_g));
       }
     }
   });
@@ -425,15 +426,10 @@ void channel_tile_conv(const Conv2d::Spec& s, const float* packed, const float* 
   const int64_t wblock = int64_t(cin_g) * taps * kP;
   const bool par = threads > 1 && items > 1;
   kern::parallel(par ? threads : 1, [&](int t, int nt) {
-    build_planes(s, g, in, scratch, int(int64_t(s.in_c) * t / nt), int(int64_t(s.in_c) * (t + 1) / nt));
-kern::barrier();
+    build_planes_share(s, g, in, scratch, t, nt);
     int64_t tap_off[kMaxTapOffsets];
     const int chunk = tap_chunk(s);
-    for (int ci = 0; ci < chunk; ++ci)
-      for (int ky = 0; ky < s.kh; ++ky)
-        for (int kx = 0; kx < s.kw; ++kx)
-          tap_off[(ci * s.kh + ky) * s.kw + kx] =
-              ci * g.plane + int64_t(ky * s.dilation) * g.Wq + kx * s.dilation;
+    tap_offsets(s, g, chunk, tap_off);  // g.s == 1: no phases, channel stride g.plane
     alignas(64) float tile[kMaxRows * kCols8 * kP];
     const int64_t i0 = items * t / nt, i1 = items * (t + 1) / nt;
     for (int64_t it = i0; it < i1; ++it) {
@@ -510,8 +506,7 @@ void one_channel_conv(const Conv2d::Spec& s, const Geometry& g, const float* pac
   const int steps = s.in_c * g.taps, ow = out.w;
   const bool par = threads > 1 && items > 1;
   kern::parallel(par ? threads : 1, [&](int t, int nt) {
-    build_planes(s, g, in, scratch, int(int64_t(s.in_c) * t / nt), int(int64_t(s.in_c) * (t + 1) / nt));
-kern::barrier();
+    build_planes_share(s, g, in, scratch, t, nt);
     int64_t tap_off[kMaxTapOffsets];
     tap_offsets(s, g, s.in_c, tap_off);
     alignas(64) float buf[kOneV * kP + 8];  // + 8: copy_floats' 8-float chunks stay inside
@@ -525,13 +520,7 @@ kern::barrier();
         for (int p = p0; p < p1; p += kP)
           one_channel_tile<1>(scratch + p, tap_off, steps, packed, kOcb, bias[0], s.act, buf + (p - p0));
       }
-      int oy = p0 / g.Wq, ox = p0 % g.Wq;
-      for (int p = p0; p < p1; ++oy, ox = 0) {
-        const int row_left = g.Wq - ox;
-        const int n = std::min(std::min(p1 - p, row_left), ow - ox);
-        if (n > 0) kern::copy_floats(op + int64_t(oy) * ow + ox, buf + (p - p0), n);
-        p += row_left;
-      }
+      scatter_flat(buf, p0, p1, g.Wq, ow, op);
     }
   });
 }
@@ -588,13 +577,7 @@ void depthwise_channel(const Conv2d::Spec& s, const Geometry& g, const float* pl
       for (int p = p0; p < p1; p += kP)
         depthwise_tile<1>(planes + p, tap_off, g.taps, w, b, s.act, buf + (p - p0));
     }
-    int oy = p0 / g.Wq, ox = p0 % g.Wq;
-    for (int p = p0; p < p1; ++oy, ox = 0) {
-      const int row_left = g.Wq - ox;
-      const int n = std::min(std::min(p1 - p, row_left), ow - ox);
-      if (n > 0) kern::copy_floats(op + int64_t(oy) * ow + ox, buf + (p - p0), n);
-      p += row_left;
-    }
+    scatter_flat(buf, p0, p1, g.Wq, ow, op);
   }
 }
 
@@ -697,11 +680,7 @@ void depthwise_conv(const Conv2d::Spec& s, const float* weight, const float* bia
   const Geometry g = geometry(s, in.h, in.w, out.h, out.w);
   if (g.taps > kMaxTapOffsets) return;  // excluded by blocked_supports
   int64_t tap_off[kMaxTapOffsets];
-  for (int ky = 0; ky < s.kh; ++ky)
-    for (int kx = 0; kx < s.kw; ++kx) {
-      const int ry = ky * s.dilation, rx = kx * s.dilation;
-      tap_off[ky * s.kw + kx] = int64_t((ry % g.s) * g.s + rx % g.s) * g.plane + (ry / g.s) * g.Wq + rx / g.s;
-    }
+  tap_offsets(s, g, 1, tap_off);  // one channel's taps
   const int64_t ch_stride = int64_t(g.s) * g.s * g.plane;
   kern::parallel_for(par ? threads : 1, s.in_c, [&](int64_t c64) {
     const int c = int(c64);

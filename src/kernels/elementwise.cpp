@@ -23,6 +23,18 @@ void check_same(ConstCHW a, ConstCHW b, const char* what) {
                                 std::to_string(b.w));
 }
 
+// Calls f(p0, n) for each block of n <= kBlock pixels [p0, p0 + n) of in's planes: the frame of
+// the per-pixel reductions over channels.
+template <class F>
+void for_each_pixel_block(ConstCHW in, int threads, F&& f) {
+  const int64_t P = in.plane();
+  const int64_t blocks = (P + kBlock - 1) / kBlock;
+  kern::parallel_for(in.numel() >= kParMin ? threads : 1, blocks, [&](int64_t b) {
+    const int64_t p0 = b * kBlock;
+    f(p0, int(std::min<int64_t>(kBlock, P - p0)));
+  });
+}
+
 }  // namespace
 
 void batchnorm(const BatchNormParams& bn, ConstCHW in, CHW out, int threads) {
@@ -79,12 +91,8 @@ void concat_channels(const std::vector<ConstCHW>& parts, CHW out) {
 
 void softmax_channels(ConstCHW in, CHW out, int threads) {
   check_same(in, out, "softmax_channels");
-  const int64_t P = in.plane();
   const int C = in.c;
-  const int64_t blocks = (P + kBlock - 1) / kBlock;
-  kern::parallel_for(in.numel() >= kParMin ? threads : 1, blocks, [&](int64_t b) {
-    const int64_t p0 = b * kBlock;
-    const int n = int(std::min<int64_t>(kBlock, P - p0));
+  for_each_pixel_block(in, threads, [&](int64_t p0, int n) {
     float mx[kBlock], sum[kBlock];
     std::fill(mx, mx + n, -INFINITY);
     std::fill(sum, sum + n, 0.f);
@@ -110,12 +118,8 @@ void softmax_channels(ConstCHW in, CHW out, int threads) {
 
 void l2_normalize_channels(ConstCHW in, CHW out, int threads) {
   check_same(in, out, "l2_normalize_channels");
-  const int64_t P = in.plane();
   const int C = in.c;
-  const int64_t blocks = (P + kBlock - 1) / kBlock;
-  kern::parallel_for(in.numel() >= kParMin ? threads : 1, blocks, [&](int64_t b) {
-    const int64_t p0 = b * kBlock;
-    const int n = int(std::min<int64_t>(kBlock, P - p0));
+  for_each_pixel_block(in, threads, [&](int64_t p0, int n) {
     float ss[kBlock];
     std::fill(ss, ss + n, 0.f);
     for (int c = 0; c < C; ++c) {

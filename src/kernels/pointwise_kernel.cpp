@@ -5,6 +5,7 @@
 #include <cstring>
 
 #include "src/kernels/act_packet.h"
+#include "src/kernels/tile_fma.h"
 #include "src/runtime/parallel.h"
 
 namespace mmism {
@@ -23,16 +24,7 @@ inline void tile(const float* w, int K, const float* x, int64_t ldx, const float
   using namespace Eigen::internal;
   for (int o = 0; o < kOcb; ++o)
     for (int v = 0; v < V; ++v) acc[o][v] = pset1<Packet>(bias[o]);
-  for (int k = 0; k < K; ++k) {
-    const float* xr = x + k * ldx;
-    Packet xv[V];
-    for (int v = 0; v < V; ++v) xv[v] = ploadu<Packet>(xr + v * kP);
-    for (int o = 0; o < kOcb; ++o) {
-      const Packet wv = pset1<Packet>(w[o]);
-      for (int v = 0; v < V; ++v) acc[o][v] = pmadd(wv, xv[v], acc[o][v]);
-    }
-    w += kOcb;
-  }
+  for (int k = 0; k < K; ++k, w += kOcb) kern::tile_fma_step(x + k * ldx, w, acc);
 }
 
 template <int V>
