@@ -156,6 +156,51 @@ nlohmann::json float_json(float f) {
   return std::strtod(buf, nullptr);
 }
 
+nlohmann::json to_json_value(int v) { return v; }
+nlohmann::json to_json_value(bool v) { return v; }
+nlohmann::json to_json_value(float v) { return float_json(v); }
+nlohmann::json to_json_value(const std::vector<std::string>& v) { return v; }
+nlohmann::json to_json_value(const std::array<float, 3>& a) {
+  return nlohmann::json::array({float_json(a[0]), float_json(a[1]), float_json(a[2])});
+}
+nlohmann::json to_json_value(const std::vector<std::array<float, 3>>& v) {
+  nlohmann::json j = nlohmann::json::array();
+  for (const auto& a : v) j.push_back(to_json_value(a));
+  return j;
+}
+
+// Calls f(key, field) for every config key (weights_format/SPEC.md): the one list that
+// parse_config reads and config_to_json writes. C is Config or const Config.
+template <class C, class F>
+void for_each_key(C& c, F&& f) {
+  f("format_version", c.format_version);
+  f("input_height", c.input_height);
+  f("input_width", c.input_width);
+  f("rgb_mean", c.rgb_mean);
+  f("rgb_std", c.rgb_std);
+  f("min_depth", c.min_depth);
+  f("max_depth", c.max_depth);
+  f("tasks", c.tasks);
+  f("seg_class_names", c.seg_class_names);
+  f("pose_num_joints", c.pose_num_joints);
+  f("pose_top_k", c.pose_top_k);
+  f("pose_joint_threshold", c.pose_joint_threshold);
+  f("pose_snap_ratio", c.pose_snap_ratio);
+  f("pose_score_threshold", c.pose_score_threshold);
+  f("output_stride", c.output_stride);
+  f("num_points", c.num_points);
+  f("use_color", c.use_color);
+  f("use_height", c.use_height);
+  f("semantic_fusion", c.semantic_fusion);
+  f("det_class_names", c.det_class_names);
+  f("det_mean_sizes", c.det_mean_sizes);
+  f("num_heading_bin", c.num_heading_bin);
+  f("num_proposal", c.num_proposal);
+  f("det_objectness_threshold", c.det_objectness_threshold);
+  f("det_nms_iou", c.det_nms_iou);
+  f("det_min_points_in_box", c.det_min_points_in_box);
+}
+
 }  // namespace
 
 Config parse_config(const std::string& json_text, const std::string& source) {
@@ -164,26 +209,23 @@ Config parse_config(const std::string& json_text, const std::string& source) {
   ConfigReader r(j, source);
   Config c;
 
+  // The version and the required key first: a file of another version or without tasks fails
+  // on that, not on a key whose meaning may have changed.
   r.get("format_version", &c.format_version);
   if (c.format_version != 1)
     r.fail("format_version", "unsupported version " + std::to_string(c.format_version) + " (expected 1)");
-  r.get("input_height", &c.input_height);
-  r.get("input_width", &c.input_width);
+  if (!r.find("tasks")) r.fail("tasks", "missing (required: the tasks whose tensors the file holds)");
+  for_each_key(c, [&](const char* key, auto& field) { r.get(key, &field); });
+
   for (const char* k : {"input_height", "input_width"}) {
     int v = std::string(k) == "input_height" ? c.input_height : c.input_width;
     if (v <= 0 || v % 32 != 0) r.fail(k, "must be a positive multiple of 32, got " + std::to_string(v));
   }
-  r.get("rgb_mean", &c.rgb_mean);
-  r.get("rgb_std", &c.rgb_std);
   for (float s : c.rgb_std)
     if (!(s > 0)) r.fail("rgb_std", "values must be > 0");
-  r.get("min_depth", &c.min_depth);
-  r.get("max_depth", &c.max_depth);
   if (!(c.min_depth > 0)) r.fail("min_depth", "must be > 0");
   if (!(c.max_depth > c.min_depth)) r.fail("max_depth", "must be > min_depth");
 
-  if (!r.find("tasks")) r.fail("tasks", "missing (required: the tasks whose tensors the file holds)");
-  r.get("tasks", &c.tasks);
   {
     static const std::set<std::string> known = {"depth", "seg", "pose", "det", "ego"};
     std::set<std::string> seen;
@@ -193,31 +235,13 @@ Config parse_config(const std::string& json_text, const std::string& source) {
     }
   }
 
-  r.get("seg_class_names", &c.seg_class_names);
   if (c.seg_class_names.empty()) r.fail("seg_class_names", "must not be empty");
 
-  r.get("pose_num_joints", &c.pose_num_joints);
-  r.get("pose_top_k", &c.pose_top_k);
-  r.get("pose_joint_threshold", &c.pose_joint_threshold);
-  r.get("pose_snap_ratio", &c.pose_snap_ratio);
-  r.get("pose_score_threshold", &c.pose_score_threshold);
-  r.get("output_stride", &c.output_stride);
   if (c.pose_num_joints <= 0) r.fail("pose_num_joints", "must be > 0");
   if (c.pose_top_k <= 0) r.fail("pose_top_k", "must be > 0");
   if (c.pose_snap_ratio < 0) r.fail("pose_snap_ratio", "must be >= 0");
   if (c.output_stride <= 0) r.fail("output_stride", "must be > 0");
 
-  r.get("num_points", &c.num_points);
-  r.get("use_color", &c.use_color);
-  r.get("use_height", &c.use_height);
-  r.get("semantic_fusion", &c.semantic_fusion);
-  r.get("det_class_names", &c.det_class_names);
-  r.get("det_mean_sizes", &c.det_mean_sizes);
-  r.get("num_heading_bin", &c.num_heading_bin);
-  r.get("num_proposal", &c.num_proposal);
-  r.get("det_objectness_threshold", &c.det_objectness_threshold);
-  r.get("det_nms_iou", &c.det_nms_iou);
-  r.get("det_min_points_in_box", &c.det_min_points_in_box);
   if (c.num_points <= 0) r.fail("num_points", "must be > 0");
   if (c.det_class_names.empty()) r.fail("det_class_names", "must not be empty");
   if (c.det_mean_sizes.size() != c.det_class_names.size())
@@ -233,38 +257,8 @@ Config parse_config(const std::string& json_text, const std::string& source) {
 }
 
 std::string config_to_json(const Config& c) {
-  auto f3 = [](const std::array<float, 3>& a) {
-    return nlohmann::json::array({float_json(a[0]), float_json(a[1]), float_json(a[2])});
-  };
   nlohmann::json j = nlohmann::json::object();
-  j["format_version"] = c.format_version;
-  j["input_height"] = c.input_height;
-  j["input_width"] = c.input_width;
-  j["rgb_mean"] = f3(c.rgb_mean);
-  j["rgb_std"] = f3(c.rgb_std);
-  j["min_depth"] = float_json(c.min_depth);
-  j["max_depth"] = float_json(c.max_depth);
-  j["tasks"] = c.tasks;
-  j["seg_class_names"] = c.seg_class_names;
-  j["pose_num_joints"] = c.pose_num_joints;
-  j["pose_top_k"] = c.pose_top_k;
-  j["pose_joint_threshold"] = float_json(c.pose_joint_threshold);
-  j["pose_snap_ratio"] = float_json(c.pose_snap_ratio);
-  j["pose_score_threshold"] = float_json(c.pose_score_threshold);
-  j["output_stride"] = c.output_stride;
-  j["num_points"] = c.num_points;
-  j["use_color"] = c.use_color;
-  j["use_height"] = c.use_height;
-  j["semantic_fusion"] = c.semantic_fusion;
-  j["det_class_names"] = c.det_class_names;
-  nlohmann::json sizes = nlohmann::json::array();
-  for (const auto& s : c.det_mean_sizes) sizes.push_back(f3(s));
-  j["det_mean_sizes"] = sizes;
-  j["num_heading_bin"] = c.num_heading_bin;
-  j["num_proposal"] = c.num_proposal;
-  j["det_objectness_threshold"] = float_json(c.det_objectness_threshold);
-  j["det_nms_iou"] = float_json(c.det_nms_iou);
-  j["det_min_points_in_box"] = c.det_min_points_in_box;
+  for_each_key(c, [&](const char* key, const auto& field) { j[key] = to_json_value(field); });
   return j.dump(2);
 }
 
