@@ -4,6 +4,7 @@
 #include <stdexcept>
 
 #include "src/layers/load_layers.h"
+#include "src/runtime/check_chw.h"
 
 namespace mmism {
 namespace {
@@ -34,14 +35,6 @@ void subsample(ConstCHW src, int s, CHW dst) {
       for (int j = 0; j < dst.w; ++j) drow[j] = row[j * s];
     }
   }
-}
-
-void check_view(ConstCHW v, int c, int h, int w, const char* what) {
-  if (!v.data || v.c != c || v.h != h || v.w != w)
-    throw std::invalid_argument(std::string("RegNetX400MF: ") + what + " must be " +
-                                std::to_string(c) + "x" + std::to_string(h) + "x" +
-                                std::to_string(w) + ", got " + std::to_string(v.c) + "x" +
-                                std::to_string(v.h) + "x" + std::to_string(v.w));
 }
 
 }  // namespace
@@ -145,8 +138,9 @@ void RegNetX400MF::run_block(const Block& blk, ConstCHW x, CHW out, Work& work, 
 
 void RegNetX400MF::run(ConstCHW rgb, const std::array<CHW, kLevels>& out, Work& work,
                        float* scratch, int threads) const {
-  check_view(rgb, 3, in_h_, in_w_, "input");
-  for (int l = 0; l < kLevels; ++l) check_view(out[l], level_c_[l], level_h_[l], level_w_[l], "output");
+  check_chw(rgb, 3, in_h_, in_w_, "RegNetX400MF", "input");
+  for (int l = 0; l < kLevels; ++l)
+    check_chw(out[l], level_c_[l], level_h_[l], level_w_[l], "RegNetX400MF", "output");
   if (work.a.numel() < int64_t(a_floats_) || work.stacked.numel() < int64_t(stacked_floats_) ||
       work.ping.numel() < int64_t(ping_floats_))
     throw std::logic_error("RegNetX400MF::run: work not planned");

@@ -4,20 +4,13 @@
 #include <stdexcept>
 
 #include "src/layers/load_layers.h"
+#include "src/runtime/check_chw.h"
 
 namespace mmism {
 namespace {
 
 constexpr int kWidths[4] = {16, 32, 64, 128};
 
-
-void check_view(ConstCHW v, int c, int h, int w, const char* what) {
-  if (!v.data || v.c != c || v.h != h || v.w != w)
-    throw std::invalid_argument(std::string("SparseDepthBackbone: ") + what + " must be " +
-                                std::to_string(c) + "x" + std::to_string(h) + "x" +
-                                std::to_string(w) + ", got " + std::to_string(v.c) + "x" +
-                                std::to_string(v.h) + "x" + std::to_string(v.w));
-}
 
 }  // namespace
 
@@ -48,8 +41,9 @@ SparseDepthBackbone::SparseDepthBackbone(const WeightsFile& w, const std::string
 
 void SparseDepthBackbone::run(ConstCHW sparse, const std::array<CHW, kLevels>& out, Work& work,
                               float* scratch, int threads) const {
-  check_view(sparse, 2, in_h_, in_w_, "input");
-  for (int l = 0; l < kLevels; ++l) check_view(out[l], level_c_[l], level_h_[l], level_w_[l], "output");
+  check_chw(sparse, 2, in_h_, in_w_, "SparseDepthBackbone", "input");
+  for (int l = 0; l < kLevels; ++l)
+    check_chw(out[l], level_c_[l], level_h_[l], level_w_[l], "SparseDepthBackbone", "output");
   if (work.mid.numel() < int64_t(mid_floats_)) throw std::logic_error("SparseDepthBackbone: work not planned");
   ConstCHW x = sparse;
   for (int s = 0; s < kLevels; ++s) {

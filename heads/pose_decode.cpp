@@ -7,18 +7,9 @@
 
 #include "src/kernels/activation.h"
 #include "src/kernels/topk.h"
+#include "src/runtime/check_chw.h"
 
 namespace mmism {
-namespace {
-
-void check_map(ConstCHW m, int c, int h, int w, const char* name) {
-  if (!m.data || m.c != c || m.h != h || m.w != w)
-    throw std::invalid_argument(std::string("PoseDecoder: head ") + name + " must be " +
-                                std::to_string(c) + "x" + std::to_string(h) + "x" + std::to_string(w));
-}
-
-}  // namespace
-
 PoseDecoder::PoseDecoder(int h, int w, const PoseDecodeParams& params) : h_(h), w_(w), p_(params) {
   if (h <= 0 || w <= 0 || params.top_k <= 0)
     throw std::invalid_argument("PoseDecoder: sizes and top_k must be positive");
@@ -102,12 +93,12 @@ void PoseDecoder::peaks_topk(const float* raw, Work& wk, int* inds, float* score
 void PoseDecoder::decode(const PoseHeadMaps& m, Work& wk, PoseDetection* out, float* det,
                          float* joint_scores) const {
   const int H = h_, W = w_, hw = H * W, K = k_, J = kJoints;
-  check_map(m.hm, 1, H, W, "hm");
-  check_map(m.wh, 2, H, W, "wh");
-  check_map(m.reg, 2, H, W, "reg");
-  check_map(m.hps, 2 * J, H, W, "hps");
-  check_map(m.hm_hp, J, H, W, "hm_hp");
-  check_map(m.hp_offset, 2, H, W, "hp_offset");
+  check_chw(m.hm, 1, H, W, "PoseDecoder", "head hm");
+  check_chw(m.wh, 2, H, W, "PoseDecoder", "head wh");
+  check_chw(m.reg, 2, H, W, "PoseDecoder", "head reg");
+  check_chw(m.hps, 2 * J, H, W, "PoseDecoder", "head hps");
+  check_chw(m.hm_hp, J, H, W, "PoseDecoder", "head hm_hp");
+  check_chw(m.hp_offset, 2, H, W, "PoseDecoder", "head hp_offset");
   if (wk.inds.size() != size_t(K) || wk.heat.size() != size_t(hw) || wk.hp_nlive.size() != size_t(J))
     throw std::logic_error("PoseDecoder: work not planned");
 
