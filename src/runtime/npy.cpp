@@ -106,33 +106,30 @@ NpyArray read_npy(const std::string& path) {
   return a;
 }
 
-std::vector<float> NpyArray::to_float() const {
-  size_t n = static_cast<size_t>(numel());
-  std::vector<float> out(n);
-  const char* p = bytes.data();
+namespace {
+
+// Every element of a, read as its dtype and converted to T (a C++ conversion: float -> int
+// truncates toward zero).
+template <class T>
+std::vector<T> elements_as(const NpyArray& a) {
+  const size_t n = static_cast<size_t>(a.numel());
+  std::vector<T> out(n);
+  const char* p = a.bytes.data();
+  const std::string& dtype = a.dtype;
   for (size_t i = 0; i < n; ++i) {
-    if (dtype == "<f4") { float v; std::memcpy(&v, p + 4 * i, 4); out[i] = v; }
-    else if (dtype == "<f8") { double v; std::memcpy(&v, p + 8 * i, 8); out[i] = float(v); }
-    else if (dtype == "<i4") { int32_t v; std::memcpy(&v, p + 4 * i, 4); out[i] = float(v); }
-    else if (dtype == "<i8") { int64_t v; std::memcpy(&v, p + 8 * i, 8); out[i] = float(v); }
-    else out[i] = float(static_cast<unsigned char>(p[i]));
+    if (dtype == "<f4") { float v; std::memcpy(&v, p + 4 * i, 4); out[i] = static_cast<T>(v); }
+    else if (dtype == "<f8") { double v; std::memcpy(&v, p + 8 * i, 8); out[i] = static_cast<T>(v); }
+    else if (dtype == "<i4") { int32_t v; std::memcpy(&v, p + 4 * i, 4); out[i] = static_cast<T>(v); }
+    else if (dtype == "<i8") { int64_t v; std::memcpy(&v, p + 8 * i, 8); out[i] = static_cast<T>(v); }
+    else out[i] = static_cast<T>(static_cast<unsigned char>(p[i]));
   }
   return out;
 }
 
-std::vector<int64_t> NpyArray::to_int() const {
-  size_t n = static_cast<size_t>(numel());
-  std::vector<int64_t> out(n);
-  const char* p = bytes.data();
-  for (size_t i = 0; i < n; ++i) {
-    if (dtype == "<f4") { float v; std::memcpy(&v, p + 4 * i, 4); out[i] = int64_t(v); }
-    else if (dtype == "<f8") { double v; std::memcpy(&v, p + 8 * i, 8); out[i] = int64_t(v); }
-    else if (dtype == "<i4") { int32_t v; std::memcpy(&v, p + 4 * i, 4); out[i] = v; }
-    else if (dtype == "<i8") { int64_t v; std::memcpy(&v, p + 8 * i, 8); out[i] = v; }
-    else out[i] = static_cast<unsigned char>(p[i]);
-  }
-  return out;
-}
+}  // namespace
+
+std::vector<float> NpyArray::to_float() const { return elements_as<float>(*this); }
+std::vector<int64_t> NpyArray::to_int() const { return elements_as<int64_t>(*this); }
 
 Tensor NpyArray::to_tensor() const {
   Tensor t(shape);
