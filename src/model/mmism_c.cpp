@@ -107,6 +107,20 @@ mmism_status check_index(const char* function, int index, size_t count) {
                                                 " out of range [0, " + std::to_string(count) + ")");
 }
 
+// For the getter `function`: *item = the index-th entry of the result's `list`, or the status
+// naming a NULL result, a NULL required output (out_name given) or an index out of range.
+template <class T>
+mmism_status result_item(const char* function, const mmism_result* r, const void* out,
+                         const char* out_name, const std::vector<T> mmism::Result::*list, int index,
+                         const T** item) {
+  if (!r) return null_argument(function, "result");
+  if (out_name && !out) return null_argument(function, out_name);
+  const std::vector<T>& items = r->result.*list;
+  if (mmism_status st = check_index(function, index, items.size())) return st;
+  *item = &items[size_t(index)];
+  return MMISM_OK;
+}
+
 mmism_status load(const char* function, const mmism_options* opts, mmism_model** out,
                   const std::function<std::shared_ptr<const mmism::Model>(const mmism::Options&)>& open) {
   if (!out) return null_argument(function, "model");
@@ -241,33 +255,31 @@ const uint8_t* mmism_result_labels(const mmism_result* r) {
 
 int mmism_result_person_count(const mmism_result* r) { return r ? int(r->result.people.size()) : 0; }
 mmism_status mmism_result_person(const mmism_result* r, int index, mmism_person* out) {
-  if (!r) return null_argument("mmism_result_person", "result");
-  if (!out) return null_argument("mmism_result_person", "person");
-  if (mmism_status st = check_index("mmism_result_person", index, r->result.people.size())) return st;
-  const mmism::Person& p = r->result.people[size_t(index)];
-  *out = mmism_person{p.x1, p.y1, p.x2, p.y2, p.score, {}};
+  const mmism::Person* p = nullptr;
+  if (mmism_status st = result_item("mmism_result_person", r, out, "person", &mmism::Result::people, index, &p))
+    return st;
+  *out = mmism_person{p->x1, p->y1, p->x2, p->y2, p->score, {}};
   for (int j = 0; j < 17; ++j) {
-    out->keypoints[j][0] = p.keypoints[j].x;
-    out->keypoints[j][1] = p.keypoints[j].y;
-    out->keypoints[j][2] = p.keypoints[j].score;
+    out->keypoints[j][0] = p->keypoints[j].x;
+    out->keypoints[j][1] = p->keypoints[j].y;
+    out->keypoints[j][2] = p->keypoints[j].score;
   }
   return MMISM_OK;
 }
 
 int mmism_result_box_count(const mmism_result* r) { return r ? int(r->result.boxes.size()) : 0; }
 mmism_status mmism_result_box(const mmism_result* r, int index, mmism_box3d* out) {
-  if (!r) return null_argument("mmism_result_box", "result");
-  if (!out) return null_argument("mmism_result_box", "box");
-  if (mmism_status st = check_index("mmism_result_box", index, r->result.boxes.size())) return st;
-  const mmism::Box3D& b = r->result.boxes[size_t(index)];
-  out->label = b.label;
-  out->score = b.score;
-  std::copy(b.center.begin(), b.center.end(), out->center);
-  std::copy(b.size.begin(), b.size.end(), out->size);
-  out->heading = b.heading;
-  std::copy(b.centroid.begin(), b.centroid.end(), out->centroid);
-  std::copy(b.axes.begin(), b.axes.end(), out->axes);
-  std::copy(b.lengths.begin(), b.lengths.end(), out->lengths);
+  const mmism::Box3D* b = nullptr;
+  if (mmism_status st = result_item("mmism_result_box", r, out, "box", &mmism::Result::boxes, index, &b))
+    return st;
+  out->label = b->label;
+  out->score = b->score;
+  std::copy(b->center.begin(), b->center.end(), out->center);
+  std::copy(b->size.begin(), b->size.end(), out->size);
+  out->heading = b->heading;
+  std::copy(b->centroid.begin(), b->centroid.end(), out->centroid);
+  std::copy(b->axes.begin(), b->axes.end(), out->axes);
+  std::copy(b->lengths.begin(), b->lengths.end(), out->lengths);
   return MMISM_OK;
 }
 
@@ -280,12 +292,12 @@ int mmism_result_ego(const mmism_result* r, double ego[6]) {
 int mmism_result_timing_count(const mmism_result* r) { return r ? int(r->result.timings.size()) : 0; }
 mmism_status mmism_result_timing(const mmism_result* r, int index, const char** name, double* ms,
                                  double* gflop) {
-  if (!r) return null_argument("mmism_result_timing", "result");
-  if (mmism_status st = check_index("mmism_result_timing", index, r->result.timings.size())) return st;
-  const mmism::StageTime& t = r->result.timings[size_t(index)];
-  if (name) *name = t.name.c_str();
-  if (ms) *ms = t.ms;
-  if (gflop) *gflop = t.gflop;
+  const mmism::StageTime* t = nullptr;
+  if (mmism_status st = result_item("mmism_result_timing", r, nullptr, nullptr, &mmism::Result::timings, index, &t))
+    return st;
+  if (name) *name = t->name.c_str();
+  if (ms) *ms = t->ms;
+  if (gflop) *gflop = t->gflop;
   return MMISM_OK;
 }
 

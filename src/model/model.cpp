@@ -66,19 +66,31 @@ std::unique_ptr<detail::ModelImpl> build(WeightsFile weights, const Options& opt
   return impl;
 }
 
+// Runs f, letting mmism::Error and std::bad_alloc through and turning any other exception
+// (shape or value problems found deeper down: invalid_argument, ...) into an Error that says
+// where: "<context>: <what>".
 template <class F>
-std::unique_ptr<detail::ModelImpl> load_guarded(const std::string& what, F&& open) {
+auto with_model_errors(const std::string& context, F&& f) -> decltype(f()) {
   try {
-    return open();
+    return f();
   } catch (const Error&) {
     throw;
-  } catch (const WeightsError& e) {
-    throw Error(e.what());
   } catch (const std::bad_alloc&) {
     throw;
   } catch (const std::exception& e) {
-    throw Error(what + ": " + e.what());
+    throw Error(context + ": " + e.what());
   }
+}
+
+template <class F>
+std::unique_ptr<detail::ModelImpl> load_guarded(const std::string& what, F&& open) {
+  return with_model_errors(what, [&] {
+    try {
+      return open();
+    } catch (const WeightsError& e) {
+      throw Error(e.what());  // already names the file and the tensor
+    }
+  });
 }
 
 bool finite(double v) { return std::isfinite(v); }
@@ -251,7 +263,7 @@ void Model::run(const Frame& frame, Tasks tasks, State& state, Result& r) const 
   StageTimer timer(&r.timings);
   const auto t_start = std::chrono::steady_clock::now();
 
-  try {
+  with_model_errors("run", [&] {
     // --- Inputs (§0) ----------------------------------------------------------------------
     {
       auto scope = timer.scope("input");
@@ -350,14 +362,7 @@ void Model::run(const Frame& frame, Tasks tasks, State& state, Result& r) const 
       r.boxes.assign(boxes.begin(), boxes.end());
       m.report("detector3d", 1.0);
     }
-  } catch (const Error&) {
-    throw;
-  } catch (const std::bad_alloc&) {
-    throw;
-  } catch (const std::exception& e) {
-    // Shape or value problems found deeper down (WeightsError, invalid_argument, ...).
-    throw Error(std::string("run: ") + e.what());
-  }
+  });
   double total = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t_start).count();
   double gflop = 0;
   for (const auto& st : r.timings) gflop += st.gflop;
