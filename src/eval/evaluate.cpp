@@ -11,20 +11,12 @@
 #include "src/eval/frame_gt.h"
 #include "src/eval/keypoint_files.h"
 #include "src/eval/label_metrics.h"
+#include "src/io/file_probe.h"
 #include "src/io/scene.h"
 
 namespace mmism::eval {
 namespace fs = std::filesystem;
 namespace {
-
-bool file_exists(const fs::path& p) {
-  std::error_code ec;
-  return fs::is_regular_file(p, ec);
-}
-bool dir_exists(const fs::path& p) {
-  std::error_code ec;
-  return fs::is_directory(p, ec);
-}
 
 // Nearest neighbour with pixel-centre alignment, for a prediction of another size than the GT.
 template <class T>
@@ -57,7 +49,7 @@ bool known_class(const std::string& label) {
 void score_poses(const io::Scene& scene, const fs::path& pscene, EvalReport* rep,
                  std::vector<KeypointGt>* gts, std::vector<KeypointDet>* dets) {
   const fs::path gt_path = fs::path(scene.frames_dir) / "person_keypoints.json";
-  if (!file_exists(gt_path)) return;
+  if (!io::regular_file_at(gt_path)) return;
   ++rep->pose_gt_scenes;
   std::vector<std::string> images;
   try {
@@ -68,7 +60,7 @@ void score_poses(const io::Scene& scene, const fs::path& pscene, EvalReport* rep
     return;
   }
   const fs::path pred_path = pscene / "poses.json";
-  if (!file_exists(pred_path)) {
+  if (!io::regular_file_at(pred_path)) {
     ++rep->pose_missing;
     return;
   }
@@ -87,7 +79,7 @@ void score_egomotion(const io::Scene& scene, const fs::path& pscene, const io::T
                      EvalReport* rep) {
   if (gt.empty()) return;
   const fs::path pred_path = pscene / "egomotion.traj";
-  if (!file_exists(pred_path)) {
+  if (!io::regular_file_at(pred_path)) {
     ++rep->ego_missing;
     return;
   }
@@ -119,11 +111,11 @@ EvalReport evaluate(const std::string& pred_dir, const std::string& gt_scene_or_
   EvalReport rep;
   rep.pred_dir = pred_dir;
   rep.gt = gt_scene_or_root;
-  if (pred_dir.empty() || !dir_exists(pred_dir))
+  if (pred_dir.empty() || !io::folder_at(pred_dir))
     throw io::SceneError(pred_dir + ": prediction folder does not exist or is not a folder");
   const std::vector<io::Scene> scenes = io::find_scenes(gt_scene_or_root);  // throws SceneError
   int with_pred = 0;
-  for (const auto& s : scenes) with_pred += dir_exists(fs::path(pred_dir) / s.video_id);
+  for (const auto& s : scenes) with_pred += io::folder_at(fs::path(pred_dir) / s.video_id);
   if (with_pred == 0) {
     std::string ids;
     for (size_t i = 0; i < scenes.size() && i < 5; ++i) ids += (i ? ", " : "") + scenes[i].video_id;
@@ -141,7 +133,7 @@ EvalReport evaluate(const std::string& pred_dir, const std::string& gt_scene_or_
 
   for (const auto& scene : scenes) {
     const fs::path pscene = fs::path(pred_dir) / scene.video_id;
-    if (!dir_exists(pscene)) ++rep.scenes_without_predictions;
+    if (!io::folder_at(pscene)) ++rep.scenes_without_predictions;
 
     io::Trajectory traj;
     if (!scene.traj_path.empty()) {
@@ -172,9 +164,9 @@ EvalReport evaluate(const std::string& pred_dir, const std::string& gt_scene_or_
       bool gt_ok = false;
       const std::string lidar_path = io::frame_path(scene, f, "lowres_depth", ".png");
       const std::string exact_path = io::frame_path(scene, f, "gt_depth", ".png");
-      const bool exact = file_exists(exact_path);
+      const bool exact = io::regular_file_at(exact_path);
       const std::string gt_depth_path = exact ? exact_path : lidar_path;
-      if (file_exists(gt_depth_path)) {
+      if (io::regular_file_at(gt_depth_path)) {
         try {
           gt = io::read_depth_png_mm(gt_depth_path);
           gt_ok = true;
@@ -203,7 +195,7 @@ EvalReport evaluate(const std::string& pred_dir, const std::string& gt_scene_or_
       // Depth.
       if (gt_ok) {
         const fs::path p = pscene / "depth" / (name + ".png");
-        if (!file_exists(p)) {
+        if (!io::regular_file_at(p)) {
           ++rep.depth_missing;
         } else {
           try {
@@ -252,7 +244,7 @@ EvalReport evaluate(const std::string& pred_dir, const std::string& gt_scene_or_
         for (int i : boxes_in_frame(gt_m.data(), cam, scene_boxes, opt.min_points, opt.stride))
           gts.push_back({image_id, 1.0f, scene_boxes[i]});
         const fs::path p = pscene / "boxes" / (name + ".json");
-        if (!file_exists(p)) {
+        if (!io::regular_file_at(p)) {
           ++rep.det_missing;
         } else {
           try {
@@ -269,10 +261,10 @@ EvalReport evaluate(const std::string& pred_dir, const std::string& gt_scene_or_
 
       // Labels against the teacher, where the scene has them.
       const std::string teacher = io::frame_path(scene, f, "seg_teacher", ".png");
-      if (file_exists(teacher)) {
+      if (io::regular_file_at(teacher)) {
         ++rep.seg_gt_frames;
         const fs::path p = pscene / "seg" / (name + ".png");
-        if (!file_exists(p)) {
+        if (!io::regular_file_at(p)) {
           ++rep.seg_missing;
         } else {
           try {
@@ -390,8 +382,23 @@ std::string format_report(const EvalReport& r) {
   return o.str();
 }
 
+namespace {
+
+using json = nlohmann::ordered_json;  // keys in the order written (classes in 3DOD order)
+
+// A metric, or null where nothing was measured (no frames, no ground truth).
+json metric(bool measured, double v) { return measured ? json(v) : json(nullptr); }
+
+void put_depth_metrics(const DepthMetrics& m, bool measured, json& o) {
+  o["pixels"] = m.pixels;
+  o["abs_rel"] = metric(measured, m.abs_rel);
+  o["rms"] = metric(measured, m.rms);
+  o["delta1"] = metric(measured, m.delta1);
+}
+
+}  // namespace
+
 std::string report_json(const EvalReport& r) {
-  using json = nlohmann::ordered_json;  // keys in the order written (classes in 3DOD order)
   json j;
   j["pred"] = r.pred_dir;
   j["gt"] = r.gt;
@@ -402,20 +409,13 @@ std::string report_json(const EvalReport& r) {
   d["frames"] = r.depth_frames;
   d["missing"] = r.depth_missing;
   d["gt_missing"] = r.depth_gt_missing;
-  d["pixels"] = r.depth.pixels;
-  d["abs_rel"] = r.has_depth() ? json(r.depth.abs_rel) : json(nullptr);
-  d["rms"] = r.has_depth() ? json(r.depth.rms) : json(nullptr);
-  d["delta1"] = r.has_depth() ? json(r.depth.delta1) : json(nullptr);
+  put_depth_metrics(r.depth, r.has_depth(), d);
   d["gt_depth_frames"] = r.depth_gt_exact;
   if (r.baseline != DepthBaseline::kNone) {
-    const bool ok = r.baseline_depth.pixels > 0;
     json bl;
     bl["name"] = depth_baseline_name(r.baseline);
     bl["frames"] = r.baseline_frames;
-    bl["pixels"] = r.baseline_depth.pixels;
-    bl["abs_rel"] = ok ? json(r.baseline_depth.abs_rel) : json(nullptr);
-    bl["rms"] = ok ? json(r.baseline_depth.rms) : json(nullptr);
-    bl["delta1"] = ok ? json(r.baseline_depth.delta1) : json(nullptr);
+    put_depth_metrics(r.baseline_depth, r.baseline_depth.pixels > 0, bl);
     d["baseline"] = bl;
   }
   j["depth"] = d;
@@ -424,7 +424,7 @@ std::string report_json(const EvalReport& r) {
   b["missing"] = r.det_missing;
   b["frames_left_out"] = r.det_frames_no_pose;
   b["iou_threshold"] = 0.25;
-  b["mAP"] = r.has_det() ? json(r.det.map) : json(nullptr);
+  b["mAP"] = metric(r.has_det(), r.det.map);
   b["classes_with_gt"] = r.det.classes_with_gt;
   json per = json::object();
   for (size_t i = 0; i < r.det.classes.size(); ++i) {
@@ -433,9 +433,9 @@ std::string report_json(const EvalReport& r) {
     c["npos"] = a.npos;
     c["ndet"] = a.ndet;
     c["tp"] = a.tp;
-    c["recall"] = a.npos ? json(a.recall) : json(nullptr);
-    c["precision"] = a.ndet ? json(a.precision) : json(nullptr);
-    c["ap"] = (a.npos && r.has_det()) ? json(a.ap) : json(nullptr);
+    c["recall"] = metric(a.npos > 0, a.recall);
+    c["precision"] = metric(a.ndet > 0, a.precision);
+    c["ap"] = metric(a.npos > 0 && r.has_det(), a.ap);
     per[r.det.classes[i]] = c;
   }
   b["classes"] = per;
@@ -445,8 +445,8 @@ std::string report_json(const EvalReport& r) {
   s["frames"] = r.seg_frames;
   s["missing"] = r.seg_missing;
   s["pixels"] = r.seg_pixels;
-  s["accuracy"] = r.has_seg() ? json(r.seg_accuracy) : json(nullptr);
-  s["miou"] = r.has_seg() ? json(r.seg_miou) : json(nullptr);
+  s["accuracy"] = metric(r.has_seg(), r.seg_accuracy);
+  s["miou"] = metric(r.has_seg(), r.seg_miou);
   j["seg"] = s;
   json p;
   p["gt_scenes"] = r.pose_gt_scenes;
@@ -454,18 +454,18 @@ std::string report_json(const EvalReport& r) {
   p["missing"] = r.pose_missing;
   p["people"] = r.pose.gts;
   p["detections"] = r.pose.dets;
-  p["ap"] = r.has_pose() ? json(r.pose.ap) : json(nullptr);
-  p["ap50"] = r.has_pose() ? json(r.pose.ap50) : json(nullptr);
-  p["ap75"] = r.has_pose() ? json(r.pose.ap75) : json(nullptr);
+  p["ap"] = metric(r.has_pose(), r.pose.ap);
+  p["ap50"] = metric(r.has_pose(), r.pose.ap50);
+  p["ap75"] = metric(r.has_pose(), r.pose.ap75);
   j["poses"] = p;
   json e;
   e["scenes"] = r.ego_scenes;
   e["missing"] = r.ego_missing;
   e["pairs"] = r.rpe.pairs;
-  e["rpe_trans_m"] = r.has_ego() ? json(r.rpe.mean_trans()) : json(nullptr);
-  e["rpe_rot_deg"] = r.has_ego() ? json(r.rpe.mean_rot_deg()) : json(nullptr);
-  e["identity_trans_m"] = r.has_ego() ? json(r.rpe.identity_trans()) : json(nullptr);
-  e["identity_rot_deg"] = r.has_ego() ? json(r.rpe.identity_rot_deg()) : json(nullptr);
+  e["rpe_trans_m"] = metric(r.has_ego(), r.rpe.mean_trans());
+  e["rpe_rot_deg"] = metric(r.has_ego(), r.rpe.mean_rot_deg());
+  e["identity_trans_m"] = metric(r.has_ego(), r.rpe.identity_trans());
+  e["identity_rot_deg"] = metric(r.has_ego(), r.rpe.identity_rot_deg());
   j["egomotion"] = e;
   j["errors"] = r.errors;
   return j.dump(2) + "\n";

@@ -31,12 +31,25 @@ std::array<double, 51> keypoints(const nlohmann::json& a) {
   return out;
 }
 
+// read(the JSON of the file at path), every error naming the file: the readers' own checks
+// (runtime_error) as they are, nlohmann's access and type errors as "not <kind>".
+template <class F>
+auto read_json_file(const std::string& path, const char* kind, F&& read) -> decltype(read(nlohmann::json())) {
+  const nlohmann::json j = parse_file(path);
+  try {
+    return read(j);
+  } catch (const std::runtime_error& e) {
+    throw std::runtime_error(path + ": " + e.what());
+  } catch (const std::exception& e) {
+    throw std::runtime_error(path + ": not " + kind + ": " + e.what());
+  }
+}
+
 }  // namespace
 
 std::vector<KeypointGt> read_coco_keypoints(const std::string& path, std::vector<std::string>* images) {
-  const nlohmann::json j = parse_file(path);
-  std::vector<KeypointGt> out;
-  try {
+  return read_json_file(path, "a COCO person-keypoints file", [&](const nlohmann::json& j) {
+    std::vector<KeypointGt> out;
     std::map<long long, std::string> key_of;
     for (const auto& im : j.at("images")) {
       const std::string key = std::filesystem::path(im.at("file_name").get<std::string>()).stem().string();
@@ -60,18 +73,13 @@ std::vector<KeypointGt> read_coco_keypoints(const std::string& path, std::vector
       g.ignore = g.crowd || a.value("num_keypoints", labelled) == 0;
       out.push_back(g);
     }
-  } catch (const std::runtime_error& e) {
-    throw std::runtime_error(path + ": " + e.what());
-  } catch (const std::exception& e) {
-    throw std::runtime_error(path + ": not a COCO person-keypoints file: " + e.what());
-  }
-  return out;
+    return out;
+  });
 }
 
 std::vector<KeypointDet> read_keypoint_results(const std::string& path) {
-  const nlohmann::json j = parse_file(path);
-  std::vector<KeypointDet> out;
-  try {
+  return read_json_file(path, "a COCO keypoint results list", [&](const nlohmann::json& j) {
+    std::vector<KeypointDet> out;
     if (!j.is_array()) throw std::runtime_error("must be a list of keypoint results");
     for (const auto& r : j) {
       if (r.contains("category_id") && r["category_id"] != 1) continue;
@@ -82,12 +90,8 @@ std::vector<KeypointDet> read_keypoint_results(const std::string& path) {
       d.score = r.at("score").get<double>();
       out.push_back(d);
     }
-  } catch (const std::runtime_error& e) {
-    throw std::runtime_error(path + ": " + e.what());
-  } catch (const std::exception& e) {
-    throw std::runtime_error(path + ": not a COCO keypoint results list: " + e.what());
-  }
-  return out;
+    return out;
+  });
 }
 
 }  // namespace mmism::eval

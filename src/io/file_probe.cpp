@@ -23,6 +23,16 @@ void require_regular(const std::string& path, const char* what, mode_t mode) {
 
 }  // namespace
 
+bool regular_file_at(const std::filesystem::path& p) {
+  std::error_code ec;
+  return std::filesystem::is_regular_file(p, ec);
+}
+
+bool folder_at(const std::filesystem::path& p) {
+  std::error_code ec;
+  return std::filesystem::is_directory(p, ec);
+}
+
 bool file_present(const std::string& path, const char* what) {
   struct stat st;
   if (::stat(path.c_str(), &st) != 0) {

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <system_error>
 
+#include "src/io/file_probe.h"
 #include "src/io/scene.h"
 
 namespace mmism::io {
@@ -66,10 +67,6 @@ std::string frame_path(const Scene& scene, const FrameRef& f, const std::string&
 
 namespace {
 
-bool is_dir(const fs::path& p) {
-  std::error_code ec;
-  return fs::is_directory(p, ec);
-}
 // Something is at `p` (possibly unreadable: a symlink loop, no permission): the readers then
 // report what is wrong with it instead of the file being silently taken as absent.
 bool something_at(const fs::path& p) {
@@ -111,10 +108,10 @@ bool try_scene(const fs::path& dir, Scene* out) {
   const std::string folder = norm.filename().string();
   fs::path frames_dir;
   std::string id_hint;
-  if (is_dir(dir / (folder + "_frames") / "lowres_wide")) {
+  if (folder_at(dir / (folder + "_frames") / "lowres_wide")) {
     frames_dir = dir / (folder + "_frames");
     id_hint = folder;
-  } else if (is_dir(dir / "lowres_wide")) {
+  } else if (folder_at(dir / "lowres_wide")) {
     frames_dir = dir;
     id_hint = folder;
   } else {
@@ -123,7 +120,7 @@ bool try_scene(const fs::path& dir, Scene* out) {
     for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
       const std::string n = it->path().filename().string();
       if (n.size() > 7 && n.compare(n.size() - 7, 7, "_frames") == 0 &&
-          is_dir(it->path() / "lowres_wide")) {
+          folder_at(it->path() / "lowres_wide")) {
         frames_dir = it->path();
         id_hint = n.substr(0, n.size() - 7);
         break;
@@ -177,7 +174,7 @@ bool try_scene(const fs::path& dir, Scene* out) {
 std::vector<Scene> find_scenes(const std::string& scene_or_root) {
   const fs::path root(scene_or_root);
   if (scene_or_root.empty()) throw SceneError("no scene folder given");
-  if (!is_dir(root)) {
+  if (!folder_at(root)) {
     std::error_code ec;
     throw SceneError(scene_or_root + (fs::exists(root, ec) ? ": not a folder" : ": no such folder"));
   }
@@ -190,7 +187,7 @@ std::vector<Scene> find_scenes(const std::string& scene_or_root) {
   std::vector<fs::path> subdirs;
   std::error_code ec;
   for (fs::directory_iterator it(root, ec), end; !ec && it != end; it.increment(ec))
-    if (is_dir(it->path())) subdirs.push_back(it->path());
+    if (folder_at(it->path())) subdirs.push_back(it->path());
   if (ec) throw SceneError(scene_or_root + ": cannot list folder: " + ec.message());
   std::sort(subdirs.begin(), subdirs.end());
   std::vector<Scene> scenes;

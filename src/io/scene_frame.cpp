@@ -56,6 +56,16 @@ cv::Mat resize_nearest(const cv::Mat& m, int w, int h) {
   return out;
 }
 
+// The pixels of an image of element type T, row after row with the channels interleaved
+// (cv::Mat rows may be padded; these are not).
+template <class T>
+std::vector<T> contiguous_pixels(const cv::Mat& m) {
+  const size_t row = static_cast<size_t>(m.cols) * m.channels();
+  std::vector<T> v(row * m.rows);
+  for (int r = 0; r < m.rows; ++r) std::copy(m.ptr<T>(r), m.ptr<T>(r) + row, v.data() + r * row);
+  return v;
+}
+
 }  // namespace
 
 Intrinsics parse_pincam_file(const std::string& path) {
@@ -115,30 +125,34 @@ Intrinsics read_pincam(const Scene& scene, const FrameRef& f) {
                    ": missing intrinsics (also tried ts-0.001 and ts+0.001)");
 }
 
+namespace {
+
+// The pixels (row after row) and size of a single-channel image of element type T (OpenCV
+// type cv_type); another type is `problem`, naming what the file holds and what is `expected`.
+template <class T>
+std::vector<T> read_plane(const std::string& path, const char* what, int cv_type, const char* problem,
+                          const char* expected, int* width, int* height) {
+  const cv::Mat m = read_image(path, what);
+  if (m.type() != cv_type)
+    throw FrameError(path + ": " + problem + ": " + describe(m) + ", expected " + expected);
+  *width = m.cols;
+  *height = m.rows;
+  return contiguous_pixels<T>(m);
+}
+
+}  // namespace
+
 DepthMM read_depth_png_mm(const std::string& path) {
-  const cv::Mat m = read_image(path, "depth image");
-  if (m.type() != CV_16UC1)
-    throw FrameError(path + ": wrong bit depth for a depth image: " + describe(m) +
-                     ", expected 16-bit single-channel (millimetres)");
   DepthMM d;
-  d.width = m.cols;
-  d.height = m.rows;
-  d.mm.resize(static_cast<size_t>(m.cols) * m.rows);
-  for (int r = 0; r < m.rows; ++r)
-    std::copy(m.ptr<uint16_t>(r), m.ptr<uint16_t>(r) + m.cols, d.mm.data() + static_cast<size_t>(r) * m.cols);
+  d.mm = read_plane<uint16_t>(path, "depth image", CV_16UC1, "wrong bit depth for a depth image",
+                              "16-bit single-channel (millimetres)", &d.width, &d.height);
   return d;
 }
 
 Gray8 read_gray8_png(const std::string& path) {
-  const cv::Mat m = read_image(path, "8-bit image");
-  if (m.type() != CV_8UC1)
-    throw FrameError(path + ": wrong format: " + describe(m) + ", expected 8-bit single-channel");
   Gray8 g;
-  g.width = m.cols;
-  g.height = m.rows;
-  g.data.resize(static_cast<size_t>(m.cols) * m.rows);
-  for (int r = 0; r < m.rows; ++r)
-    std::copy(m.ptr<uint8_t>(r), m.ptr<uint8_t>(r) + m.cols, g.data.data() + static_cast<size_t>(r) * m.cols);
+  g.data = read_plane<uint8_t>(path, "8-bit image", CV_8UC1, "wrong format", "8-bit single-channel",
+                               &g.width, &g.height);
   return g;
 }
 
@@ -160,10 +174,7 @@ LoadedFrame load_frame(const Scene& scene, const FrameRef& f, const Trajectory& 
                      ", expected 8-bit 3-channel");
   cv::Mat rgb;
   cv::cvtColor(bgr, rgb, bgr.channels() == 4 ? cv::COLOR_BGRA2RGB : cv::COLOR_BGR2RGB);
-  rgb = resize_image(rgb, width, height);
-  out.rgb.resize(static_cast<size_t>(width) * height * 3);
-  for (int r = 0; r < height; ++r)
-    std::copy(rgb.ptr<uint8_t>(r), rgb.ptr<uint8_t>(r) + width * 3, out.rgb.data() + static_cast<size_t>(r) * width * 3);
+  out.rgb = contiguous_pixels<uint8_t>(resize_image(rgb, width, height));
 
   // K refers to the .pincam's own width x height. Scaling maps pixel centres onto pixel centres
   // (centres at integer coordinates, docs/model.md §0): u' + 0.5 = (u + 0.5)·s, hence
@@ -192,10 +203,7 @@ LoadedFrame load_frame(const Scene& scene, const FrameRef& f, const Trajectory& 
   if (file_present(conf_path, "confidence image")) {
     Gray8 g = read_gray8_png(conf_path);
     cv::Mat cm(g.height, g.width, CV_8UC1, g.data.data());
-    cv::Mat cr = resize_nearest<uint8_t>(cm, width, height);
-    out.confidence.resize(static_cast<size_t>(width) * height);
-    for (int r = 0; r < height; ++r)
-      std::copy(cr.ptr<uint8_t>(r), cr.ptr<uint8_t>(r) + width, out.confidence.data() + static_cast<size_t>(r) * width);
+    out.confidence = contiguous_pixels<uint8_t>(resize_nearest<uint8_t>(cm, width, height));
   }
 
   out.pose = traj.lookup(f.time);
