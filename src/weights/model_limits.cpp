@@ -34,7 +34,7 @@ void check_tensors_finite(const WeightsFile& w) {
   for (const std::string& name : w.names()) {
     const TensorEntry& e = w.entry(name);
     const uint64_t n = (e.end - e.begin) / (e.dtype == DType::F32 ? 4 : 2);
-    const int64_t bad = first_non_finite(e.dtype, w.stored_bytes(name), n);
+    const int64_t bad = first_non_finite(e.dtype, w.stored_bytes(name).data(), n);
     if (bad >= 0)
       throw WeightsError(w.source() + ": tensor '" + name + "': element " + std::to_string(bad) + " of " +
                          std::to_string(n) + " is NaN or infinite (a broken export or training run)");

@@ -1,13 +1,21 @@
-// Validating safetensors reader (weights_format/SPEC.md). The whole file is read once into a
-// shared buffer; parse() checks every rule of the spec before any tensor is handed out, so the
-// accessors below can trust the entries (offsets inside the buffer, sizes consistent).
+// Validating safetensors reader (weights_format/SPEC.md). open() reads the header only; parse()
+// checks every rule of the spec before any tensor is handed out, so the accessors below can
+// trust the entries (offsets inside the file, sizes consistent) and read each tensor's bytes
+// from the file when asked (pread: a file that shrinks meanwhile is a read error, not a crash
+// as it would be through a memory map).
 #include "src/weights/weights_file.h"
 
 #include <algorithm>
+#include <fcntl.h>
+#ifdef __GLIBC__
+#include <malloc.h>
+#endif
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cerrno>
 #include <cstdio>
 #include <cstring>
-#include <filesystem>
-#include <fstream>
 #include <limits>
 #include <set>
 
@@ -18,14 +26,70 @@
 
 namespace mmism {
 
-namespace {
+class WeightsSource {
+ public:
+  virtual ~WeightsSource() = default;
+  virtual uint64_t size() const = 0;
+  // Reads [offset, offset + n) into dst (inside size(); parse() checks the offsets); throws
+  // WeightsError naming the file.
+  virtual void read(uint64_t offset, size_t n, void* dst) const = 0;
+};
 
-constexpr uint64_t kHeaderCap = 100ull * 1024 * 1024;  // as safetensors
-constexpr uint64_t kMaxDim = std::numeric_limits<int32_t>::max();  // dims feed int kernels
+namespace {
 
 [[noreturn]] void fail(const std::string& source, const std::string& what) {
   throw WeightsError(source + ": " + what);
 }
+
+// An open file, its size fixed at open.
+class FileSource : public WeightsSource {
+ public:
+  FileSource(int fd, uint64_t size, std::string path) : fd_(fd), size_(size), path_(std::move(path)) {}
+  ~FileSource() override {
+    ::close(fd_);
+#ifdef __GLIBC__
+    // The file is closed when loading is done: the stored bytes and converted copies load
+    // allocated and freed go back to the system instead of staying in the heap under the
+    // buffers the model allocates next (peak RSS).
+    malloc_trim(0);
+#endif
+  }
+  uint64_t size() const override { return size_; }
+  void read(uint64_t offset, size_t n, void* dst) const override {
+    auto* out = static_cast<char*>(dst);
+    while (n > 0) {
+      const ssize_t got = ::pread(fd_, out, n, off_t(offset));
+      if (got < 0 && errno == EINTR) continue;
+      if (got < 0) fail(path_, std::string("read error: ") + std::strerror(errno));
+      if (got == 0) fail(path_, "read error: the file ended early (changed while loading?)");
+      out += got;
+      offset += uint64_t(got);
+      n -= size_t(got);
+    }
+  }
+
+ private:
+  int fd_;
+  uint64_t size_;
+  std::string path_;
+};
+
+// from_memory: a copy of the caller's bytes.
+class MemorySource : public WeightsSource {
+ public:
+  MemorySource(const void* data, size_t size) : bytes_(static_cast<const uint8_t*>(data), static_cast<const uint8_t*>(data) + size) {}
+  uint64_t size() const override { return bytes_.size(); }
+  void read(uint64_t offset, size_t n, void* dst) const override {
+    if (n) std::memcpy(dst, bytes_.data() + offset, n);
+  }
+
+ private:
+  std::vector<uint8_t> bytes_;
+};
+
+constexpr uint64_t kHeaderCap = 100ull * 1024 * 1024;  // as safetensors
+constexpr uint64_t kMaxDim = std::numeric_limits<int32_t>::max();  // dims feed int kernels
+
 [[noreturn]] void fail_tensor(const std::string& source, const std::string& tensor,
                               const std::string& what) {
   throw WeightsError(source + ": tensor '" + tensor + "': " + what);
@@ -126,58 +190,52 @@ const char* dtype_name(DType d) {
 }
 
 WeightsFile WeightsFile::open(const std::string& path) {
-  std::error_code ec;
-  auto st = std::filesystem::status(path, ec);
-  if (ec || !std::filesystem::exists(st)) fail(path, "cannot open file (does not exist)");
-  if (!std::filesystem::is_regular_file(st)) fail(path, "not a regular file");
-  std::ifstream f(path, std::ios::binary);
-  if (!f) fail(path, "cannot open file");
-  f.seekg(0, std::ios::end);
-  std::streamoff size = f.tellg();
-  if (size < 0) fail(path, "cannot determine file size");
-  f.seekg(0, std::ios::beg);
-  std::shared_ptr<std::vector<uint8_t>> bytes;
-  try {
-    bytes = std::make_shared<std::vector<uint8_t>>(static_cast<size_t>(size));
-  } catch (const std::bad_alloc&) {
-    fail(path, "file of " + std::to_string(size) + " bytes is too large to read into memory");
+  // O_NONBLOCK: a FIFO is refused below instead of waiting for a writer.
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK);
+  if (fd < 0) {
+    if (errno == ENOENT) fail(path, "cannot open file (does not exist)");
+    fail(path, std::string("cannot open file: ") + std::strerror(errno));
   }
-  if (size > 0 && !f.read(reinterpret_cast<char*>(bytes->data()), size))
-    fail(path, "read error");
+  struct stat st;
+  if (::fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
+    ::close(fd);
+    fail(path, "not a regular file");
+  }
   WeightsFile w;
   w.source_ = path;
-  w.bytes_ = std::move(bytes);
+  w.bytes_ = std::make_shared<FileSource>(fd, uint64_t(st.st_size), path);
   w.parse();
   return w;
 }
 
 WeightsFile WeightsFile::from_memory(const void* data, size_t size, const std::string& name) {
-  auto bytes = std::make_shared<std::vector<uint8_t>>(size);
-  if (size) std::memcpy(bytes->data(), data, size);
   WeightsFile w;
   w.source_ = name;
-  w.bytes_ = std::move(bytes);
+  w.bytes_ = std::make_shared<MemorySource>(data, size);
   w.parse();
   return w;
 }
 
 void WeightsFile::parse() {
-  const std::vector<uint8_t>& b = *bytes_;
   const std::string& src = source_;
-  file_size_ = b.size();
-  if (b.size() < 8)
-    fail(src, "not a safetensors file: too short (" + std::to_string(b.size()) + " bytes; a weights file starts with an 8-byte header length)");
+  file_size_ = bytes_->size();
+  if (file_size_ < 8)
+    fail(src, "not a safetensors file: too short (" + std::to_string(file_size_) + " bytes; a weights file starts with an 8-byte header length)");
+  uint8_t len[8];
+  bytes_->read(0, 8, len);
   uint64_t n = 0;
-  for (int i = 7; i >= 0; --i) n = (n << 8) | b[i];
+  for (int i = 7; i >= 0; --i) n = (n << 8) | len[i];
   if (n > kHeaderCap)
     fail(src, "not a safetensors file: header length " + std::to_string(n) + " exceeds the 100 MB cap");
-  if (n > b.size() - 8)
+  if (n > file_size_ - 8)
     fail(src, "not a safetensors file (or a truncated one): header length " + std::to_string(n) +
-                  " exceeds the file size " + std::to_string(b.size()));
+                  " exceeds the file size " + std::to_string(file_size_));
   data_offset_ = 8 + n;
-  const uint64_t data_size = b.size() - data_offset_;
+  const uint64_t data_size = file_size_ - data_offset_;
 
-  nlohmann::json header = parse_json_strict(reinterpret_cast<const char*>(b.data()) + 8, n, src, "header");
+  std::string header_text(size_t(n), '\0');
+  bytes_->read(8, size_t(n), header_text.data());
+  nlohmann::json header = parse_json_strict(header_text.data(), n, src, "header");
   if (!header.is_object()) fail(src, "header is not a JSON object");
 
   // __metadata__
@@ -254,21 +312,38 @@ const TensorEntry& WeightsFile::entry(const std::string& name) const {
 
 std::string WeightsFile::checksum() const {
   uint64_t h = 0xcbf29ce484222325ull;
-  if (bytes_)
-    for (uint8_t c : *bytes_) {
-      h ^= c;
-      h *= 0x100000001b3ull;
+  if (bytes_) {
+    std::vector<uint8_t> chunk(size_t(std::min<uint64_t>(file_size_, 1u << 20)));
+    for (uint64_t pos = 0; pos < file_size_; pos += chunk.size()) {
+      const size_t n = size_t(std::min<uint64_t>(chunk.size(), file_size_ - pos));
+      bytes_->read(pos, n, chunk.data());
+      for (size_t i = 0; i < n; ++i) {
+        h ^= chunk[i];
+        h *= 0x100000001b3ull;
+      }
     }
+  }
   char buf[17];
   std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(h));
   return buf;
+}
+
+void WeightsFile::read_floats(const TensorEntry& e, float* dst) const {
+  const size_t bytes = size_t(e.end - e.begin), n = bytes / dtype_size(e.dtype);
+  if (e.dtype == DType::F32) {  // little-endian host (x86-64, aarch64): the bytes are the floats
+    bytes_->read(data_offset_ + e.begin, bytes, dst);
+    return;
+  }
+  std::vector<uint8_t> stored(bytes);
+  bytes_->read(data_offset_ + e.begin, bytes, stored.data());
+  convert_to_float(e.dtype, stored.data(), n, dst);
 }
 
 std::vector<float> WeightsFile::floats(const std::string& name) const {
   const TensorEntry& e = entry(name);
   used_->insert(name);
   std::vector<float> out(static_cast<size_t>((e.end - e.begin) / dtype_size(e.dtype)));
-  convert_to_float(e.dtype, bytes_->data() + data_offset_ + e.begin, out.size(), out.data());
+  read_floats(e, out.data());
   return out;
 }
 
@@ -279,16 +354,18 @@ std::vector<float> WeightsFile::floats(const std::string& name, const Shape& exp
   return floats(name);
 }
 
-const uint8_t* WeightsFile::stored_bytes(const std::string& name) const {
-  return bytes_->data() + data_offset_ + entry(name).begin;
+std::vector<uint8_t> WeightsFile::stored_bytes(const std::string& name) const {
+  const TensorEntry& e = entry(name);
+  std::vector<uint8_t> out(size_t(e.end - e.begin));
+  bytes_->read(data_offset_ + e.begin, out.size(), out.data());
+  return out;
 }
 
 Tensor WeightsFile::tensor(const std::string& name) const {
   const TensorEntry& e = entry(name);
   used_->insert(name);
   Tensor t(e.shape);
-  if (t.numel() > 0)
-    convert_to_float(e.dtype, bytes_->data() + data_offset_ + e.begin, static_cast<size_t>(t.numel()), t.data());
+  if (t.numel() > 0) read_floats(e, t.data());
   return t;
 }
 

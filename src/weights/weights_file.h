@@ -30,6 +30,9 @@ struct TensorEntry {
   uint64_t begin = 0, end = 0;  // byte offsets into the data section
 };
 
+// Where a WeightsFile's bytes come from (weights_file.cpp): the open file, read range by range.
+class WeightsSource;
+
 class WeightsFile {
  public:
   static WeightsFile open(const std::string& path);
@@ -51,8 +54,8 @@ class WeightsFile {
   std::vector<float> floats(const std::string& name) const;
   std::vector<float> floats(const std::string& name, const Shape& expect) const;
   Tensor tensor(const std::string& name) const;
-  // The tensor's stored bytes (entry(name).end - begin of them, in its own dtype).
-  const uint8_t* stored_bytes(const std::string& name) const;
+  // The tensor's stored bytes (entry(name).end - begin of them, in its own dtype), read now.
+  std::vector<uint8_t> stored_bytes(const std::string& name) const;
 
   // floats() and tensor() record the tensors they read, in a record every copy of this file
   // shares. A model reads every tensor its layers use while it is built; then this throws a
@@ -66,12 +69,15 @@ class WeightsFile {
 
  private:
   std::string source_;
-  std::shared_ptr<const std::vector<uint8_t>> bytes_;  // whole file
+  // An opened file is read when a tensor is asked for, so loading holds one tensor's stored
+  // bytes at a time next to the layers' converted copies, never the whole file.
+  std::shared_ptr<const WeightsSource> bytes_;
   uint64_t data_offset_ = 0, file_size_ = 0;
   std::map<std::string, std::string> metadata_;
   std::map<std::string, TensorEntry> entries_;
   std::shared_ptr<std::set<std::string>> used_ = std::make_shared<std::set<std::string>>();
   void parse();
+  void read_floats(const TensorEntry& e, float* dst) const;  // e's values as float32
 };
 
 }  // namespace mmism
