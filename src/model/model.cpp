@@ -360,7 +360,8 @@ void Model::run(const Frame& frame, Tasks tasks, State& state, Result& r) const 
   }
   double total = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t_start).count();
   double gflop = 0;
-  for (const auto& st : r.timings) gflop += st.gflop;
+  for (const auto& st : r.timings)
+    if (!is_overlapped_part(st.name)) gflop += st.gflop;
   r.timings.push_back({"total", total, gflop});
 }
 

@@ -8,6 +8,15 @@
 
 namespace mmism {
 
+// Entries named "<part> cpu" are thread time of parts that overlap inside a stage
+// (detector3d.h); their FLOPs are already in the stage's own entry, so a frame's total
+// counts each stage once by leaving them out.
+inline bool is_overlapped_part(const std::string& stage) {
+  static const std::string suffix = " cpu";
+  return stage.size() > suffix.size() &&
+         stage.compare(stage.size() - suffix.size(), suffix.size(), suffix) == 0;
+}
+
 class StageTimer {
  public:
   explicit StageTimer(std::vector<StageTime>* out) : out_(out) {}

@@ -6,6 +6,9 @@
 // `tools/export --random --seed 0` (found beside the executable's source tree or via
 // $MMISM_EXPORT) writes a temporary file that is loaded and deleted. Without Python + torch,
 // give --weights FILE (e.g. the demo's demo/weights/mmism_random.safetensors).
+//
+// --contend busy|twin: each thread count is timed again with a competing process running
+// (cmd_bench_contend.h), median and p90 printed next to the uncontended ones.
 #include <sys/resource.h>
 #include <unistd.h>
 
@@ -23,17 +26,13 @@
 
 #include <mmism/mmism.h>
 #include "src/io/write.h"
+#include "src/runtime/stage_timer.h"
+#include "tools/cli/cmd_bench_contend.h"
 #include "tools/cli/commands.h"
 
 namespace mmism::cli {
 
 namespace {
-
-bool is_overlapped_part(const std::string& stage) {
-  const std::string suffix = " cpu";
-  return stage.size() > suffix.size() && stage.compare(stage.size() - suffix.size(), suffix.size(), suffix) == 0;
-}
-
 
 using json = nlohmann::json;
 
@@ -105,36 +104,84 @@ struct RunStats {
   std::map<std::string, std::pair<double, double>> stage;  // sum ms, gflop per frame
 };
 
+// `iters` frames after `warmup` on a State of its own at `threads`.
+RunStats time_frames(const Model& model, const Frame& frame, Tasks tasks, int threads, int warmup, int iters) {
+  auto state = model.new_state();
+  state->set_threads(threads);
+  RunStats st;
+  st.threads = threads;
+  for (int it = 0; it < warmup + iters; ++it) {
+    Result r = model.run(frame, tasks, *state);
+    if (it < warmup) continue;
+    for (const auto& t : r.timings) {
+      if (t.name == "total") {
+        st.frame_ms.push_back(t.ms);
+        continue;
+      }
+      if (!st.stage.count(t.name)) st.order.push_back(t.name);
+      st.stage[t.name].first += t.ms;
+      st.stage[t.name].second += t.gflop;
+    }
+  }
+  return st;
+}
+
+struct FrameTimes {
+  double mean = 0, median = 0, best = 0, p90 = 0;
+};
+
+FrameTimes frame_times(std::vector<double> ms) {
+  std::sort(ms.begin(), ms.end());
+  return {std::accumulate(ms.begin(), ms.end(), 0.0) / ms.size(), ms[ms.size() / 2], ms.front(),
+          ms[std::min(ms.size() - 1, ms.size() * 9 / 10)]};
+}
+
+// The temporary --random weights, removed when the bench ends (a --contend twin loads them too).
+struct TempFile {
+  std::string path;
+  ~TempFile() {
+    if (!path.empty()) std::remove(path.c_str());
+  }
+};
+
+// `bench --competitor` (the twin of --contend twin): "ready" after the first frame, then
+// frames until the bench that started it kills it.
+[[noreturn]] void compete(const Model& model, const Frame& frame, Tasks tasks, int threads, std::ostream& out) {
+  auto state = model.new_state();
+  state->set_threads(threads);
+  model.run(frame, tasks, *state);
+  out << "ready" << std::endl;
+  for (;;) model.run(frame, tasks, *state);
+}
+
 }  // namespace
 
 int cmd_bench(const BenchOptions& o, std::ostream& out, std::ostream& err) {
-  std::string path = o.weights, tmp;
+  std::string path = o.weights;
+  TempFile tmp;
   if (o.random) {
     std::string exporter = find_exporter();
     if (exporter.empty()) {
       err << "mmism bench --random: tools/export not found (set MMISM_EXPORT or give --weights FILE)\n";
       return kUsage;
     }
-    tmp = "/tmp/mmism_bench_random_" + std::to_string(::getpid()) + ".safetensors";
-    std::string cmd = "'" + exporter + "' --random --seed 0 --out '" + tmp + "' > /dev/null";
+    tmp.path = "/tmp/mmism_bench_random_" + std::to_string(::getpid()) + ".safetensors";
+    std::string cmd = "'" + exporter + "' --random --seed 0 --out '" + tmp.path + "' > /dev/null";
     err << "mmism bench: writing random weights with " << exporter << "\n";
     if (std::system(cmd.c_str()) != 0) {
-      std::remove(tmp.c_str());
       err << "mmism bench --random: " << exporter << " failed (it needs a Python with torch: tools/setup python); "
           << "give --weights FILE instead\n";
       return kUsage;
     }
-    path = tmp;
+    path = tmp.path;
   }
   std::shared_ptr<const Model> model;
   try {
     model = Model::load(path, {});
   } catch (const std::exception& e) {
-    if (!tmp.empty()) std::remove(tmp.c_str());
     err << "mmism bench: " << e.what() << "\n";
     return kUsage;
   }
-  if (!tmp.empty()) std::remove(tmp.c_str());
   Tasks tasks = model->available_tasks();
   try {
     if (!o.tasks.empty()) tasks = Tasks::parse(o.tasks);
@@ -148,28 +195,17 @@ int cmd_bench(const BenchOptions& o, std::ostream& out, std::ostream& err) {
   if (N != 1) counts.push_back(N);
 
   SynthFrame sf = make_frame(model->input_width(), model->input_height());
+  if (o.competitor) compete(*model, sf.frame, tasks, N, out);
   const double rss_loaded = peak_rss_mb();
-  std::vector<RunStats> all;
+  std::vector<RunStats> all, contended;
   try {
+    for (int threads : counts) all.push_back(time_frames(*model, sf.frame, tasks, threads, o.warmup, o.iters));
+    // Contended after all uncontended runs, each with a fresh competitor (busy: the same spinner;
+    // twin: a second bench at the same thread count as this run).
     for (int threads : counts) {
-      auto state = model->new_state();
-      state->set_threads(threads);
-      RunStats st;
-      st.threads = threads;
-      for (int it = 0; it < o.warmup + o.iters; ++it) {
-        Result r = model->run(sf.frame, tasks, *state);
-        if (it < o.warmup) continue;
-        for (const auto& t : r.timings) {
-          if (t.name == "total") {
-            st.frame_ms.push_back(t.ms);
-            continue;
-          }
-          if (!st.stage.count(t.name)) st.order.push_back(t.name);
-          st.stage[t.name].first += t.ms;
-          st.stage[t.name].second += t.gflop;
-        }
-      }
-      all.push_back(std::move(st));
+      if (o.contend.empty()) break;
+      Competitor rival(o.contend, path, o.tasks, o.contend == "twin" ? threads : 1);
+      contended.push_back(time_frames(*model, sf.frame, tasks, threads, o.warmup, o.iters));
     }
   } catch (const std::exception& e) {
     err << "mmism bench: " << e.what() << "\n";
@@ -180,19 +216,15 @@ int cmd_bench(const BenchOptions& o, std::ostream& out, std::ostream& err) {
   char line[256];
   out << "mmism bench: " << model->source() << " (" << model->checksum() << "), tasks " << tasks.str()
       << ", " << o.iters << " frames after " << o.warmup << " warm-up\n";
-  for (const auto& st : all) {
-    std::vector<double> ms = st.frame_ms;
-    std::sort(ms.begin(), ms.end());
-    const double mean = std::accumulate(ms.begin(), ms.end(), 0.0) / ms.size();
-    const double median = ms[ms.size() / 2], best = ms.front(), p90 = ms[std::min(ms.size() - 1, ms.size() * 9 / 10)];
+  for (size_t i = 0; i < all.size(); ++i) {
+    const RunStats& st = all[i];
+    const FrameTimes ft = frame_times(st.frame_ms);
     double gflop = 0;
-    // Entries ending in " cpu" are thread time of parts overlapped inside a stage
-    // (detector3d.h); their FLOPs are already in the stage's own entry.
     for (const auto& [n, v] : st.stage)
       if (!is_overlapped_part(n)) gflop += v.second / o.iters;
     std::snprintf(line, sizeof line,
                   "\n%d thread(s): frame mean %.2f ms, median %.2f, min %.2f, p90 %.2f; %.2f GFLOP, %.1f GFLOP/s\n",
-                  st.threads, mean, median, best, p90, gflop, mean > 0 ? gflop / mean * 1e3 : 0);
+                  st.threads, ft.mean, ft.median, ft.best, ft.p90, gflop, ft.mean > 0 ? gflop / ft.mean * 1e3 : 0);
     out << line;
     out << "  stage                          ms      GFLOP   GFLOP/s\n";
     json stages = json::array();
@@ -202,9 +234,19 @@ int cmd_bench(const BenchOptions& o, std::ostream& out, std::ostream& err) {
       out << line;
       stages.push_back({{"name", n}, {"ms", sms}, {"gflop", sg}, {"gflops", sms > 0 ? sg / sms * 1e3 : 0}});
     }
-    runs.push_back({{"threads", st.threads}, {"frame_ms_mean", mean}, {"frame_ms_median", median},
-                    {"frame_ms_min", best}, {"frame_ms_p90", p90}, {"gflop", gflop},
-                    {"gflops", mean > 0 ? gflop / mean * 1e3 : 0}, {"stages", stages}});
+    json run = {{"threads", st.threads}, {"frame_ms_mean", ft.mean}, {"frame_ms_median", ft.median},
+                {"frame_ms_min", ft.best}, {"frame_ms_p90", ft.p90}, {"gflop", gflop},
+                {"gflops", ft.mean > 0 ? gflop / ft.mean * 1e3 : 0}, {"stages", stages}};
+    if (i < contended.size()) {
+      const FrameTimes ct = frame_times(contended[i].frame_ms);
+      std::snprintf(line, sizeof line,
+                    "  contended (%s): frame median %.2f ms, p90 %.2f (uncontended %.2f, %.2f): %.2fx, %.2fx\n",
+                    o.contend.c_str(), ct.median, ct.p90, ft.median, ft.p90, ct.median / ft.median, ct.p90 / ft.p90);
+      out << line;
+      run["contended"] = {{"competitor", o.contend}, {"frame_ms_mean", ct.mean}, {"frame_ms_median", ct.median},
+                          {"frame_ms_min", ct.best}, {"frame_ms_p90", ct.p90}};
+    }
+    runs.push_back(run);
   }
   const double rss = peak_rss_mb();
   std::snprintf(line, sizeof line, "\npeak RSS %.1f MB (%.1f MB after loading)\n", rss, rss_loaded);

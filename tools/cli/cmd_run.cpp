@@ -26,7 +26,10 @@
 #include <iomanip>
 #include <map>
 #include <set>
+#include <mutex>
+#include <optional>
 #include <sstream>
+#include <thread>
 
 #include <nlohmann/json.hpp>
 
@@ -37,6 +40,7 @@
 #include "src/io/write.h"
 #include <mmism/mmism.h>
 #include "tools/cli/run_output_dir.h"
+#include "tools/cli/run_queue.h"
 
 namespace mmism::cli {
 
@@ -174,6 +178,37 @@ struct SceneJob {
   std::vector<size_t> frames;  // indices into scene.frames after --every
 };
 
+// One frame on its way through a scene: read (or found done by --resume), run through the
+// model, written. Each stage fills its part; `error` set by any stage fails the frame.
+struct FrameJob {
+  size_t k = 0;  // index into SceneJob::frames
+  std::string id;
+  bool resumed = false;  // done by an earlier run: `rec` read from its meta record
+  FrameRecord rec;
+  io::LoadedFrame frame;
+  double load_ms = 0;
+  bool computed = false;  // the network ran it
+  Result result;
+  long ego_prev = -1;  // the frame whose features the State held when this one ran (-1 none)
+  std::string error;
+};
+
+// What the stages of one scene share. The reader fills nothing here; the model stage alone
+// owns `net_prev` / `prev_resumed`, the writer stage alone `done` .. `last_done`.
+struct SceneRun {
+  SceneRun(const SceneJob& j, const std::string& dir) : job(j), paths{dir} {}
+  const SceneJob& job;
+  Paths paths;
+  io::Trajectory traj;
+  std::string traj_error;
+  long net_prev = -1;         // the frame whose features the State holds for ego-motion
+  bool prev_resumed = false;  // the previous frame was skipped by --resume
+  std::vector<FrameRecord> done;
+  std::vector<std::pair<std::string, std::string>> failed;
+  int resumed = 0;
+  long last_done = -1;  // the last frame appended to `done`
+};
+
 class Runner {
  public:
   Runner(const RunOptions& o, std::shared_ptr<const Model> m, Tasks t, std::ostream& err, int total)
@@ -185,6 +220,14 @@ class Runner {
   void finish_progress() { progress_.update(n_.done, n_.failed, n_.skipped, n_.computed, "end", true); }
 
  private:
+  // The three stages of a frame, in this order for every frame of a scene; each may run on
+  // its own thread (read_frame and write_outputs never touch the State).
+  FrameJob read_frame(const SceneRun& s, size_t k) const;
+  void run_model(SceneRun& s, FrameJob& j);
+  void write_outputs(SceneRun& s, FrameJob& j);
+  void run_frames_serial(SceneRun& s);
+  void run_frames_pipelined(SceneRun& s);
+
   void write_frame(const Paths& p, const io::LoadedFrame& f, const Result& r, const std::string& id);
   bool frame_complete(const Paths& p, const std::string& id, FrameRecord& rec) const;
   bool finish_scene(const SceneJob& job, const Paths& p, const std::vector<FrameRecord>& done,
@@ -197,6 +240,7 @@ class Runner {
   std::ostream& err_;
   Progress progress_;
   std::unique_ptr<State> state_;
+  std::vector<float> empty_grid_;  // the model stage's
   Counters n_;
 };
 
@@ -276,9 +320,167 @@ void Runner::write_frame(const Paths& p, const io::LoadedFrame& f, const Result&
   }
 }
 
+FrameJob Runner::read_frame(const SceneRun& s, size_t k) const {
+  const io::Scene& sc = s.job.scene;
+  const io::FrameRef& fr = sc.frames[s.job.frames[k]];
+  FrameJob j;
+  j.k = k;
+  j.id = sc.video_id + "_" + fr.ts;
+  if (opts_.resume && frame_complete(s.paths, j.id, j.rec)) {
+    j.resumed = true;
+    return j;
+  }
+  try {
+    if (!s.traj_error.empty()) throw io::FrameError(s.traj_error);
+    const auto t0 = Clock::now();
+    j.frame = io::load_frame(sc, fr, s.traj, model_->input_width(), model_->input_height(),
+                             opts_.allow_missing_pose);
+    j.load_ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+  } catch (const std::exception& e) {
+    j.error = e.what();
+  }
+  return j;
+}
+
+void Runner::run_model(SceneRun& s, FrameJob& j) {
+  const io::Scene& sc = s.job.scene;
+  const long k = long(j.k);
+  const bool after_resumed = s.prev_resumed;
+  s.prev_resumed = j.resumed;
+  if (j.resumed || !s.traj_error.empty()) return;
+  // Ego-motion needs the previous frame's features: after a frame skipped by --resume, run
+  // that frame through the ego-motion path first.
+  if (tasks_.has(Task::Ego) && after_resumed) {
+    try {
+      io::LoadedFrame prev = io::load_frame(sc, sc.frames[s.job.frames[k - 1]], s.traj, model_->input_width(),
+                                            model_->input_height(), opts_.allow_missing_pose);
+      model_->run(io::as_model_frame(prev, empty_grid_), Task::Ego, *state_);
+      s.net_prev = k - 1;
+    } catch (const std::exception&) {
+      state_->reset();
+      s.net_prev = -1;
+    }
+  }
+  if (!j.error.empty()) return;  // not read
+  j.ego_prev = s.net_prev;
+  try {
+    j.result = model_->run(io::as_model_frame(j.frame, empty_grid_), tasks_, *state_);
+    j.computed = true;
+    s.net_prev = k;
+    check_finite(j.result);
+  } catch (const std::exception& e) {
+    state_->reset();  // the State may hold half a frame, or a frame that will not be written
+    s.net_prev = -1;
+    j.error = e.what();
+  }
+}
+
+void Runner::write_outputs(SceneRun& s, FrameJob& j) {
+  if (j.resumed) {
+    s.done.push_back(j.rec);
+    s.last_done = long(j.k);
+    ++s.resumed;
+    ++n_.skipped;
+    progress_.update(n_.done, n_.failed, n_.skipped, n_.computed, s.job.scene.video_id);
+    return;
+  }
+  if (j.computed) ++n_.computed;
+  if (j.error.empty()) {
+    Result& r = j.result;
+    // The motion from a frame that then failed (and so is not in the trajectory) chains
+    // onto nothing: the frame is written without it, as if the chain had broken there.
+    if (r.has_ego && j.ego_prev != s.last_done) r.has_ego = false;
+    try {
+      const auto t_write = Clock::now();
+      write_frame(s.paths, j.frame, r, j.id);
+      r.timings.push_back({"io.read_frame", j.load_ms, 0});
+      r.timings.push_back(
+          {"io.write_outputs", std::chrono::duration<double, std::milli>(Clock::now() - t_write).count(), 0});
+      FrameRecord& rec = j.rec;
+      rec.image_id = j.id;
+      rec.ts = s.job.scene.frames[s.job.frames[j.k]].ts;
+      rec.people = r.people;
+      rec.has_ego = r.has_ego;
+      rec.ego = r.ego;
+      rec.has_pose = j.frame.pose.valid;
+      rec.pose = j.frame.pose.cam_to_world;
+      rec.pose_missing = j.frame.pose_missing;
+      rec.timings = r.timings;
+      io::write_file_atomic(s.paths.meta(j.id), meta_text(rec, tasks_, model_->checksum()));
+      s.done.push_back(rec);
+      s.last_done = long(j.k);
+      ++n_.done;
+    } catch (const std::exception& e) {
+      j.error = e.what();
+    }
+  }
+  if (!j.error.empty()) {
+    s.failed.emplace_back(j.id, j.error);
+    ++n_.failed;
+    err_ << (opts_.progress && ::isatty(2) ? "\r\033[K" : "") << "mmism run: frame " << j.id
+         << " failed: " << j.error << "\n";
+  }
+  progress_.update(n_.done, n_.failed, n_.skipped, n_.computed, s.job.scene.video_id);
+}
+
+// --serial: one frame at a time, each stage after the other (the reference the pipelined
+// run must match output for output).
+void Runner::run_frames_serial(SceneRun& s) {
+  for (size_t k = 0; k < s.job.frames.size(); ++k) {
+    FrameJob j = read_frame(s, k);
+    run_model(s, j);
+    write_outputs(s, j);
+  }
+}
+
+// Reading frame k+1 and writing frame k-1 overlap the model's run of frame k: a reader and a
+// writer thread around this one, which alone uses the State. Frames pass every stage in
+// order, so done/failed and everything built from them come out as in the serial run.
+void Runner::run_frames_pipelined(SceneRun& s) {
+  BoundedQueue<FrameJob> to_model(2), to_writer(2);
+  std::exception_ptr failure;
+  std::mutex failure_mutex;
+  // A stage that ends closes the queue it feeds; one that throws (nothing per frame does)
+  // closes both, which stops the others instead of leaving them waiting.
+  auto guarded = [&](BoundedQueue<FrameJob>& feeds, const std::function<void()>& stage) {
+    try {
+      stage();
+    } catch (...) {
+      {
+        std::lock_guard<std::mutex> lock(failure_mutex);
+        if (!failure) failure = std::current_exception();
+      }
+      to_model.close();
+      to_writer.close();
+    }
+    feeds.close();
+  };
+  std::thread reader([&] {
+    guarded(to_model, [&] {
+      for (size_t k = 0; k < s.job.frames.size(); ++k)
+        if (!to_model.push(read_frame(s, k))) return;
+    });
+  });
+  std::thread writer([&] {
+    guarded(to_model, [&] {  // nothing after it: a failure here must stop the reader too
+      while (std::optional<FrameJob> j = to_writer.pop()) write_outputs(s, *j);
+    });
+  });
+  guarded(to_writer, [&] {
+    while (std::optional<FrameJob> j = to_model.pop()) {
+      run_model(s, *j);
+      if (!to_writer.push(std::move(*j))) return;
+    }
+  });
+  reader.join();
+  writer.join();
+  if (failure) std::rethrow_exception(failure);
+}
+
 bool Runner::run_scene(const SceneJob& job) {
   const io::Scene& sc = job.scene;
-  Paths p{opts_.out + "/" + sc.video_id};
+  SceneRun s(job, opts_.out + "/" + sc.video_id);
+  const Paths& p = s.paths;
   io::make_dirs(p.dir);
   const SceneLock lock(p.dir);
   if (opts_.overwrite) remove_outputs(p.dir);
@@ -291,101 +493,20 @@ bool Runner::run_scene(const SceneJob& job) {
   if (opts_.save_points) io::make_dirs(p.dir + "/points");
 
   const auto t0 = Clock::now();
-  std::vector<FrameRecord> done;
-  std::vector<std::pair<std::string, std::string>> failed;
-  int resumed = 0;
-
-  io::Trajectory traj;
-  std::string traj_error;
   if (!sc.traj_path.empty()) {
     try {
-      traj = io::Trajectory::load(sc.traj_path);
+      s.traj = io::Trajectory::load(sc.traj_path);
     } catch (const std::exception& e) {
-      traj_error = e.what();
+      s.traj_error = e.what();
     }
   }
-  const int W = model_->input_width(), H = model_->input_height();
-  std::vector<float> empty_grid;
   state_->reset();
-  // Index (into job.frames) of the frame whose features the State holds for ego-motion.
-  long net_prev = -1;
-
-  for (size_t k = 0; k < job.frames.size(); ++k) {
-    const io::FrameRef& fr = sc.frames[job.frames[k]];
-    const std::string id = sc.video_id + "_" + fr.ts;
-    FrameRecord rec;
-    if (opts_.resume && frame_complete(p, id, rec)) {
-      done.push_back(rec);
-      ++resumed;
-      ++n_.skipped;
-      progress_.update(n_.done, n_.failed, n_.skipped, n_.computed, sc.video_id);
-      continue;
-    }
-    try {
-      if (!traj_error.empty()) throw io::FrameError(traj_error);
-      // Ego-motion needs the previous frame's features: after frames skipped by --resume,
-      // run the previous (done) frame through the ego-motion path first.
-      if (tasks_.has(Task::Ego) && k > 0 && net_prev != long(k) - 1 && !done.empty() &&
-          done.back().image_id == sc.video_id + "_" + sc.frames[job.frames[k - 1]].ts) {
-        try {
-          io::LoadedFrame prev =
-              io::load_frame(sc, sc.frames[job.frames[k - 1]], traj, W, H, opts_.allow_missing_pose);
-          model_->run(io::as_model_frame(prev, empty_grid), Task::Ego, *state_);
-          net_prev = long(k) - 1;
-        } catch (const std::exception&) {
-          state_->reset();
-        }
-      }
-      const auto t_load = Clock::now();
-      io::LoadedFrame f = io::load_frame(sc, fr, traj, W, H, opts_.allow_missing_pose);
-      const double load_ms = std::chrono::duration<double, std::milli>(Clock::now() - t_load).count();
-      Result r;
-      try {
-        r = model_->run(io::as_model_frame(f, empty_grid), tasks_, *state_);
-        net_prev = long(k);
-        ++n_.computed;
-      } catch (...) {
-        state_->reset();  // the State may hold half a frame
-        net_prev = -1;
-        throw;
-      }
-      try {
-        check_finite(r);
-        const auto t_write = Clock::now();
-        write_frame(p, f, r, id);
-        r.timings.push_back({"io.read_frame", load_ms, 0});
-        r.timings.push_back(
-            {"io.write_outputs", std::chrono::duration<double, std::milli>(Clock::now() - t_write).count(), 0});
-        rec.image_id = id;
-        rec.ts = fr.ts;
-        rec.people = r.people;
-        rec.has_ego = r.has_ego;
-        rec.ego = r.ego;
-        rec.has_pose = f.pose.valid;
-        rec.pose = f.pose.cam_to_world;
-        rec.pose_missing = f.pose_missing;
-        rec.timings = r.timings;
-        io::write_file_atomic(p.meta(id), meta_text(rec, tasks_, model_->checksum()));
-      } catch (...) {
-        // The network saw this frame but it will not be in the trajectory: break the chain.
-        state_->reset();
-        net_prev = -1;
-        throw;
-      }
-      done.push_back(rec);
-      ++n_.done;
-    } catch (const std::exception& e) {
-      failed.emplace_back(id, e.what());
-      ++n_.failed;
-      err_ << (opts_.progress && ::isatty(2) ? "\r\033[K" : "") << "mmism run: frame " << id
-           << " failed: " << e.what() << "\n";
-    }
-    progress_.update(n_.done, n_.failed, n_.skipped, n_.computed, sc.video_id);
-  }
-  const bool written =
-      finish_scene(job, p, done, failed, resumed, std::chrono::duration<double>(Clock::now() - t0).count());
+  if (opts_.serial) run_frames_serial(s);
+  else run_frames_pipelined(s);
+  const bool written = finish_scene(job, p, s.done, s.failed, s.resumed,
+                                    std::chrono::duration<double>(Clock::now() - t0).count());
   progress_.update(n_.done, n_.failed, n_.skipped, n_.computed, sc.video_id, false);
-  return failed.empty() && written;
+  return s.failed.empty() && written;
 }
 
 // poses.json and egomotion.traj are each written on their own: one failing (a full disk) is

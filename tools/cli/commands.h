@@ -36,6 +36,7 @@ struct RunOptions {
   int threads = 0, every = 1, shard_index = 0, shard_count = 1;
   bool resume = false, no_vis = false, save_points = false;
   bool progress = true;  // the progress line on stderr
+  bool serial = false;   // read, run and write one frame after the other (no pipeline)
   float vis_min_score = 0.3f;           // panels draw boxes / people scoring at least this,
   int vis_max_boxes = 15, vis_max_people = 10;  // at most this many of the best
   bool overwrite = false;           // replace outputs made with other weights
@@ -58,6 +59,8 @@ int cmd_dump(const DumpOptions& opts, std::ostream& out, std::ostream& err);
 // `mmism bench` (cmd_bench.cpp): latency of whole frames and stages at 1 and N threads.
 struct BenchOptions {
   std::string weights, json, tasks;
+  std::string contend;      // "" none, "busy" or "twin": also timed against that competitor
+  bool competitor = false;  // the twin of --contend twin: frames until killed
   bool random = false;
   int threads = 0, iters = 20, warmup = 2;
 };

@@ -134,6 +134,8 @@ int main(int argc, char** argv) {
   c_run->add_flag("--save-points", run.save_points, "write points/<id>_<ts>.ply (predicted depth, world frame)");
   bool no_progress = false;
   c_run->add_flag("--no-progress", no_progress, "no progress line on stderr");
+  c_run->add_flag("--serial", run.serial,
+                  "read, run and write one frame after the other (default: reading the next and writing the last frame overlap the model)");
   c_run->add_flag("--overwrite", run.overwrite, "replace the outputs of a run with other weights in --out");
   c_run->add_flag("--allow-missing-pose", run.allow_missing_pose,
                   "run frames without a pose in a scene with a trajectory in camera coordinates");
@@ -162,6 +164,11 @@ int main(int argc, char** argv) {
   add_at_least(c_bench, "--warmup", bench.warmup, "untimed frames first", 0);
   c_bench->add_option("--tasks", bench.tasks, "tasks to run (default: every task in the file)");
   c_bench->add_option("--json", bench.json, "also write the results here");
+  c_bench->add_option("--contend", bench.contend,
+                      "also time every thread count against a competitor it starts and stops: busy "
+                      "(a spinning process pinned to one core) or twin (a second mmism bench, same threads)")
+      ->check(CLI::IsMember({"busy", "twin"}));
+  c_bench->add_flag("--competitor", bench.competitor, "the twin of --contend twin")->group("");
 
   std::string info_file;
   auto* c_info = app.add_subcommand("info", "config, tasks, tensor count, dtypes, size, checksum");
