@@ -7,9 +7,6 @@
 
 #include <algorithm>
 #include <fcntl.h>
-#ifdef __GLIBC__
-#include <malloc.h>
-#endif
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -45,15 +42,7 @@ namespace {
 class FileSource : public WeightsSource {
  public:
   FileSource(int fd, uint64_t size, std::string path) : fd_(fd), size_(size), path_(std::move(path)) {}
-  ~FileSource() override {
-    ::close(fd_);
-#ifdef __GLIBC__
-    // The file is closed when loading is done: the stored bytes and converted copies load
-    // allocated and freed go back to the system instead of staying in the heap under the
-    // buffers the model allocates next (peak RSS).
-    malloc_trim(0);
-#endif
-  }
+  ~FileSource() override { ::close(fd_); }
   uint64_t size() const override { return size_; }
   void read(uint64_t offset, size_t n, void* dst) const override {
     auto* out = static_cast<char*>(dst);
