@@ -30,7 +30,9 @@ def without_timings(doc):
 
 def outputs(scene_out):
     """{relative path: comparable content} of a scene's outputs: bytes, or for meta records and
-    summary.json the JSON without its timings."""
+    summary.json the JSON without its timings and with the --out folder (named in failure
+    reasons) as OUT."""
+    out_dir = os.path.dirname(scene_out)
     got = {}
     for root, _, files in os.walk(scene_out):
         for name in files:
@@ -39,7 +41,8 @@ def outputs(scene_out):
             if name == ".mmism.lock":
                 continue
             if rel.startswith("meta" + os.sep) or name == "summary.json":
-                got[rel] = without_timings(load_json(path))
+                with open(path) as f:
+                    got[rel] = without_timings(json.loads(f.read().replace(out_dir, "OUT")))
             else:
                 with open(path, "rb") as f:
                     got[rel] = f.read()
