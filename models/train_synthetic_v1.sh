@@ -4,7 +4,7 @@
 #   RUN    work folder: scenes, checkpoints, logs (default runs/synthetic-v1, git-ignored)
 #   MMISM  the mmism command line (default build/mmism)
 #   OUT    the weights file written at the end (default models/mmism-synthetic-v1.safetensors)
-# Schedule (about 60 min on 2 quiet cores; see models/README.md for what this run took):
+# Schedule (about 45 min on 2 quiet cores; models/README.md has what the shipped run took):
 #   2d   depth, seg, pose and ego together: depth with the dense LiDAR term, the photometric
 #        loss on the t-1/t+1 neighbours; the paper's learning rates.
 #   ego  the ego-motion head again from its initial weights, everything else frozen, at lr 1e-4:
@@ -38,7 +38,7 @@ stage 2d --tasks depth,seg,pose,ego --dense-lidar --batch 4 --epochs 8 --val-eve
 stage ego --init "$RUN/2d/last.pth" --tasks depth,ego --reinit head_egomotion \
   --freeze backbone_rgb,backbone_spd,head_depth --lr 1e-4 --batch 4 --epochs 1 --val-every 0
 stage 3d --init "$RUN/ego/last.pth" --tasks det --det-points lidar \
-  --freeze backbone_rgb,backbone_spd,neck,head_depth,head_seg --batch 4 --epochs 1 --val-every 1
+  --freeze backbone_rgb,backbone_spd,neck,head_depth,head_seg --batch 4 --epochs 2 --val-every 2
 
 tools/export "$RUN/3d/last.pth" --tasks depth,seg,pose,det,ego --fp16 --selftest --out "$OUT"
 "$MMISM" verify "$OUT"
