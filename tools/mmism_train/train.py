@@ -97,6 +97,16 @@ def parse_args(argv):
 
 # ---- setup ----------------------------------------------------------------------------------
 
+def top_modules(model, names, flag):
+    """The comma list `names` of top-level modules of `model`; an unknown name is an error."""
+    out = [n.strip() for n in names.split(",") if n.strip()]
+    for n in out:
+        if not isinstance(getattr(model, n, None), torch.nn.Module):
+            raise TrainError(f"{flag}: no module {n!r} in the model "
+                             f"(has {', '.join(k for k, _ in model.named_children())})")
+    return out
+
+
 def build_model(args):
     # det's parts include the depth head and (with semantic fusion) the seg head: the model is
     # built with those tasks so its forward computes them (their losses only if asked for).
@@ -108,11 +118,7 @@ def build_model(args):
     model = MMISM(cfg)
     if "det" in args.tasks and not model.has_det3d:
         raise TrainError("task det: the 3D branch (tools/mmism_ref/det3d.py) is not available")
-    reinit = [n for n in args.reinit.split(",") if n.strip()]
-    for n in reinit:
-        if not isinstance(getattr(model, n, None), torch.nn.Module):
-            raise TrainError(f"--reinit: no module {n!r} in the model "
-                             f"(has {', '.join(k for k, _ in model.named_children())})")
+    reinit = top_modules(model, args.reinit, "--reinit")
     fresh = {k: v.clone() for k, v in model.state_dict().items() if k.split(".")[0] in reinit}
     if args.init:
         obj = torch.load(args.init, map_location="cpu")
@@ -125,11 +131,8 @@ def build_model(args):
         print(f"mmism_train: --init {args.init}: {len(sd)} tensors, {len(missing)} left as "
               f"initialised, {len(unexpected)} carried unchanged", file=sys.stderr)
     model.load_state_dict(fresh, strict=False)
-    frozen = [n for n in args.freeze.split(",") if n.strip()]
+    frozen = top_modules(model, args.freeze, "--freeze")
     for n in frozen:
-        if not isinstance(getattr(model, n, None), torch.nn.Module):
-            raise TrainError(f"--freeze: no module {n!r} in the model "
-                             f"(has {', '.join(k for k, _ in model.named_children())})")
         for q in getattr(model, n).parameters():
             q.requires_grad_(False)
     return model, frozen
