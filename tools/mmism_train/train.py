@@ -393,7 +393,10 @@ def train(args):
         if log:
             log.close()
         if world > 1:
-            dist.destroy_process_group()
+            # No destroy_process_group(): in torch 1.13 tearing down gloo can deadlock (the
+            # Reducer's ~ProcessGroupGloo joins a worker thread that waits for the GIL the
+            # main thread holds); seen in CI. All ranks meet here, then leave (see main).
+            dist.barrier()
     return 0
 
 
@@ -411,10 +414,16 @@ def run_validation(args, checkpoint, epoch, log):
 def main(argv=None):
     args = parse_args(sys.argv[1:] if argv is None else argv)
     try:
-        return train(args)
+        rc = train(args)
     except (TrainError, DataError) as e:
         print(f"train: {e}", file=sys.stderr)
-        return 2
+        rc = 2
+    if dist.is_available() and dist.is_initialized():
+        # a torchrun worker: exit without running the process group's destructors (above)
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(rc)
+    return rc
 
 
 if __name__ == "__main__":
