@@ -19,3 +19,14 @@ def parse_cli_args(*extra):
     shutil.rmtree(a.work, ignore_errors=True)
     os.makedirs(a.work)
     return a
+
+
+def synth_one_scene(mmism, work, frames, seed):
+    """`mmism synth` of one scene under WORK/scenes -> (scene folder, video id, frame ids)."""
+    scenes = os.path.join(work, "scenes")
+    run([mmism, "synth", "--out", scenes, "--scenes", "1", "--frames", str(frames),
+         "--seed", str(seed)], expect=0)
+    scene = os.path.join(scenes, sorted(os.listdir(scenes))[0])
+    vid = os.path.basename(scene)
+    ids = sorted(f[:-4] for f in os.listdir(os.path.join(scene, vid + "_frames", "lowres_wide")))
+    return scene, vid, ids

@@ -14,7 +14,7 @@ import json
 import os
 import shutil
 
-from cli_common import check, finish, parse_cli_args, run
+from cli_common import check, finish, parse_cli_args, run, synth_one_scene
 
 TIMING_KEYS = {"timings", "stage_ms_mean", "seconds", "frames_per_second", "scene_dir"}
 
@@ -58,11 +58,7 @@ def same_outputs(a, b, what):
 def main():
     a = parse_cli_args()
     M, W = a.mmism, a.weights
-    scenes = os.path.join(a.work, "scenes")
-    run([M, "synth", "--out", scenes, "--scenes", "1", "--frames", "5", "--seed", "11"], expect=0)
-    scene = os.path.join(scenes, sorted(os.listdir(scenes))[0])
-    vid = os.path.basename(scene)
-    ids = sorted(f[:-4] for f in os.listdir(os.path.join(scene, vid + "_frames", "lowres_wide")))
+    scene, vid, ids = synth_one_scene(M, a.work, frames=5, seed=11)
     base = ["run", "--weights", W, "--no-progress", "--threads", "2"]
 
     def run_into(name, inputs, expect, serial=False, env=None, extra=()):

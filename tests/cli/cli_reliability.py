@@ -16,7 +16,7 @@ import os
 import shutil
 import struct
 
-from cli_common import check, finish, parse_cli_args, run
+from cli_common import check, finish, parse_cli_args, run, synth_one_scene
 
 def load_json(path):
     with open(path) as f:
@@ -45,12 +45,8 @@ def listing(d):
 def main():
     a = parse_cli_args()
     M, W = a.mmism, a.weights
-    scenes = os.path.join(a.work, "scenes")
-    run([M, "synth", "--out", scenes, "--scenes", "1", "--frames", "4", "--seed", "5"], expect=0)
-    scene = os.path.join(scenes, sorted(os.listdir(scenes))[0])
-    vid = os.path.basename(scene)
+    scene, vid, ids = synth_one_scene(M, a.work, frames=4, seed=5)
     fdir = os.path.join(scene, vid + "_frames")
-    ids = sorted(f[:-4] for f in os.listdir(os.path.join(fdir, "lowres_wide")))
     base = ["--no-progress", "--tasks", "depth,seg,pose,ego"]
 
     # --- 2. NaN in the weights: refused at load, naming the tensor ------------------------------
