@@ -4,7 +4,7 @@
 #   RUN    work folder: scenes, checkpoints, logs (default runs/synthetic-v1, git-ignored)
 #   MMISM  the mmism command line (default build/mmism)
 #   OUT    the weights file written at the end (default models/mmism-synthetic-v1.safetensors)
-# Schedule (about 45 min on 2 quiet cores; models/README.md has what the shipped run took):
+# Schedule (about 80 min on 2 quiet cores; models/README.md has what the shipped run took):
 #   2d   depth, seg, pose and ego together: depth with the dense LiDAR term, the photometric
 #        loss on the t-1/t+1 neighbours; the paper's learning rates.
 #   ego  the ego-motion head again from its initial weights, everything else frozen, at lr 1e-4:
@@ -18,9 +18,11 @@ MMISM=${MMISM:-build/mmism}
 OUT=${OUT:-models/mmism-synthetic-v1.safetensors}
 THREADS=${THREADS:-2}
 
-# Seeds: 1 trains (16 scenes x 40 frames), 2 validates during training; the model card's
-# held-out table uses seed 3, which training never sees.
-[ -f "$RUN/train/.done" ] || { rm -rf "$RUN/train"; "$MMISM" synth --out "$RUN/train" --scenes 16 --frames 40 --seed 1; touch "$RUN/train/.done"; }
+# Seeds: 1 trains (64 scenes x 10 frames: many rooms and people rather than long paths through
+# few), 2 validates during training; the model card's held-out table uses seed 3, which
+# training never sees.
+echo "train_synthetic_v1: start ($(date -u +%H:%M:%S))"
+[ -f "$RUN/train/.done" ] || { rm -rf "$RUN/train"; "$MMISM" synth --out "$RUN/train" --scenes 64 --frames 10 --seed 1; touch "$RUN/train/.done"; }
 [ -f "$RUN/val/.done" ] || { rm -rf "$RUN/val"; "$MMISM" synth --out "$RUN/val" --scenes 3 --frames 20 --seed 2 --min-people 1; touch "$RUN/val/.done"; }
 
 stage() {  # stage NAME TRAIN-ARGS...: runs once; resumes from its last checkpoint
@@ -34,11 +36,11 @@ stage() {  # stage NAME TRAIN-ARGS...: runs once; resumes from its last checkpoi
   touch "$RUN/$name/.done"
 }
 
-stage 2d --tasks depth,seg,pose,ego --dense-lidar --batch 4 --epochs 8 --val-every 8
+stage 2d --tasks depth,seg,pose,ego --dense-lidar --batch 4 --epochs 7 --val-every 7
 stage ego --init "$RUN/2d/last.pth" --tasks depth,ego --reinit head_egomotion \
   --freeze backbone_rgb,backbone_spd,head_depth --lr 1e-4 --batch 4 --epochs 1 --val-every 0
 stage 3d --init "$RUN/ego/last.pth" --tasks det --det-points lidar \
-  --freeze backbone_rgb,backbone_spd,neck,head_depth,head_seg --batch 4 --epochs 2 --val-every 2
+  --freeze backbone_rgb,backbone_spd,neck,head_depth,head_seg --batch 4 --epochs 5 --val-every 5
 
 tools/export "$RUN/3d/last.pth" --tasks depth,seg,pose,det,ego --fp16 --selftest --out "$OUT"
 "$MMISM" verify "$OUT"

@@ -142,6 +142,37 @@ class Reader(unittest.TestCase):
         self.assertAlmostEqual(box[0], a["bbox"][0] * 0.8 + 0.5 * 0.8 - 0.5, places=6)
         self.assertAlmostEqual(kp[3, 1], a["keypoints"][3 * 3 + 1] * 0.8 - 0.1, places=6)
 
+    def test_pose_augment_moves_image_and_joints_together(self):
+        """A bright dot at each labelled joint: after the random affine (flip included) the dot
+        is where the joint's new coordinates say, and left/right joints swap on a flip."""
+        import cv2
+        from mmism_train.pose_augment import random_affine
+        d = os.path.join(self.tmp, "coco3")
+        path = common.write_coco(os.path.join(d, "person_keypoints_b.json"), os.path.join(d, "b"), 1)
+        c = CocoKeypoints(path)
+        (box0, kp0), = c.load(0)[1]
+        img_path = c.items[0][0]
+        im = np.zeros_like(cv2.imread(img_path))
+        with open(path) as f:
+            raw = np.array(json.load(f)["annotations"][0]["keypoints"], float).reshape(17, 3)
+        j = 5  # left shoulder: a single dot
+        cv2.circle(im, (int(round(raw[j, 0])), int(round(raw[j, 1]))), 3, (255, 255, 255), -1)
+        cv2.imwrite(img_path, im)
+        flips = set()
+        for seed in range(12):
+            aug = random_affine(np.random.default_rng(seed), 256, 192)
+            img, ((box, kp),) = c.load(0, augment=aug)
+            flips.add(aug[1])
+            k = 6 if aug[1] else 5  # a mirrored left shoulder is the right one
+            x, y = kp[k, :2]
+            if not (4 <= x < 252 and 4 <= y < 188):
+                continue
+            ys, xs = np.nonzero(img[..., 0] > 100)
+            self.assertLess(abs(xs.mean() - x), 1.0, (seed, aug))
+            self.assertLess(abs(ys.mean() - y), 1.0, (seed, aug))
+            self.assertLessEqual(box[0], box[2])
+        self.assertEqual(flips, {True, False})
+
     def test_coco_without_any_person_is_an_error(self):
         path = os.path.join(self.tmp, "nobody.json")
         with open(path, "w") as f:

@@ -107,6 +107,20 @@ class Photometric(unittest.TestCase):
         want = ssim_loop(x[0, 0].numpy(), y[0, 0].numpy())
         np.testing.assert_allclose(L.ssim(x, y)[0, 0].numpy(), want, atol=1e-10)
 
+    def test_ssim_matches_avg_pool_form(self):
+        """Against Monodepth2's own form of the module: torch's avg_pool2d on padded maps."""
+        g = torch.Generator().manual_seed(5)
+        x, y = torch.rand(2, 3, 19, 26, generator=g), torch.rand(2, 3, 19, 26, generator=g)
+        xp, yp = (torch.nn.functional.pad(t, (1, 1, 1, 1), mode="reflect") for t in (x, y))
+        pool = torch.nn.AvgPool2d(3, 1)
+        mx, my = pool(xp), pool(yp)
+        sx, sy, sxy = pool(xp ** 2) - mx ** 2, pool(yp ** 2) - my ** 2, pool(xp * yp) - mx * my
+        n = (2 * mx * my + 1e-4) * (2 * sxy + 9e-4)
+        d = (mx ** 2 + my ** 2 + 1e-4) * (sx + sy + 9e-4)
+        want = torch.clamp((1 - n / d) / 2, 0, 1)
+        np.testing.assert_allclose(L.ssim(x, y).numpy(), want.numpy(), atol=2e-5)
+        self.assertTrue(torch.allclose(L.box3(xp), pool(xp), atol=1e-6))
+
 
 class Smooth(unittest.TestCase):
     def test_ramp_on_flat_image(self):
@@ -247,6 +261,21 @@ class VoteNetLoss(unittest.TestCase):
         center = c1 / npos + c2 / (m2 + 1e-6)
         box = center + 0.1 * hc / npos + hr / npos + 0.1 * sc / npos + sr / npos
         return 10 * (vote + 0.5 * obj + box + 0.1 * sem / npos)
+
+
+class PixelCrossEntropy(unittest.TestCase):
+    def test_matches_torch_cross_entropy(self):
+        from mmism_train.objective import pixel_cross_entropy
+        g = torch.Generator().manual_seed(6)
+        z = torch.randn(1, 150, 9, 11, generator=g, requires_grad=True)
+        lab = torch.randint(0, 150, (1, 9, 11), generator=g)
+        lab[0, :2] = 255  # ignored pixels
+        want = torch.nn.functional.cross_entropy(z, lab, ignore_index=255)
+        got = pixel_cross_entropy(z, lab)
+        self.assertAlmostEqual(float(got), float(want), places=5)
+        gw, = torch.autograd.grad(want, z)
+        gg, = torch.autograd.grad(got, z)
+        self.assertTrue(torch.allclose(gg, gw, atol=1e-7))
 
 
 if __name__ == "__main__":

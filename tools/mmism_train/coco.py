@@ -9,6 +9,7 @@ import cv2
 import numpy as np
 
 from .arkit import FrameError, read_image
+from .pose_augment import compose, flip_people
 
 PERSON = 1
 
@@ -86,11 +87,14 @@ class CocoKeypoints:
     def __len__(self):
         return len(self.items)
 
-    def load(self, i, out_w=256, out_h=192):
-        """-> rgb (out_h, out_w, 3) uint8 letterboxed, people in letterboxed pixels."""
+    def load(self, i, out_w=256, out_h=192, augment=None):
+        """-> rgb (out_h, out_w, 3) uint8 letterboxed, people in letterboxed pixels. augment:
+        (2x3 affine on the letterboxed image, mirrored?) of pose_augment.random_affine."""
         path, people = self.items[i]
         rgb = _read_any_size(path)
         A = letterbox_matrix(rgb.shape[1], rgb.shape[0], out_w, out_h)
+        if augment is not None:
+            A = compose(augment[0], A)
         img = cv2.warpAffine(rgb, A, (out_w, out_h), flags=cv2.INTER_LINEAR,
                              borderMode=cv2.BORDER_CONSTANT, borderValue=0)
         out = []
@@ -99,6 +103,8 @@ class CocoKeypoints:
             k = kp.copy()
             k[:, :2] = np.concatenate([kp[:, :2], np.ones((len(kp), 1))], 1) @ A.T
             out.append((corners.reshape(-1), k))
+        if augment is not None and augment[1]:
+            out = flip_people(out, self.num_joints)
         return img, out
 
 

@@ -12,6 +12,7 @@ from . import arkit
 from .arkit import FrameError, SceneError
 from .centernet_targets import multi_pose_targets
 from .coco import CocoKeypoints
+from .pose_augment import random_affine
 
 NUM_SEG_CLASSES = 150
 SEG_IGNORE = 255
@@ -109,8 +110,9 @@ class FrameDataset:
             return {"seg_hard": m.astype(np.int64)}
         return {}
 
-    def load(self, k):
-        """-> sample dict, or None after reporting why the frame cannot be used."""
+    def load(self, k, seed=None):
+        """-> sample dict, or None after reporting why the frame cannot be used. Frames are not
+        augmented (seed is unused)."""
         si, fi = self.items[k]
         s = self.scenes[si]
         try:
@@ -146,8 +148,9 @@ class CocoDataset:
     """Person keypoints from one or more COCO-format json files, letterboxed into w x h, with
     CenterNet multi_pose targets."""
 
-    def __init__(self, json_paths, image_dir=None, width=256, height=192, num_joints=17):
-        self.w, self.h, self.j = width, height, num_joints
+    def __init__(self, json_paths, image_dir=None, width=256, height=192, num_joints=17,
+                 augment=False):
+        self.w, self.h, self.j, self.augment = width, height, num_joints, augment
         self.sets = []
         for p in json_paths:
             try:
@@ -162,10 +165,15 @@ class CocoDataset:
     def __len__(self):
         return len(self.items)
 
-    def load(self, k):
+    def load(self, k, seed=None):
+        """seed (any numpy seed, e.g. [run seed, epoch, position]) draws the augmentation when
+        the dataset augments; the same seed gives the same sample."""
         i, j = self.items[k]
+        aug = None
+        if self.augment and seed is not None:
+            aug = random_affine(np.random.default_rng(seed), self.w, self.h)
         try:
-            img, people = self.sets[i].load(j, self.w, self.h)
+            img, people = self.sets[i].load(j, self.w, self.h, aug)
         except FrameError as e:
             if str(e) not in self.reported:
                 self.reported.add(str(e))

@@ -57,16 +57,23 @@ def reg_l1_loss(output, mask, ind, target):
     return loss / (m.sum() + 1e-4)
 
 
+def box3(x):
+    """3x3 mean over the last two dims without padding (= F.avg_pool2d(x, 3, 1)), as two
+    separable 3-tap sums of slices: torch's CPU avg_pool2d took 60% of a depth training step."""
+    x = x[..., :-2, :] + x[..., 1:-1, :] + x[..., 2:, :]
+    return (x[..., :-2] + x[..., 1:-1] + x[..., 2:]) / 9
+
+
 def ssim(x, y):
     """Monodepth2 `SSIM`: per-pixel (1 - SSIM) / 2 on 3x3 windows (mean pooling of a 1-pixel
-    reflection-padded image), C1 = 0.01², C2 = 0.03², clamped to [0, 1]. Same shape as x."""
+    reflection-padded image), C1 = 0.01², C2 = 0.03², clamped to [0, 1]. Same shape as x.
+    The five window means are taken in one box3 call on the stacked maps."""
     xp = F.pad(x, (1, 1, 1, 1), mode="reflect")
     yp = F.pad(y, (1, 1, 1, 1), mode="reflect")
-    mu_x = F.avg_pool2d(xp, 3, 1)
-    mu_y = F.avg_pool2d(yp, 3, 1)
-    sigma_x = F.avg_pool2d(xp ** 2, 3, 1) - mu_x ** 2
-    sigma_y = F.avg_pool2d(yp ** 2, 3, 1) - mu_y ** 2
-    sigma_xy = F.avg_pool2d(xp * yp, 3, 1) - mu_x * mu_y
+    mu_x, mu_y, xx, yy, xy = box3(torch.stack([xp, yp, xp * xp, yp * yp, xp * yp])).unbind(0)
+    sigma_x = xx - mu_x ** 2
+    sigma_y = yy - mu_y ** 2
+    sigma_xy = xy - mu_x * mu_y
     num = (2 * mu_x * mu_y + SSIM_C1) * (2 * sigma_xy + SSIM_C2)
     den = (mu_x ** 2 + mu_y ** 2 + SSIM_C1) * (sigma_x + sigma_y + SSIM_C2)
     return torch.clamp((1 - num / den) / 2, 0, 1)

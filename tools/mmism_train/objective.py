@@ -51,16 +51,25 @@ def collate_coco(samples):
     return {k: torch.from_numpy(np.stack([s[k] for s in samples])) for k in samples[0]}
 
 
+def pixel_cross_entropy(logits, labels):
+    """F.cross_entropy(logits (B,C,H,W), labels (B,H,W), ignore_index=255), computed with the
+    classes contiguous: torch's CPU log_softmax over dim 1 of an NCHW map is strided and took a
+    third of a 2D training step (150 classes x 256 x 192)."""
+    c = logits.shape[1]
+    flat = logits.permute(0, 2, 3, 1).reshape(-1, c)
+    return F.cross_entropy(flat, labels.reshape(-1), ignore_index=SEG_IGNORE)
+
+
 def seg_loss(logits, samples, size):
     """Hard teacher labels: cross-entropy of the upsampled logits (ignore 255); soft (npy):
     T²·KL(p_teacher^(1/T) ‖ softmax(z/T)) at the teacher's resolution. Mean over samples."""
     terms = []
     for b, s in enumerate(samples):
         if "seg_hard" in s:
-            up = F.interpolate(logits[b:b + 1], size=size, mode="bilinear", align_corners=False)
             lab = torch.from_numpy(s["seg_hard"])[None].to(logits.device)
             if (lab != SEG_IGNORE).any():
-                terms.append(F.cross_entropy(up, lab, ignore_index=SEG_IGNORE))
+                up = F.interpolate(logits[b:b + 1], size=size, mode="bilinear", align_corners=False)
+                terms.append(pixel_cross_entropy(up, lab))
         elif "seg_soft" in s:
             p = torch.from_numpy(s["seg_soft"])[None].to(logits.device).clamp_min(0)
             z = logits[b:b + 1]

@@ -46,6 +46,9 @@ def parse_args(argv):
     p.add_argument("--coco", action="append", default=[], help="COCO person_keypoints json "
                    "(repeatable; default: <scene>/<id>_frames/person_keypoints.json files)")
     p.add_argument("--coco-images", help="image folder of the --coco files")
+    p.add_argument("--no-pose-augment", action="store_true",
+                   help="train pose on the letterboxed COCO images as they are (default: "
+                        "CenterNet's random scale 0.6-1.3, shift ±10%% and horizontal flip)")
     p.add_argument("--det-points", choices=("predicted", "lidar"), default="predicted")
     p.add_argument("--dense-lidar", action="store_true", help="L_sparse also over every lidar pixel")
     p.add_argument("--freeze", default="", help="comma list of top-level modules to freeze")
@@ -176,7 +179,8 @@ def build_data(args, cfg):
         if not files:
             raise DataError("task pose needs COCO person keypoints: give --coco "
                             "annotations/person_keypoints_<split>.json")
-        coco = CocoDataset(files, args.coco_images, args.width, args.height, cfg["pose_num_joints"])
+        coco = CocoDataset(files, args.coco_images, args.width, args.height, cfg["pose_num_joints"],
+                           augment=not args.no_pose_augment)
     return frames, coco
 
 
@@ -187,14 +191,16 @@ def epoch_order(n, seed, epoch, salt):
     return torch.randperm(n, generator=g).tolist()
 
 
-def micro_batch(ds, order, step, micro, rank, world, args, collate):
-    """The samples of (step, micro-batch, rank): a fixed function of the seed, so a resumed or
-    distributed run sees exactly the samples of an uninterrupted single-process one."""
+def micro_batch(ds, order, epoch, step, micro, rank, world, args, collate):
+    """The samples of (step, micro-batch, rank), augmentation included: a fixed function of the
+    seed, so a resumed or distributed run sees exactly the samples of an uninterrupted
+    single-process one."""
     if ds is None:
         return None
     chunk = args.batch * world * args.accum
     start = step * chunk + (micro * world + rank) * args.batch
-    samples = [ds.load(order[(start + i) % len(order)]) for i in range(args.batch)]
+    samples = [ds.load(order[(start + i) % len(order)], seed=[args.seed, epoch, start + i])
+               for i in range(args.batch)]
     samples = [s for s in samples if s is not None]
     return collate(samples) if samples else None
 
@@ -344,8 +350,8 @@ def train(args):
                 opt.zero_grad(set_to_none=True)
                 parts, count = [], 0
                 for m in range(args.accum):
-                    fb = micro_batch(frames, f_order, step, m, rank, world, args, collate_frames)
-                    cb = micro_batch(coco, c_order, step, m, rank, world, args, collate_coco)
+                    fb = micro_batch(frames, f_order, epoch, step, m, rank, world, args, collate_frames)
+                    cb = micro_batch(coco, c_order, epoch, step, m, rank, world, args, collate_coco)
                     count += (len(fb["samples"]) if fb else 0) + (cb["rgb"].shape[0] if cb else 0)
                     sync = runner.no_sync() if world > 1 and m < args.accum - 1 else contextlib.nullcontext()
                     with sync:
