@@ -73,6 +73,10 @@ using ProgressCallback = std::function<bool(const std::string& part, double frac
 
 struct Options {
   int threads = 0;            // 0 = std::thread::hardware_concurrency(); honoured by every kernel
+  // Run a frame on one thread instead while that is measured to be faster than the whole team
+  // (another process holding a core), and return to the team when not; outputs do not depend
+  // on the thread count. Per State: State::set_adaptive_threads.
+  bool adapt_threads = true;
   LogCallback log;            // optional; nothing is printed without it
   ProgressCallback progress;  // optional
   // Model::load refuses a config whose run needs more than this (estimated; 0 = no limit).
@@ -128,6 +132,7 @@ struct Result {
   bool has_ego = false;           // task ego: motion from the previous frame of this State
   std::array<double, 6> ego{};    // axis-angle (3), translation (3) of T_{t-1 -> t}
   std::vector<StageTime> timings;
+  int threads = 0;                // the team the frame ran on (Options::adapt_threads)
 };
 
 class State;  // per-run buffers and the previous frame's ego-motion features
@@ -177,6 +182,8 @@ class MMISM_API State {
   // Threads for runs with this State (0 = the Model's Options.threads). Lets one Model serve
   // streams with different thread budgets (and `mmism bench` compare 1 and N threads).
   void set_threads(int threads);
+  // Overrides Options::adapt_threads for this State (false: always the full team).
+  void set_adaptive_threads(bool on);
   // Any stage tensor of the last run by its `mmism dump` name; false if not computed.
   // Besides the stage names of docs/interfaces.md: input.rgb (H x W x 3, the uint8 values),
   // input.sparse (1 x 2 x 48 x 64), input.K (fx, fy, cx, cy), input.pose (4 x 4, camera->world;

@@ -64,6 +64,8 @@ typedef struct mmism_options {
   void* log_user_data;
   mmism_progress_fn progress;
   void* progress_user_data;
+  int fixed_threads; /* 0 (default): a frame runs on one thread while that is measured to be
+                      * faster (another process holding a core); 1: always `threads` */
 } mmism_options;
 
 /* One input frame, as mmism::Frame: interleaved 8-bit RGB of width x height (the model input,

@@ -56,6 +56,7 @@ mmism::Options to_options(const mmism_options* c) {
   mmism::Options o;
   if (!c) return o;
   o.threads = c->threads;
+  o.adapt_threads = c->fixed_threads == 0;
   if (c->log) {
     mmism_log_fn fn = c->log;
     void* user = c->log_user_data;

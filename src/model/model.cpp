@@ -53,6 +53,7 @@ std::unique_ptr<detail::ModelImpl> build(WeightsFile weights, const Options& opt
     throw Error(weights.source() + ": the config lists no known task (depth, seg, pose, det, ego)");
   int hw = static_cast<int>(std::thread::hardware_concurrency());
   impl->threads = opts.threads > 0 ? opts.threads : std::max(1, hw);
+  impl->adapt_threads = opts.adapt_threads;
   impl->net2d = std::make_unique<Network2D>(weights, cfg);
   if (impl->available.has(Task::Det)) impl->det3d = std::make_unique<Detector3D>(weights, cfg);
   weights.check_all_used();
@@ -162,6 +163,7 @@ void State::reset() {
 }
 
 void State::set_threads(int threads) { impl_->threads = std::max(0, threads); }
+void State::set_adaptive_threads(bool on) { impl_->adapt = on ? 1 : 0; }
 
 bool State::tensor(const std::string& name, std::vector<float>& data,
                    std::vector<int64_t>& shape) const {
@@ -246,7 +248,15 @@ void Model::run(const Frame& frame, Tasks tasks, State& state, Result& r) const 
         throw Error("run: frame.points has a non-finite value at row " + std::to_string(i / (3 + d)));
   }
 
-  const int threads = s.threads > 0 ? s.threads : m.threads;
+  // The team for this frame: the requested one, or fewer while that is faster (contention;
+  // src/runtime/team_governor.h). The governor learns per stream and per set of tasks.
+  const int requested = s.threads > 0 ? s.threads : m.threads;
+  const bool adapt = s.adapt < 0 ? m.adapt_threads : s.adapt == 1;
+  if (adapt && (s.governor.requested() != requested || s.governed_tasks != tasks.bits())) {
+    s.governor.reset(requested);
+    s.governed_tasks = tasks.bits();
+  }
+  const int threads = adapt ? s.governor.next() : requested;
   const bool depth = tasks.has(Task::Depth), seg = tasks.has(Task::Seg),
              pose = tasks.has(Task::Pose), det = tasks.has(Task::Det), ego = tasks.has(Task::Ego);
   // Empty what this run does not fill; clear() keeps the capacity for the next frame.
@@ -259,6 +269,7 @@ void Model::run(const Frame& frame, Tasks tasks, State& state, Result& r) const 
   r.has_ego = false;
   r.ego.fill(0.0);
   r.timings.clear();
+  r.threads = threads;
   s.ran_2d = s.ran_3d = false;
   StageTimer timer(&r.timings);
   const auto t_start = std::chrono::steady_clock::now();
@@ -368,6 +379,7 @@ void Model::run(const Frame& frame, Tasks tasks, State& state, Result& r) const 
   for (const auto& st : r.timings)
     if (!is_overlapped_part(st.name)) gflop += st.gflop;
   r.timings.push_back({"total", total, gflop});
+  if (adapt) s.governor.record(threads, total);
 }
 
 }  // namespace mmism

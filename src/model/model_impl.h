@@ -7,6 +7,7 @@
 #include <mmism/mmism.h>
 #include "src/model/detector3d.h"
 #include "src/model/network2d.h"
+#include "src/runtime/team_governor.h"
 #include "src/runtime/tensor.h"
 #include "src/weights/config.h"
 
@@ -33,6 +34,7 @@ struct Model::Impl {
   Config cfg;
   Tasks available;
   int threads = 1;
+  bool adapt_threads = true;  // Options::adapt_threads
   LogCallback log;
   ProgressCallback progress;
   std::unique_ptr<Network2D> net2d;
@@ -51,6 +53,9 @@ struct Model::Impl {
 struct State::Impl {
   const detail::ModelImpl* model = nullptr;
   int threads = 0;  // 0 = model default
+  int adapt = -1;   // -1 = the model's Options::adapt_threads, else 0 / 1
+  TeamGovernor governor;
+  uint32_t governed_tasks = 0;  // the tasks the governor's frame times are of
   std::unique_ptr<Network2DState> s2d;
   std::unique_ptr<Detector3DState> s3d;
   // Inputs of the last run, planned once (docs/model.md §0).

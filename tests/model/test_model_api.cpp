@@ -299,6 +299,23 @@ TEST(ModelRun, TwoThreadsShareOneModel) {
   EXPECT_TRUE(got_a[1].has_ego);
 }
 
+TEST(ModelRun, OutputsDoNotDependOnTheTeam) {
+  // What lets the team governor (Options::adapt_threads) switch teams between frames: one
+  // thread and two give the same results, bit for bit.
+  auto m = load_all(2);
+  const mmism::Tasks all = mmism::Tasks::all();
+  TestFrame f0 = make_frame(0), f1 = make_frame(1);
+  auto one = m->new_state(), two = m->new_state();
+  one->set_threads(1);
+  two->set_adaptive_threads(false);
+  for (const TestFrame* f : {&f0, &f1}) {
+    mmism::Result a = m->run(f->frame, all, *one), b = m->run(f->frame, all, *two);
+    EXPECT_EQ(a.threads, 1);
+    EXPECT_EQ(b.threads, 2);
+    expect_same(a, b);
+  }
+}
+
 TEST(ModelRun, ReusedResultEqualsAFreshOne) {
   auto m = load_all();
   auto s = m->new_state(), fresh_state = m->new_state();

@@ -99,25 +99,32 @@ std::string find_exporter() {
 
 struct RunStats {
   int threads = 0;
+  int frames_fewer = 0;  // frames the governor ran on fewer threads (not in `stage`)
   std::vector<double> frame_ms;
   std::vector<std::string> order;
   std::map<std::string, std::pair<double, double>> stage;  // sum ms, gflop per frame
 };
 
-// `iters` frames after `warmup` on a State of its own at `threads`.
-RunStats time_frames(const Model& model, const Frame& frame, Tasks tasks, int threads, int warmup, int iters) {
+// `iters` frames after `warmup` on a State of its own at `threads` (adaptive: the library's
+// default team governor). Frame times are of every frame; stage times only of the frames that
+// ran on `threads`.
+RunStats time_frames(const Model& model, const Frame& frame, Tasks tasks, int threads, bool adaptive,
+                     int warmup, int iters) {
   auto state = model.new_state();
   state->set_threads(threads);
+  state->set_adaptive_threads(adaptive);
   RunStats st;
   st.threads = threads;
   for (int it = 0; it < warmup + iters; ++it) {
     Result r = model.run(frame, tasks, *state);
     if (it < warmup) continue;
+    st.frame_ms.push_back(r.timings.back().ms);  // "total"
+    if (r.threads != threads) {
+      ++st.frames_fewer;
+      continue;
+    }
     for (const auto& t : r.timings) {
-      if (t.name == "total") {
-        st.frame_ms.push_back(t.ms);
-        continue;
-      }
+      if (t.name == "total") continue;
       if (!st.stage.count(t.name)) st.order.push_back(t.name);
       st.stage[t.name].first += t.ms;
       st.stage[t.name].second += t.gflop;
@@ -146,9 +153,11 @@ struct TempFile {
 
 // `bench --competitor` (the twin of --contend twin): "ready" after the first frame, then
 // frames until the bench that started it kills it.
-[[noreturn]] void compete(const Model& model, const Frame& frame, Tasks tasks, int threads, std::ostream& out) {
+[[noreturn]] void compete(const Model& model, const Frame& frame, Tasks tasks, int threads, bool adaptive,
+                          std::ostream& out) {
   auto state = model.new_state();
   state->set_threads(threads);
+  state->set_adaptive_threads(adaptive);
   model.run(frame, tasks, *state);
   out << "ready" << std::endl;
   for (;;) model.run(frame, tasks, *state);
@@ -195,17 +204,19 @@ int cmd_bench(const BenchOptions& o, std::ostream& out, std::ostream& err) {
   if (N != 1) counts.push_back(N);
 
   SynthFrame sf = make_frame(model->input_width(), model->input_height());
-  if (o.competitor) compete(*model, sf.frame, tasks, N, out);
+  const bool adaptive = !o.fixed_threads;
+  if (o.competitor) compete(*model, sf.frame, tasks, N, adaptive, out);
   const double rss_loaded = peak_rss_mb();
   std::vector<RunStats> all, contended;
   try {
-    for (int threads : counts) all.push_back(time_frames(*model, sf.frame, tasks, threads, o.warmup, o.iters));
+    for (int threads : counts)
+      all.push_back(time_frames(*model, sf.frame, tasks, threads, adaptive, o.warmup, o.iters));
     // Contended after all uncontended runs, each with a fresh competitor (busy: the same spinner;
     // twin: a second bench at the same thread count as this run).
     for (int threads : counts) {
       if (o.contend.empty()) break;
-      Competitor rival(o.contend, path, o.tasks, o.contend == "twin" ? threads : 1);
-      contended.push_back(time_frames(*model, sf.frame, tasks, threads, o.warmup, o.iters));
+      Competitor rival(o.contend, path, o.tasks, o.contend == "twin" ? threads : 1, o.fixed_threads);
+      contended.push_back(time_frames(*model, sf.frame, tasks, threads, adaptive, o.warmup, o.iters));
     }
   } catch (const std::exception& e) {
     err << "mmism bench: " << e.what() << "\n";
@@ -215,36 +226,47 @@ int cmd_bench(const BenchOptions& o, std::ostream& out, std::ostream& err) {
   json runs = json::array();
   char line[256];
   out << "mmism bench: " << model->source() << " (" << model->checksum() << "), tasks " << tasks.str()
-      << ", " << o.iters << " frames after " << o.warmup << " warm-up\n";
+      << ", " << o.iters << " frames after " << o.warmup << " warm-up, "
+      << (adaptive ? "adaptive team (--fixed-threads: off)" : "fixed team") << "\n";
   for (size_t i = 0; i < all.size(); ++i) {
     const RunStats& st = all[i];
     const FrameTimes ft = frame_times(st.frame_ms);
+    const int staged = std::max(1, o.iters - st.frames_fewer);  // frames behind the stage table
     double gflop = 0;
     for (const auto& [n, v] : st.stage)
-      if (!is_overlapped_part(n)) gflop += v.second / o.iters;
+      if (!is_overlapped_part(n)) gflop += v.second / staged;
     std::snprintf(line, sizeof line,
                   "\n%d thread(s): frame mean %.2f ms, median %.2f, min %.2f, p90 %.2f; %.2f GFLOP, %.1f GFLOP/s\n",
                   st.threads, ft.mean, ft.median, ft.best, ft.p90, gflop, ft.mean > 0 ? gflop / ft.mean * 1e3 : 0);
     out << line;
+    if (st.frames_fewer > 0) {
+      std::snprintf(line, sizeof line, "  %d of %d frames ran on 1 thread (the team governor's probes or its choice)\n",
+                    st.frames_fewer, o.iters);
+      out << line;
+    }
     out << "  stage                          ms      GFLOP   GFLOP/s\n";
     json stages = json::array();
     for (const auto& n : st.order) {
-      double sms = st.stage.at(n).first / o.iters, sg = st.stage.at(n).second / o.iters;
+      double sms = st.stage.at(n).first / staged, sg = st.stage.at(n).second / staged;
       std::snprintf(line, sizeof line, "  %-28s %7.3f  %8.3f  %8.1f\n", n.c_str(), sms, sg, sms > 0 ? sg / sms * 1e3 : 0);
       out << line;
       stages.push_back({{"name", n}, {"ms", sms}, {"gflop", sg}, {"gflops", sms > 0 ? sg / sms * 1e3 : 0}});
     }
     json run = {{"threads", st.threads}, {"frame_ms_mean", ft.mean}, {"frame_ms_median", ft.median},
                 {"frame_ms_min", ft.best}, {"frame_ms_p90", ft.p90}, {"gflop", gflop},
-                {"gflops", ft.mean > 0 ? gflop / ft.mean * 1e3 : 0}, {"stages", stages}};
+                {"gflops", ft.mean > 0 ? gflop / ft.mean * 1e3 : 0}, {"stages", stages},
+                {"frames_on_fewer_threads", st.frames_fewer}};
     if (i < contended.size()) {
       const FrameTimes ct = frame_times(contended[i].frame_ms);
       std::snprintf(line, sizeof line,
-                    "  contended (%s): frame median %.2f ms, p90 %.2f (uncontended %.2f, %.2f): %.2fx, %.2fx\n",
-                    o.contend.c_str(), ct.median, ct.p90, ft.median, ft.p90, ct.median / ft.median, ct.p90 / ft.p90);
+                    "  contended (%s): frame median %.2f ms, p90 %.2f (uncontended %.2f, %.2f): %.2fx, %.2fx; "
+                    "%d of %d frames on 1 thread\n",
+                    o.contend.c_str(), ct.median, ct.p90, ft.median, ft.p90, ct.median / ft.median, ct.p90 / ft.p90,
+                    contended[i].frames_fewer, o.iters);
       out << line;
       run["contended"] = {{"competitor", o.contend}, {"frame_ms_mean", ct.mean}, {"frame_ms_median", ct.median},
-                          {"frame_ms_min", ct.best}, {"frame_ms_p90", ct.p90}};
+                          {"frame_ms_min", ct.best}, {"frame_ms_p90", ct.p90},
+                          {"frames_on_fewer_threads", contended[i].frames_fewer}};
     }
     runs.push_back(run);
   }

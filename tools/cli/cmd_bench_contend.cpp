@@ -31,11 +31,12 @@ namespace {
 }  // namespace
 
 Competitor::Competitor(const std::string& kind, const std::string& weights, const std::string& tasks,
-                       int threads) {
+                       int threads, bool fixed_threads) {
   if (kind != "busy" && kind != "twin") throw std::runtime_error("--contend: '" + kind + "' is not busy or twin");
   std::vector<std::string> args = {"/proc/self/exe", "bench", "--competitor", "--weights", weights,
                                    "--threads", std::to_string(threads)};
   if (!tasks.empty()) args.insert(args.end(), {"--tasks", tasks});
+  if (fixed_threads) args.push_back("--fixed-threads");
   std::vector<char*> argv;
   for (auto& a : args) argv.push_back(a.data());
   argv.push_back(nullptr);

@@ -15,7 +15,9 @@ class Competitor {
   // Starts `kind` ("busy" or "twin") and returns once it competes: busy at once, twin after
   // its first frame (weights, tasks, threads: what the twin runs). Throws std::runtime_error
   // when it cannot start or the twin exits first.
-  Competitor(const std::string& kind, const std::string& weights, const std::string& tasks, int threads);
+  // A twin runs with --fixed-threads when `fixed_threads` (like the bench that starts it).
+  Competitor(const std::string& kind, const std::string& weights, const std::string& tasks, int threads,
+             bool fixed_threads = false);
   ~Competitor();  // stops it (SIGKILL) and reaps it
   Competitor(const Competitor&) = delete;
   Competitor& operator=(const Competitor&) = delete;

@@ -603,6 +603,7 @@ int cmd_run(const RunOptions& opts, std::ostream& out, std::ostream& err) {
   std::shared_ptr<const Model> model;
   Options mo;
   mo.threads = opts.threads;
+  mo.adapt_threads = !opts.fixed_threads;
   mo.memory_limit_mb = opts.memory_limit_mb;
   try {
     model = Model::load(opts.weights, mo);

@@ -37,6 +37,7 @@ struct RunOptions {
   bool resume = false, no_vis = false, save_points = false;
   bool progress = true;  // the progress line on stderr
   bool serial = false;   // read, run and write one frame after the other (no pipeline)
+  bool fixed_threads = false;  // Options::adapt_threads = false
   float vis_min_score = 0.3f;           // panels draw boxes / people scoring at least this,
   int vis_max_boxes = 15, vis_max_people = 10;  // at most this many of the best
   bool overwrite = false;           // replace outputs made with other weights
@@ -61,6 +62,7 @@ struct BenchOptions {
   std::string weights, json, tasks;
   std::string contend;      // "" none, "busy" or "twin": also timed against that competitor
   bool competitor = false;  // the twin of --contend twin: frames until killed
+  bool fixed_threads = false;  // every frame on the full team (no Options::adapt_threads)
   bool random = false;
   int threads = 0, iters = 20, warmup = 2;
 };

@@ -124,6 +124,9 @@ int main(int argc, char** argv) {
   c_run->add_option("--out", run.out, "output folder (one sub-folder per scene)")->required();
   c_run->add_option("--tasks", run.tasks, "comma list of depth,seg,pose,det,ego or all (default: every task in the file)");
   add_at_least(c_run, "--threads", run.threads, "threads, 0 = all cores", 0);
+  c_run->add_flag("--fixed-threads", run.fixed_threads,
+                  "run every frame on --threads threads (default: a frame runs on one thread while "
+                  "that is measured to be faster, e.g. when another process holds a core)");
   add_at_least(c_run, "--every", run.every, "use every K-th frame of each scene", 1);
   c_run->add_flag("--resume", run.resume, "skip frames whose outputs already exist");
   c_run->add_option("--shard", shard, "I/N: process only scene k with k mod N == I (0-based, scenes sorted by video id)");
@@ -168,6 +171,9 @@ int main(int argc, char** argv) {
                       "also time every thread count against a competitor it starts and stops: busy "
                       "(a spinning process pinned to one core) or twin (a second mmism bench, same threads)")
       ->check(CLI::IsMember({"busy", "twin"}));
+  c_bench->add_flag("--fixed-threads", bench.fixed_threads,
+                    "run every frame on N threads (default: a frame runs on one thread while that "
+                    "is measured to be faster, as the library does by default)");
   c_bench->add_flag("--competitor", bench.competitor, "the twin of --contend twin")->group("");
 
   std::string info_file;
