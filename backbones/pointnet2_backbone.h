@@ -4,41 +4,45 @@
 #include <string>
 #include <vector>
 
+#include <mmism/mmism.h>
 #include "backbones/pointnet2_fp.h"
 #include "backbones/pointnet2_sa.h"
 
 namespace mmism {
 
-struct BackboneWork {
-  SAWork sa[4];
-  FPWork fp[2];
-  int max_points = 0, threads = 1;
-};
-
+// Module protocol as SetAbstraction (pointnet2_sa.h): max_points input points at construction
+// (more re-plan sa1 once), plan(Work&, max_threads) for the per-thread slots of the SA layers,
+// the Work owns all buffers.
 class Pointnet2Backbone {
  public:
+  struct Work {
+    SetAbstraction::Work sa[4];
+    FeaturePropagation::Work fp[2];
+  };
+
   Pointnet2Backbone() = default;
-  // feature_dim d: per-point features after xyz (colour 3 + height 1 by default).
-  Pointnet2Backbone(const WeightsFile& w, const std::string& prefix, int feature_dim);
+  // feature_dim d: per-point features after xyz (colour 3 + height 1 by default); max_points:
+  // input points planned for. Throws WeightsError naming a missing or mis-shaped tensor.
+  Pointnet2Backbone(const WeightsFile& w, const std::string& prefix, int feature_dim, int max_points);
 
   int feature_dim() const { return feature_dim_; }
   const SetAbstraction& sa(int k) const { return sa_[k]; }
   const FeaturePropagation& fp(int k) const { return fp_[k]; }
-  void plan(BackboneWork& work, int max_points, int threads) const;
-  // points: n x (3 + d) row-major. Re-plans (allocates) only when n exceeds the plan.
-  void run(const float* points, int n, BackboneWork& work, int threads,
-           std::vector<StageTime>* timings) const;
+  void plan(Work& work, int max_threads) const;
+  double gflop() const;  // sa1..sa4 (at max_points input points), fp1, fp2
+  // points: n x (3 + d) row-major. Timings: sa1..sa4 (SetAbstraction::run), backbone_pc.fp1,
+  // backbone_pc.fp2.
+  void run(const float* points, int n, Work& work, int threads, std::vector<StageTime>* timings) const;
 
   // The same in pieces, for callers that chain fp2 row by row with later per-seed stages:
   // SA1-4 and fp1, then fp2_prepare() and fp2_rows() for disjoint seed ranges (any thread).
-  void run_to_fp1(const float* points, int n, BackboneWork& work, int threads,
-                  std::vector<StageTime>* timings) const;
-  void fp2_prepare(BackboneWork& work) const;
-  void fp2_rows(BackboneWork& work, int r0, int r1, double* ms) const;
+  void run_to_fp1(const float* points, int n, Work& work, int threads, std::vector<StageTime>* timings) const;
+  void fp2_prepare(Work& work) const;
+  void fp2_rows(Work& work, int r0, int r1, double* ms) const;
 
   // Seeds of the last run: xyz (num_seeds x 3) and features (num_seeds x seed_ld).
-  static const float* seed_xyz(const BackboneWork& w) { return w.sa[1].new_xyz.data(); }
-  static const float* seed_features(const BackboneWork& w) { return w.fp[1].out.data(); }
+  static const float* seed_xyz(const Work& w) { return w.sa[1].new_xyz.data(); }
+  static const float* seed_features(const Work& w) { return w.fp[1].out.data(); }
   int num_seeds() const { return sa_[1].spec().npoint; }
   int seed_c() const { return fp_[1].out_c(); }
   int seed_ld() const { return fp_[1].out_ld(); }

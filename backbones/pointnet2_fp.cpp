@@ -7,20 +7,21 @@
 #include "src/kernels/point_common.h"
 #include "src/kernels/three_nn.h"
 #include "src/layers/load_layers.h"
-#include "src/runtime/stage_timer.h"
+#include "src/runtime/parallel.h"
 
 namespace mmism {
 
-FeaturePropagation::FeaturePropagation(const WeightsFile& w, const std::string& prefix, int known_c,
-                                       int unknown_c, int c1, int c2)
-    : known_c_(known_c), unknown_c_(unknown_c) {
-  const int in = known_c + unknown_c;
+FeaturePropagation::FeaturePropagation(const WeightsFile& w, const std::string& prefix, const FPSpec& spec)
+    : spec_(spec) {
+  const int in = spec.known_c + spec.unknown_c;
   in_pad_ = pointops::round_up(in, pointops::kLanes);
-  l1_ = load_point_linear(w, prefix + ".mlp.layer0.conv", Bias::No, prefix + ".mlp.layer0.bn.bn", in, c1, true);
-  l2_ = load_point_linear(w, prefix + ".mlp.layer1.conv", Bias::No, prefix + ".mlp.layer1.bn.bn", c1, c2, true);
+  const std::string m = prefix + ".mlp.layer";
+  l1_ = load_point_linear(w, m + "0.conv", Bias::No, m + "0.bn.bn", in, spec.c1, true);
+  l2_ = load_point_linear(w, m + "1.conv", Bias::No, m + "1.bn.bn", spec.c1, spec.c2, true);
 }
 
-void FeaturePropagation::plan(FPWork& wk, int n, int m) const {
+void FeaturePropagation::plan(Work& wk) const {
+  const int n = spec_.num_unknown, m = spec_.num_known;
   wk.idx.assign(size_t(n) * 3, 0);
   wk.dist.assign(size_t(n) * 3, 0.f);
   wk.weight.assign(size_t(n) * 3, 0.f);
@@ -40,22 +41,24 @@ double now_ms() {
 }
 }  // namespace
 
-void FeaturePropagation::prepare(const float* known_xyz, int m, FPWork& wk) const {
-  three_nn_prepare(known_xyz, 3, m, wk.nn_scratch.data());
+void FeaturePropagation::prepare(const float* known_xyz, Work& wk) const {
+  three_nn_prepare(known_xyz, 3, spec_.num_known, wk.nn_scratch.data());
 }
 
-void FeaturePropagation::run_rows(const float* unknown_xyz, int m, const float* unknown_feat,
-                                  int64_t ldu, const float* known_feat, int64_t ldk, FPWork& wk, int r0,
-                                  int r1, double* ms) const {
+void FeaturePropagation::run_rows(const float* unknown_xyz, const float* unknown_feat, int64_t ldu,
+                                  const float* known_feat, int64_t ldk, Work& wk, int r0, int r1,
+                                  double* ms) const {
   if (r1 <= r0) return;
+  const int m = spec_.num_known, known_c = spec_.known_c;
   const double t0 = now_ms();
   three_nn_rows(unknown_xyz, 3, r0, r1, m, wk.nn_scratch.data(), wk.idx.data(), wk.dist.data());
   interpolation_weights(wk.dist.data() + 3 * r0, r1 - r0, wk.weight.data() + 3 * r0);
   float* X = wk.x.data() + int64_t(r0) * in_pad_;
-  three_interpolate(known_feat, ldk, known_c_, wk.idx.data() + 3 * r0, wk.weight.data() + 3 * r0, r1 - r0, X,
+  three_interpolate(known_feat, ldk, known_c, wk.idx.data() + 3 * r0, wk.weight.data() + 3 * r0, r1 - r0, X,
                     in_pad_, 1);
   for (int j = r0; j < r1; ++j)
-    std::memcpy(wk.x.data() + int64_t(j) * in_pad_ + known_c_, unknown_feat + j * ldu, sizeof(float) * unknown_c_);
+    std::memcpy(wk.x.data() + int64_t(j) * in_pad_ + known_c, unknown_feat + j * ldu,
+                sizeof(float) * spec_.unknown_c);
   const double t1 = now_ms();
   const int64_t ldh = l1_.out_padded(), ldo = l2_.out_padded();
   l1_.run(X, in_pad_, r1 - r0, wk.h.data() + r0 * ldh, ldh);
@@ -63,17 +66,15 @@ void FeaturePropagation::run_rows(const float* unknown_xyz, int m, const float* 
   if (ms) ms[0] += t1 - t0, ms[1] += now_ms() - t1;
 }
 
-void FeaturePropagation::run(const float* unknown_xyz, int n, const float* known_xyz, int m,
-                             const float* unknown_feat, int64_t ldu, const float* known_feat,
-                             int64_t ldk, FPWork& wk, int threads, const std::string& name,
-                             std::vector<StageTime>* timings) const {
-  StageTimer timer(timings);
-  auto t = timer.scope(name, flops(n) * 1e-9);
-  prepare(known_xyz, m, wk);
+void FeaturePropagation::run(const float* unknown_xyz, const float* known_xyz, const float* unknown_feat,
+                             int64_t ldu, const float* known_feat, int64_t ldk, Work& wk,
+                             int threads) const {
+  const int n = spec_.num_unknown;
+  prepare(known_xyz, wk);
   const int nt = std::max(1, std::min(threads, n / 64));
   kern::parallel(nt, [&](int i, int team) {  // no omp pragma: one-thread regions allocate
     const int per = (n / 8 + team - 1) / team * 8;  // whole 8-row tiles per thread
-    run_rows(unknown_xyz, m, unknown_feat, ldu, known_feat, ldk, wk, std::min(n, i * per),
+    run_rows(unknown_xyz, unknown_feat, ldu, known_feat, ldk, wk, std::min(n, i * per),
              std::min(n, (i + 1) * per), nullptr);
   });
 }

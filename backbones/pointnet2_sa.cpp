@@ -57,9 +57,17 @@ SetAbstraction::SetAbstraction(const WeightsFile& w, const std::string& prefix, 
     throw WeightsError(prefix + ": nsample " + std::to_string(spec.nsample) + " is not a multiple of 8");
 }
 
-void SetAbstraction::plan(SAWork& wk, int max_points, int threads) const {
+void SetAbstraction::plan(Work& wk, int max_threads) const { plan_points(wk, spec_.max_points, max_threads); }
+
+double SetAbstraction::gflop(int n) const {
+  const int64_t rows = int64_t(spec_.npoint) * spec_.nsample;
+  return (l2_.flops(rows) + l3_.flops(rows) + (spec_.in_features > 0 ? l1f_.flops(n) : 0.0)) * 1e-9;
+}
+
+void SetAbstraction::plan_points(Work& wk, int max_points, int max_threads) const {
   const SASpec& s = spec_;
-  wk.threads = std::max(1, threads);
+  wk.threads = std::max(1, max_threads);
+  wk.max_points = max_points;
   wk.thread_ms.assign(size_t(wk.threads), {});
   wk.inds.assign(s.npoint, 0);
   wk.new_xyz.resize({s.npoint, 3});
@@ -99,7 +107,7 @@ void SetAbstraction::gather_rows(const float* xyz, int xs, const float* centre, 
   }
 }
 
-void SetAbstraction::process_block(const float* xyz, int xs, int blk, SAWork& wk, int tid,
+void SetAbstraction::process_block(const float* xyz, int xs, int blk, Work& wk, int tid,
                                    double* ms) const {
   const SASpec& s = spec_;
   const int64_t ld1 = c1_pad_, ld2 = l2_.out_padded(), ld3 = l3_.out_padded();
@@ -132,7 +140,7 @@ void SetAbstraction::process_block(const float* xyz, int xs, int blk, SAWork& wk
   ms[1] += t1 - t0, ms[2] += t2 - t1, ms[3] += t3 - t2;
 }
 
-void SetAbstraction::sample(const float* xyz, int xs, int n, SAWork& wk, std::atomic<int>* ready) const {
+void SetAbstraction::sample(const float* xyz, int xs, int n, Work& wk, std::atomic<int>* ready) const {
   // The grid pays off from a few hundred points on; both give the same indices.
   if (n >= kFpsGridMinPoints)
     wk.fps_grid.run(xyz, xs, n, spec_.npoint, wk.inds.data(), ready, block_centres_);
@@ -142,7 +150,7 @@ void SetAbstraction::sample(const float* xyz, int xs, int n, SAWork& wk, std::at
 }
 
 void SetAbstraction::prepare(const float* xyz, int xs, int n, const float* feat, int64_t ldf,
-                             SAWork& wk, double* ms) const {
+                             Work& wk, double* ms) const {
   const double t0 = now_ms();
   wk.grid.build(xyz, xs, n, spec_.radius);
   const double t1 = now_ms();
@@ -163,10 +171,10 @@ void wait_for(const std::atomic<int>& a, int value) {
 }
 }  // namespace
 
-void SetAbstraction::run(const float* xyz, int xs, int n, const float* feat, int64_t ldf, SAWork& wk,
+void SetAbstraction::run(const float* xyz, int xs, int n, const float* feat, int64_t ldf, Work& wk,
                          int threads, std::vector<StageTime>* timings) const {
   const SASpec& s = spec_;
-  if (n > int(wk.pf.dim(0))) plan(wk, n, wk.threads);
+  if (n > wk.max_points) plan_points(wk, n, wk.threads);  // beyond the plan: grow once
   threads = std::max(1, std::min({threads, wk.threads, wk.grid.max_threads()}));
   const int nblocks = (s.npoint + block_centres_ - 1) / block_centres_;
   // Per thread: fps, ball query, grouping, mlp (ms of each thread's own work).
@@ -212,9 +220,7 @@ void SetAbstraction::run(const float* xyz, int xs, int n, const float* feat, int
     double sum[4] = {0, 0, 0, 0};
     for (int t = 0; t < threads; ++t)
       for (int k = 0; k < 4; ++k) sum[k] += ms[t][k];
-    const double rows = double(s.npoint) * s.nsample;
-    const double gf = (l2_.flops(int64_t(rows)) + l3_.flops(int64_t(rows)) +
-                       (s.in_features > 0 ? l1f_.flops(n) : 0.0)) * 1e-9;
+    const double gf = gflop(n);
     // Wall time of the layer, then the CPU time of its parts (overlapped when threads > 1).
     timings->push_back({tnames_[0], wall, gf});
     timings->push_back({tnames_[1], sum[0], 0});

@@ -33,51 +33,66 @@ struct SASpec {
   int nsample = 0;
   int in_features = 0;  // feature channels of the input points (excluding xyz)
   int c1 = 0, c2 = 0, c3 = 0;
+  int max_points = 0;   // input points plan() sizes the buffers for (an upper bound, below)
 };
 
-// Per-run buffers of one SA layer, planned for up to max_points input points.
-struct SAWork {
-  std::vector<int32_t> inds;  // npoint
-  Tensor new_xyz;             // npoint x 3
-  std::vector<int32_t> ball;  // npoint x nsample
-  Tensor pf;                  // max_points x c1_pad
-  Tensor pooled;              // npoint x c3_pad (the output features, point-major)
-  Tensor h1, h2;              // per thread: block_rows x c1_pad, block_rows x c2_pad
-  std::vector<int32_t> owner; // per thread: block_rows / 8 tile -> centre (in the block)
-  Tensor fps_scratch;
-  FpsGrid fps_grid;
-  BallQueryGrid grid;
-  std::vector<std::array<double, 4>> thread_ms;  // per thread: fps, ball query, grouping, mlp
-  int threads = 1;
-};
-
+// Module protocol (CONTRIBUTING.md, "Adding a layer"), as the 2D modules with two differences:
+// the input point count is a run() argument bounded by spec.max_points (fixed at construction;
+// a larger n re-plans the Work once, which allocates), and the Work holds per-thread slots, so
+// plan() takes the thread count they are sized for. run() with more threads uses that many.
+// The Work owns all its buffers (no caller scratch, so no scratch_floats()).
 class SetAbstraction {
  public:
+  // Per-run buffers, planned for spec.max_points input points and `threads` threads.
+  struct Work {
+    std::vector<int32_t> inds;  // npoint
+    Tensor new_xyz;             // npoint x 3
+    std::vector<int32_t> ball;  // npoint x nsample
+    Tensor pf;                  // max_points x c1_pad
+    Tensor pooled;              // npoint x c3_pad (the output features, point-major)
+    Tensor h1, h2;              // per thread: block_rows x c1_pad, block_rows x c2_pad
+    std::vector<int32_t> owner; // per thread: block_rows / 8 tile -> centre (in the block)
+    Tensor fps_scratch;
+    FpsGrid fps_grid;
+    BallQueryGrid grid;         // its per-thread query scratch: `threads` slots
+    std::vector<std::array<double, 4>> thread_ms;  // per thread: fps, ball query, grouping, mlp
+    int threads = 1;            // thread slots planned
+    int max_points = 0;         // input points planned
+  };
+
   SetAbstraction() = default;
   // prefix: e.g. "backbone_pc.sa1" (keys prefix.mlp_module.layer{0,1,2}.conv/bn.bn);
-  // timing_name names the StageTime entries ("" = prefix).
+  // timing_name names the StageTime entries ("" = prefix). Throws WeightsError naming a
+  // missing or mis-shaped tensor, or an nsample that is not a multiple of 8.
   SetAbstraction(const WeightsFile& w, const std::string& prefix, const SASpec& spec,
                  const std::string& timing_name = "");
 
   const SASpec& spec() const { return spec_; }
   int out_ld() const { return l3_.out_padded(); }
-  void plan(SAWork& work, int max_points, int threads) const;
+  // Buffers for spec().max_points points and per-thread slots for max_threads threads.
+  void plan(Work& work, int max_threads) const;
+  // GFLOP of the shared MLP for n input points (layer 1's per-point part, layers 2-3 over
+  // npoint x nsample rows; the 3-term xyz part of layer 1 is not counted); gflop() at
+  // spec().max_points.
+  double gflop(int n) const;
+  double gflop() const { return gflop(spec_.max_points); }
   // xyz: n x 3 (stride xs), feat: n x in_features point-major (row stride ldf; unused when
-  // in_features == 0). Results in work.inds / new_xyz / pooled. Timings: the timing name (wall)
-  // and "<last part>.{fps,ballq,group,mlp} cpu", e.g. "sa1.fps cpu": summed thread time of
-  // FPS, ball query, grouping, MLP (overlapped with each other when threads > 1).
-  void run(const float* xyz, int xs, int n, const float* feat, int64_t ldf, SAWork& work,
+  // in_features == 0). Results in work.inds / new_xyz / pooled. Timings: the timing name (wall,
+  // gflop(n)) and "<last part>.{fps,ballq,group,mlp} cpu", e.g. "sa1.fps cpu": summed thread
+  // time of FPS, ball query, grouping, MLP (overlapped with each other when threads > 1).
+  void run(const float* xyz, int xs, int n, const float* feat, int64_t ldf, Work& work,
            int threads, std::vector<StageTime>* timings) const;
 
  private:
+  void plan_points(Work& work, int max_points, int max_threads) const;
   // FPS (FpsGrid, or the plain scan for small sets) into work.inds, publishing to `ready`.
-  void sample(const float* xyz, int xs, int n, SAWork& work, std::atomic<int>* ready) const;
+  void sample(const float* xyz, int xs, int n, Work& work, std::atomic<int>* ready) const;
   // Grid over the input points and the per-point part of layer 1 (ms[1] += grid, ms[3] += pf).
-  void prepare(const float* xyz, int xs, int n, const float* feat, int64_t ldf, SAWork& work,
+  void prepare(const float* xyz, int xs, int n, const float* feat, int64_t ldf, Work& work,
                double* ms) const;
   // Ball query, grouping, layers 2-3 and pooling of block `blk` of centres (FPS done for it);
   // ms[1..3] += ball query, grouping, mlp.
-  void process_block(const float* xyz, int xs, int blk, SAWork& work, int tid, double* ms) const;
+  void process_block(const float* xyz, int xs, int blk, Work& work, int tid, double* ms) const;
   void gather_rows(const float* xyz, int xs, const float* centre, const int32_t* ids, int nrows,
                    const float* pf, float* H1) const;
   SASpec spec_;

@@ -8,7 +8,7 @@
 #include "src/kernels/bilinear_gather.h"
 #include "src/kernels/point_common.h"
 #include "src/layers/load_layers.h"
-#include "src/runtime/stage_timer.h"
+#include "src/runtime/parallel.h"
 
 namespace mmism {
 namespace {
@@ -48,13 +48,15 @@ void sample_semantics(const float* xyz, int n, ConstCHW prob, const PinholeK& K,
   }
 }
 
-SemanticFusion::SemanticFusion(const WeightsFile& w, const std::string& prefix, int seed_c, int sem_c)
-    : seed_c_(seed_c), sem_c_(sem_c) {
+SemanticFusion::SemanticFusion(const WeightsFile& w, const std::string& prefix, int seed_c, int sem_c,
+                               int num_seeds)
+    : seed_c_(seed_c), sem_c_(sem_c), n_(num_seeds) {
   in_pad_ = pointops::round_up(seed_c + sem_c, pointops::kLanes);
   conv_ = load_point_linear(w, prefix + ".conv", Bias::No, prefix + ".bn", seed_c + sem_c, seed_c, true);
 }
 
-void SemanticFusion::plan(FusionWork& wk, int n) const {
+void SemanticFusion::plan(Work& wk) const {
+  const int n = n_;
   wk.x.resize({n, in_pad_});
   wk.x.fill(0.f);
   wk.out.resize({n, conv_.out_padded()});
@@ -62,7 +64,7 @@ void SemanticFusion::plan(FusionWork& wk, int n) const {
 }
 
 void SemanticFusion::run_rows(const float* seed_xyz, const float* seed_feat, int64_t ld, ConstCHW prob,
-                              const PinholeK& K, const UprightFrame& frame, FusionWork& wk, int r0, int r1,
+                              const PinholeK& K, const UprightFrame& frame, Work& wk, int r0, int r1,
                               double* ms) const {
   if (r1 <= r0) return;
   const auto t0 = std::chrono::steady_clock::now();
@@ -78,11 +80,9 @@ void SemanticFusion::run_rows(const float* seed_xyz, const float* seed_feat, int
   }
 }
 
-void SemanticFusion::run(const float* seed_xyz, int n, const float* seed_feat, int64_t ld,
-                         ConstCHW prob, const PinholeK& K, const UprightFrame& frame, FusionWork& wk,
-                         int threads, std::vector<StageTime>* timings) const {
-  StageTimer timer(timings);
-  auto t = timer.scope("fusion", conv_.flops(n) * 1e-9);
+void SemanticFusion::run(const float* seed_xyz, const float* seed_feat, int64_t ld, ConstCHW prob,
+                         const PinholeK& K, const UprightFrame& frame, Work& wk, int threads) const {
+  const int n = n_;
   const int nt = std::max(1, std::min(threads, n / 64));
   kern::parallel(nt, [&](int i, int team) {  // no omp pragma: one-thread regions allocate
     const int per = (n / 8 + team - 1) / team * 8;

@@ -16,33 +16,41 @@
 
 namespace mmism {
 
-struct FusionWork {
-  Tensor x;    // n x in_pad: [seed || sem]
-  Tensor out;  // n x out_pad
-};
-
 // The sampled class probabilities of n upright points, written point-major at out + i*ldo.
 void sample_semantics(const float* xyz, int n, ConstCHW prob, const PinholeK& K,
                       const UprightFrame& frame, float* out, int64_t ldo);
 
+// Module protocol (CONTRIBUTING.md, "Adding a layer"), as the 2D modules: the seed count is a
+// shape fixed at construction, plan(Work&) sizes everything, and the Work holds nothing per
+// thread (threads split the seeds), so plan() takes no thread count. The Work owns all its
+// buffers (no caller scratch). Timed by the caller with gflop() ("fusion"; the projection and
+// sampling are not counted).
 class SemanticFusion {
  public:
+  struct Work {
+    Tensor x;    // num_seeds x in_pad: [seed || sem]
+    Tensor out;  // num_seeds x out_pad
+  };
+
   SemanticFusion() = default;
-  SemanticFusion(const WeightsFile& w, const std::string& prefix, int seed_c, int sem_c);
+  // seed_c seed channels + sem_c classes -> seed_c. Throws WeightsError naming a missing or
+  // mis-shaped tensor.
+  SemanticFusion(const WeightsFile& w, const std::string& prefix, int seed_c, int sem_c, int num_seeds);
   int sem_c() const { return sem_c_; }
   int out_ld() const { return conv_.out_padded(); }
-  void plan(FusionWork& work, int n) const;
-  double flops(int rows) const { return conv_.flops(rows); }
+  void plan(Work& work) const;
+  double gflop() const { return conv_.flops(n_) * 1e-9; }
+  // seed_xyz: num_seeds x 3 (upright), seed_feat: num_seeds x seed_c point-major (row stride
+  // ld), prob: the seg head's softmax. Result in work.out.
+  void run(const float* seed_xyz, const float* seed_feat, int64_t ld, ConstCHW prob, const PinholeK& K,
+           const UprightFrame& frame, Work& work, int threads) const;
   // Rows [r0, r1) only (disjoint ranges may run concurrently); ms (optional) += sample, mlp.
   void run_rows(const float* seed_xyz, const float* seed_feat, int64_t ld, ConstCHW prob,
-                const PinholeK& K, const UprightFrame& frame, FusionWork& work, int r0, int r1,
+                const PinholeK& K, const UprightFrame& frame, Work& work, int r0, int r1,
                 double* ms) const;
-  void run(const float* seed_xyz, int n, const float* seed_feat, int64_t ld, ConstCHW prob,
-           const PinholeK& K, const UprightFrame& frame, FusionWork& work, int threads,
-           std::vector<StageTime>* timings) const;
 
  private:
-  int seed_c_ = 0, sem_c_ = 0, in_pad_ = 0;
+  int seed_c_ = 0, sem_c_ = 0, in_pad_ = 0, n_ = 0;
   PointLinear conv_;
 };
 

@@ -6,17 +6,18 @@
 
 #include "src/layers/load_layers.h"
 #include "src/runtime/parallel.h"
-#include "src/runtime/stage_timer.h"
 
 namespace mmism {
 
-VotingModule::VotingModule(const WeightsFile& w, const std::string& p, int c) : c_(c) {
+VotingModule::VotingModule(const WeightsFile& w, const std::string& p, int c, int num_seeds)
+    : c_(c), n_(num_seeds) {
   l1_ = load_point_linear(w, p + ".conv1", Bias::Yes, p + ".bn1", c, c, true);
   l2_ = load_point_linear(w, p + ".conv2", Bias::Yes, p + ".bn2", c, c, true);
   l3_ = load_point_linear(w, p + ".conv3", Bias::Yes, "", c, 3 + c, false);
 }
 
-void VotingModule::plan(VoteWork& wk, int n) const {
+void VotingModule::plan(Work& wk) const {
+  const int n = n_;
   wk.h1.resize({n, l1_.out_padded()});
   wk.h2.resize({n, l2_.out_padded()});
   wk.net.resize({n, l3_.out_padded()});
@@ -25,8 +26,8 @@ void VotingModule::plan(VoteWork& wk, int n) const {
   for (Tensor* t : {&wk.h1, &wk.h2, &wk.net, &wk.xyz, &wk.feat}) t->fill(0.f);
 }
 
-void VotingModule::run_rows(const float* seed_xyz, const float* seed_feat, int64_t ld, VoteWork& wk,
-                            int r0, int r1, double* ms) const {
+void VotingModule::run_rows(const float* seed_xyz, const float* seed_feat, int64_t ld, Work& wk, int r0,
+                            int r1, double* ms) const {
   if (r1 <= r0) return;
   const auto t0 = std::chrono::steady_clock::now();
   const int n = r1 - r0;
@@ -53,10 +54,9 @@ void VotingModule::run_rows(const float* seed_xyz, const float* seed_feat, int64
   if (ms) ms[0] += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 }
 
-void VotingModule::run(const float* seed_xyz, int n, const float* seed_feat, int64_t ld,
-                       VoteWork& wk, int threads, std::vector<StageTime>* timings) const {
-  StageTimer timer(timings);
-  auto t = timer.scope("vgen", flops(n) * 1e-9);
+void VotingModule::run(const float* seed_xyz, const float* seed_feat, int64_t ld, Work& wk,
+                       int threads) const {
+  const int n = n_;
   const int nt = std::max(1, std::min(threads, n / 64));
   kern::parallel(nt, [&](int i, int team) {  // no omp pragma: one-thread regions allocate
     const int per = (n / 8 + team - 1) / team * 8;

@@ -121,10 +121,10 @@ class Detector3DState {
   bool net_ran = false;
   UprightFrame frame;
   // network
-  BackboneWork bb;
-  FusionWork fu;
-  VoteWork vw;
-  ProposalWork pw;
+  Pointnet2Backbone::Work bb;
+  SemanticFusion::Work fu;
+  VotingModule::Work vw;
+  ProposalModule::Work pw;
   const float* seed_feat = nullptr;
   int64_t seed_ld = 0;
   // decoding
@@ -151,18 +151,18 @@ Detector3D::Detector3D(const WeightsFile& w, const Config& cfg) : impl_(new Impl
   if (cfg.num_points <= 0 || m.nh <= 0 || m.ns <= 0 || m.nc <= 0 || cfg.num_proposal <= 0)
     throw WeightsError(w.source() + ": config: det needs num_points, num_heading_bin, num_proposal, "
                        "det_mean_sizes and det_class_names to be non-empty / positive");
-  m.backbone = Pointnet2Backbone(w, "backbone_pc", m.feat_dim);
-  const int seed_c = m.backbone.seed_c();
+  m.backbone = Pointnet2Backbone(w, "backbone_pc", m.feat_dim, cfg.num_points);
+  const int seed_c = m.backbone.seed_c(), S = m.backbone.num_seeds();
   if (m.fusion_on) {
     // The class count of the fused semantics comes from the fusion weight: [256, 256 + C, 1].
     const TensorEntry& e = w.entry("fusion.conv.weight");
     if (e.shape.size() < 2 || e.shape[1] <= seed_c)
       throw WeightsError(w.source() + ": tensor fusion.conv.weight has shape " + shape_str(e.shape) +
                          ", expected [" + std::to_string(seed_c) + ", " + std::to_string(seed_c) + " + classes, 1]");
-    m.fusion = SemanticFusion(w, "fusion", seed_c, int(e.shape[1]) - seed_c);
+    m.fusion = SemanticFusion(w, "fusion", seed_c, int(e.shape[1]) - seed_c, S);
   }
-  m.vgen = VotingModule(w, "vgen", seed_c);
-  m.pnet = ProposalModule(w, "pnet", seed_c, cfg.num_proposal, proposal_channels(m.nh, m.ns, m.nc));
+  m.vgen = VotingModule(w, "vgen", seed_c, S);
+  m.pnet = ProposalModule(w, "pnet", seed_c, cfg.num_proposal, proposal_channels(m.nh, m.ns, m.nc), S);
 }
 
 Detector3D::~Detector3D() = default;
@@ -184,11 +184,10 @@ std::unique_ptr<Detector3DState> Detector3D::make_state(int max_threads) const {
   s->pct_scratch.assign(N, 0.0);
   s->points.resize({N, 3 + m.feat_dim});
   s->points.fill(0.f);
-  m.backbone.plan(s->bb, N, s->threads);
-  const int S = m.backbone.num_seeds();
-  if (m.fusion_on) m.fusion.plan(s->fu, S);
-  m.vgen.plan(s->vw, S);
-  m.pnet.plan(s->pw, S, s->threads);
+  m.backbone.plan(s->bb, s->threads);
+  if (m.fusion_on) m.fusion.plan(s->fu);
+  m.vgen.plan(s->vw);
+  m.pnet.plan(s->pw, s->threads);
   const int P = m.pnet.num_proposal();
   s->props.assign(P, DecodedProposal{});
   s->counts.assign(P, 0);
@@ -302,15 +301,16 @@ void Detector3D::run(const Det3DInput& in, Detector3DState& s, int threads,
       double sum[4] = {0, 0, 0, 0};
       for (int t = 0; t < nt; ++t)
         for (int k = 0; k < 4; ++k) sum[k] += ms[t][k];
-      const double gf = (m.backbone.fp(1).flops(S) + (m.fusion_on ? m.fusion.flops(S) : 0.0) + m.vgen.flops(S)) * 1e-9;
+      const double gf_fp2 = m.backbone.fp(1).gflop();
+      const double gf_heads = (m.fusion_on ? m.fusion.gflop() : 0.0) + m.vgen.gflop();
       static const std::string kTail = "fp2+fusion+vgen", kFp2 = "fp2 cpu",
                                kHeads = "fusion+vgen cpu";  // built once: run() allocates nothing
-      timings->push_back({kTail, now_ms() - t0, gf});
-      timings->push_back({kFp2, sum[0] + sum[1], m.backbone.fp(1).flops(S) * 1e-9});
-      timings->push_back({kHeads, sum[2] + sum[3], ((m.fusion_on ? m.fusion.flops(S) : 0.0) + m.vgen.flops(S)) * 1e-9});
+      timings->push_back({kTail, now_ms() - t0, gf_fp2 + gf_heads});
+      timings->push_back({kFp2, sum[0] + sum[1], gf_fp2});
+      timings->push_back({kHeads, sum[2] + sum[3], gf_heads});
     }
   }
-  m.pnet.run(s.vw.xyz.data(), S, s.vw.feat.data(), m.vgen.feat_ld(), s.pw, threads, timings);
+  m.pnet.run(s.vw.xyz.data(), s.vw.feat.data(), m.vgen.feat_ld(), s.pw, threads, timings);
   s.net_ran = true;
 
   // ---- step 9: decoding, point counts, NMS, world boxes

@@ -48,8 +48,10 @@ class Detector3D {
   Detector3D(const WeightsFile& weights, const Config& cfg);  // throws WeightsError
   ~Detector3D();
 
-  // Buffers planned for cfg.num_points and up to max_threads threads (default: the machine's
-  // hardware threads); run() with more threads uses max_threads.
+  // Buffers planned for cfg.num_points and per-thread slots for max_threads threads (default:
+  // the machine's hardware threads, at most 64 — a slot holds ~2 MB of SA blocks); run()
+  // with more threads uses max_threads. The modules follow CONTRIBUTING.md's module protocol;
+  // this class composes them and is the only place that knows the graph.
   std::unique_ptr<Detector3DState> make_state() const;
   std::unique_ptr<Detector3DState> make_state(int max_threads) const;
   // Throws mmism::Error on bad input (non-finite points or pose, missing seg_prob / rgb, bad

@@ -13,7 +13,6 @@
 #include <benchmark/benchmark.h>
 
 #include <cmath>
-#include <cstring>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
@@ -30,8 +29,7 @@
 #include "src/model/detector3d.h"
 #include "src/runtime/npy.h"
 #include "src/runtime/parallel.h"
-#include "src/weights/config.h"
-#include "src/weights/weights_file.h"
+#include "tests/net3d/room_input.h"
 
 namespace mmism {
 namespace {
@@ -46,37 +44,16 @@ std::string golden_dir() {
 }
 
 struct Fixture {
-  std::string dir = golden_dir();
-  WeightsFile w;
-  Config cfg;
-  std::unique_ptr<Detector3D> det;
-  std::vector<float> depth, K, seg, points;
-  std::vector<double> pose;
-  NpyArray rgb;
+  test::RoomInput room{golden_dir()};
+  std::unique_ptr<Detector3D> det = std::make_unique<Detector3D>(room.weights, room.cfg);
+  std::vector<float> points;
   int npts = 0;
-  Fixture() : w(WeightsFile::open(dir + "weights.safetensors")), cfg(parse_config(w.config_json(), w.source())) {
-    det = std::make_unique<Detector3D>(w, cfg);
-    depth = read_npy(dir + "in.depth.npy").to_float();
-    K = read_npy(dir + "in.K.npy").to_float();
-    seg = read_npy(dir + "in.seg_prob.npy").to_float();
-    rgb = read_npy(dir + "in.rgb.npy");
-    const NpyArray p = read_npy(dir + "in.pose.npy");
-    pose.resize(16);
-    std::memcpy(pose.data(), p.bytes.data(), 16 * sizeof(double));
-    const NpyArray pts = read_npy(dir + "det.points.npy");
+  Fixture() {
+    const NpyArray pts = read_npy(room.dir + "det.points.npy");
     points = pts.to_float();
     npts = int(pts.shape[0]);
   }
-  Det3DInput input() const {
-    Det3DInput in;
-    in.depth = ConstCHW(depth.data(), 1, 192, 256);
-    in.rgb = reinterpret_cast<const uint8_t*>(rgb.bytes.data());
-    in.fx = K[0], in.fy = K[1], in.cx = K[2], in.cy = K[3];
-    in.has_pose = true;
-    for (int i = 0; i < 16; ++i) in.pose[i] = pose[i];
-    in.seg_prob = ConstCHW(seg.data(), 150, 48, 64);
-    return in;
-  }
+  Det3DInput input() const { return room.input(); }
   static Fixture& get() {
     static Fixture f;
     return f;

@@ -1,0 +1,117 @@
+// The 3D modules' protocol (CONTRIBUTING.md, "Adding a layer"): per-thread slots are sized by
+// plan(), and run() with more threads than planned is clamped to them (same result, no
+// overrun); the GFLOP the stage timer reports are the shape arithmetic of docs/model.md §8.5-8.8
+// (2 * rows * in * out per shared-MLP layer), written out here independently of the modules.
+#include <gtest/gtest.h>
+
+#include <map>
+#include <string>
+#include <vector>
+
+#include "backbones/pointnet2_backbone.h"
+#include "tests/net3d/room_input.h"
+
+namespace mmism {
+namespace {
+
+std::vector<std::string> stage_names() {
+  std::vector<std::string> names = {"det.points", "backbone_pc.fp2_features", "fusion.features",
+                                    "vgen.vote_xyz", "vgen.vote_features", "pnet.scores",
+                                    "pnet.aggregated_xyz", "pnet.aggregated_inds", "det.proposal_boxes",
+                                    "det.proposal_counts", "det.boxes"};
+  for (int k = 1; k <= 4; ++k)
+    for (const char* part : {"_xyz", "_inds", "_features"})
+      names.push_back("backbone_pc.sa" + std::to_string(k) + part);
+  return names;
+}
+
+std::map<std::string, std::vector<float>> run_stages(const Detector3D& det, Detector3DState& state,
+                                                     const Det3DInput& in, int threads) {
+  det.run(in, state, threads, nullptr);
+  std::map<std::string, std::vector<float>> out;
+  for (const std::string& name : stage_names()) {
+    const Tensor* t = Detector3D::stage(state, name);
+    if (!t) throw std::runtime_error("no stage tensor " + name);
+    out[name].assign(t->data(), t->data() + t->numel());
+  }
+  return out;
+}
+
+TEST(Det3dProtocol, MoreThreadsThanPlannedAreClamped) {
+  const test::RoomInput room;
+  const Detector3D det(room.weights, room.cfg);
+  const Det3DInput in = room.input();
+  auto one = det.make_state(1), two = det.make_state(2);
+  const auto ref = run_stages(det, *one, in, 1);
+  EXPECT_EQ(run_stages(det, *one, in, 4), ref) << "planned 1, run with 4";
+  EXPECT_EQ(run_stages(det, *two, in, 2), ref) << "planned 2, run with 2";
+  EXPECT_EQ(run_stages(det, *two, in, 3), ref) << "planned 2, run with 3";
+}
+
+TEST(Det3dProtocol, BackboneClampsThreadsToItsPlan) {
+  // Below the detector's own clamp: the module alone, planned for 1 thread, run with 4.
+  const test::RoomInput room;
+  const Detector3D det(room.weights, room.cfg);
+  auto state = det.make_state(1);
+  det.run(room.input(), *state, 1, nullptr);
+  const Tensor& points = *Detector3D::stage(*state, "det.points");
+  const int n = int(points.dim(0));
+  const Pointnet2Backbone bb(room.weights, "backbone_pc", room.cfg.point_feature_dim(), n);
+  Pointnet2Backbone::Work w1, w2;
+  bb.plan(w1, 1);
+  bb.plan(w2, 2);
+  bb.run(points.data(), n, w1, 4, nullptr);
+  bb.run(points.data(), n, w2, 2, nullptr);
+  const int64_t seeds = int64_t(bb.num_seeds()) * bb.seed_ld();
+  const float* f1 = Pointnet2Backbone::seed_features(w1);
+  const float* f2 = Pointnet2Backbone::seed_features(w2);
+  EXPECT_EQ(std::vector<float>(f1, f1 + seeds), std::vector<float>(f2, f2 + seeds));
+  EXPECT_EQ(w1.sa[0].thread_ms.size(), 1u);
+  EXPECT_EQ(w2.sa[0].thread_ms.size(), 2u);
+}
+
+// 2 * rows * (in * out) summed over the layers of a shared MLP.
+double mlp_gflop(double rows, const std::vector<int>& widths) {
+  double f = 0;
+  for (size_t i = 0; i + 1 < widths.size(); ++i) f += 2.0 * rows * widths[i] * widths[i + 1];
+  return f * 1e-9;
+}
+
+// SA: layer 1's feature part once per input point, layers 2-3 per (centre, slot).
+double sa_gflop(int n_in, int in_features, int npoint, int nsample, int c1, int c2, int c3) {
+  return mlp_gflop(n_in, {in_features, c1}) + mlp_gflop(double(npoint) * nsample, {c1, c2, c3});
+}
+
+TEST(Det3dProtocol, StageGflopAreTheShapeArithmetic) {
+  const test::RoomInput room;
+  ASSERT_TRUE(room.cfg.semantic_fusion);
+  const Detector3D det(room.weights, room.cfg);
+  auto state = det.make_state(2);
+  std::vector<StageTime> times;
+  det.run(room.input(), *state, 2, &times);
+  std::map<std::string, double> got;
+  for (const StageTime& t : times) got[t.name] = t.gflop;
+  const int N = room.cfg.num_points, d = room.cfg.point_feature_dim();
+  const int classes = 150, channels = int(Detector3D::stage(*state, "pnet.scores")->dim(1));
+  const double fp2 = mlp_gflop(1024, {512, 256, 256});
+  const double heads = mlp_gflop(1024, {256 + classes, 256}) + mlp_gflop(1024, {256, 256, 256, 259});
+  const std::map<std::string, double> want = {
+      {"backbone_pc.sa1", sa_gflop(N, d, 2048, 64, 64, 64, 128)},
+      {"backbone_pc.sa2", sa_gflop(2048, 128, 1024, 32, 128, 128, 256)},
+      {"backbone_pc.sa3", sa_gflop(1024, 256, 512, 16, 128, 128, 256)},
+      {"backbone_pc.sa4", sa_gflop(512, 256, 256, 16, 128, 128, 256)},
+      {"backbone_pc.fp1", mlp_gflop(512, {512, 256, 256})},
+      {"fp2+fusion+vgen", fp2 + heads},
+      {"fp2 cpu", fp2},
+      {"fusion+vgen cpu", heads},
+      {"pnet.agg", sa_gflop(1024, 256, 256, 16, 128, 128, 128)},
+      {"pnet.mlp", mlp_gflop(256, {128, 128, 128, channels})},
+  };
+  for (const auto& [name, gf] : want) {
+    ASSERT_TRUE(got.count(name)) << name;
+    EXPECT_NEAR(got[name], gf, 1e-12 * gf) << name;
+  }
+}
+
+}  // namespace
+}  // namespace mmism
