@@ -1,6 +1,7 @@
-// The 3D modules' protocol (CONTRIBUTING.md, "Adding a layer"): per-thread slots are sized by
-// plan(), and run() with more threads than planned is clamped to them (same result, no
-// overrun); the GFLOP the stage timer reports are the shape arithmetic of docs/model.md §8.5-8.8
+// The 3D modules' protocol (CONTRIBUTING.md, "Adding a layer"): the modules composed by hand
+// with their whole-run run() give the detector's tensors (which chains them row block by row
+// block); per-thread slots are sized by plan(), and run() with more threads than planned is
+// clamped to them (same result, no overrun); the GFLOP the stage timer reports are the shape arithmetic of docs/model.md §8.5-8.8
 // (2 * rows * in * out per shared-MLP layer), written out here independently of the modules.
 #include <gtest/gtest.h>
 
@@ -9,6 +10,10 @@
 #include <vector>
 
 #include "backbones/pointnet2_backbone.h"
+#include "heads/fusion_semantic.h"
+#include "heads/proposal_decode.h"
+#include "heads/proposal_module.h"
+#include "heads/vote_module.h"
 #include "tests/net3d/room_input.h"
 
 namespace mmism {
@@ -35,6 +40,55 @@ std::map<std::string, std::vector<float>> run_stages(const Detector3D& det, Dete
     out[name].assign(t->data(), t->data() + t->numel());
   }
   return out;
+}
+
+// rows x cols of a point-major buffer with row stride ld.
+std::vector<float> rows_of(const float* p, int rows, int cols, int64_t ld) {
+  std::vector<float> out;
+  for (int r = 0; r < rows; ++r) out.insert(out.end(), p + r * ld, p + r * ld + cols);
+  return out;
+}
+
+TEST(Det3dProtocol, ModulesComposedByHandGiveTheDetectorsTensors) {
+  const test::RoomInput room;
+  const Config& cfg = room.cfg;
+  ASSERT_TRUE(cfg.semantic_fusion);
+  const Detector3D det(room.weights, cfg);
+  auto state = det.make_state(2);
+  const Det3DInput in = room.input();
+  det.run(in, *state, 2, nullptr);
+  const Tensor& points = *Detector3D::stage(*state, "det.points");
+  const int n = int(points.dim(0)), threads = 2;
+
+  const Pointnet2Backbone bb(room.weights, "backbone_pc", cfg.point_feature_dim(), cfg.num_points);
+  const int S = bb.num_seeds(), C = bb.seed_c();
+  const SemanticFusion fusion(room.weights, "fusion", C, in.seg_prob.c, S);
+  const VotingModule vgen(room.weights, "vgen", C, S);
+  const int channels = proposal_channels(cfg.num_heading_bin, int(cfg.det_mean_sizes.size()),
+                                         int(cfg.det_class_names.size()));
+  const ProposalModule pnet(room.weights, "pnet", C, cfg.num_proposal, channels, S);
+  Pointnet2Backbone::Work bw;
+  SemanticFusion::Work fw;
+  VotingModule::Work vw;
+  ProposalModule::Work pw;
+  bb.plan(bw, threads);
+  fusion.plan(fw);
+  vgen.plan(vw);
+  pnet.plan(pw, threads);
+
+  bb.run(points.data(), n, bw, threads, nullptr);
+  const float* seed_xyz = Pointnet2Backbone::seed_xyz(bw);
+  const PinholeK K{in.fx, in.fy, in.cx, in.cy};
+  fusion.run(seed_xyz, Pointnet2Backbone::seed_features(bw), bb.seed_ld(), in.seg_prob, K,
+             UprightFrame::from_pose(in.has_pose, in.pose), fw, threads);
+  vgen.run(seed_xyz, fw.out.data(), fusion.out_ld(), vw, threads);
+  pnet.run(vw.xyz.data(), vw.feat.data(), vgen.feat_ld(), pw, threads, nullptr);
+
+  const Tensor& votes = *Detector3D::stage(*state, "vgen.vote_xyz");
+  EXPECT_EQ(rows_of(vw.xyz.data(), S, 3, 3), std::vector<float>(votes.data(), votes.data() + votes.numel()));
+  const Tensor& scores = *Detector3D::stage(*state, "pnet.scores");
+  EXPECT_EQ(rows_of(pw.scores.data(), pnet.num_proposal(), channels, pnet.scores_ld()),
+            std::vector<float>(scores.data(), scores.data() + scores.numel()));
 }
 
 TEST(Det3dProtocol, MoreThreadsThanPlannedAreClamped) {
