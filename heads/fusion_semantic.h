@@ -23,8 +23,8 @@ void sample_semantics(const float* xyz, int n, ConstCHW prob, const PinholeK& K,
 // Module protocol (CONTRIBUTING.md, "Adding a layer"), as the 2D modules: the seed count is a
 // shape fixed at construction, plan(Work&) sizes everything, and the Work holds nothing per
 // thread (threads split the seeds), so plan() takes no thread count. The Work owns all its
-// buffers (no caller scratch). Timed by the caller with gflop() ("fusion"; the projection and
-// sampling are not counted).
+// buffers (no caller scratch). Timed by the caller with gflop() (the conv only; Detector3D
+// times it inside "fp2+fusion+vgen").
 class SemanticFusion {
  public:
   struct Work {

@@ -14,7 +14,8 @@ namespace mmism {
 // Module protocol (CONTRIBUTING.md, "Adding a layer"), as the 2D modules: the seed count is a
 // shape fixed at construction, plan(Work&) sizes everything, and the Work holds nothing per
 // thread (threads split the seeds), so plan() takes no thread count. The Work owns all its
-// buffers (no caller scratch). Timed by the caller with gflop() ("vgen").
+// buffers (no caller scratch). Timed by the caller with gflop() (Detector3D times it inside
+// "fp2+fusion+vgen").
 class VotingModule {
  public:
   struct Work {
