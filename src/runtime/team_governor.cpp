@@ -8,14 +8,14 @@ void TeamGovernor::reset(int team) {
   requested_ = current_ = std::max(1, team);
   other_ms_ = 0;
   filled_ = pos_ = since_probe_ = 0;
-  interval_ = kFirstProbe;
+  interval_ = kFirstLook;
 }
 
 int TeamGovernor::next() const {
   if (requested_ <= 1) return 1;
   // Early: the team in use has slowed down so far that the other one, as fast as at its last
   // probe, would now win.
-  const bool early = since_probe_ >= kWindow && filled_ >= 3 && other_ms_ > 0 &&
+  const bool early = since_probe_ >= kWindow && filled_ >= kWindow && other_ms_ > 0 &&
                      kSwitchRatio * current_estimate() > other_ms_;
   const bool probe = since_probe_ >= interval_ || early;
   if (!probe) return current_;
@@ -23,9 +23,11 @@ int TeamGovernor::next() const {
 }
 
 double TeamGovernor::current_estimate() const {
-  std::array<double, kWindow> w = window_;
-  std::sort(w.begin(), w.begin() + filled_);
-  return w[filled_ / 2];
+  static_assert(kWindow == 3, "the median below is of three frames");
+  const double a = window_[0], b = window_[1], c = window_[2];
+  if (filled_ == 1) return a;
+  if (filled_ == 2) return std::max(a, b);  // the slower of two: no switch on one lucky frame
+  return std::max(std::min(a, b), std::min(std::max(a, b), c));
 }
 
 void TeamGovernor::record(int team, double ms) {
@@ -47,7 +49,7 @@ void TeamGovernor::record(int team, double ms) {
     interval_ = kFirstProbe;
   } else {
     other_ms_ = ms;
-    interval_ = std::min(2 * interval_, kMaxProbe);
+    interval_ = interval_ < kFirstProbe ? kFirstProbe : std::min(2 * interval_, kMaxProbe);
   }
 }
 

@@ -10,8 +10,9 @@
 // How: the governor only sees frame wall times. It keeps the last few frames of the team in use
 // and, now and then, runs one probe frame with the other team. A probe that is clearly faster
 // (kSwitchRatio) switches teams. Probes back off (kFirstProbe .. kMaxProbe frames apart) while
-// they keep confirming the choice, and come early when the team in use slows down past the last
-// probe of the other one. Outputs do not depend on the thread count (the kernels split work
+// they keep confirming the choice (a new stream probes after kFirstLook frames, then kFirstProbe
+// .. kMaxProbe apart), and come early when the team in use slows down past the last probe of
+// the other one. Outputs do not depend on the thread count (the kernels split work
 // without changing any sum's order), so switching changes only timing.
 #pragma once
 #include <array>
@@ -20,10 +21,11 @@ namespace mmism {
 
 class TeamGovernor {
  public:
+  static constexpr int kFirstLook = 2;     // frames of a new stream before its first probe
   static constexpr int kFirstProbe = 16;   // frames between probes after a switch
   static constexpr int kMaxProbe = 64;     // ... at most, while probes confirm the choice
   static constexpr double kSwitchRatio = 0.85;  // a probe this much faster switches teams
-  static constexpr int kWindow = 5;        // frames of the team in use behind its estimate
+  static constexpr int kWindow = 3;        // frames of the team in use behind its estimate
 
   // Starts over for a stream that asks for `team` threads (also when the work per frame
   // changes, e.g. other tasks): the requested team first.
