@@ -32,7 +32,7 @@ std::array<double, 16> to_array(const Eigen::Matrix3d& R, const Eigen::Vector3d&
 // world->camera angle-axis + translation -> camera->world 4x4 (row-major).
 std::array<double, 16> invert_world_to_camera(const double aa[3], const double t[3]) {
   const Eigen::Vector3d w(aa[0], aa[1], aa[2]);
-  const double angle = w.norm();
+  const double angle = w.stableNorm();  // finite for any finite entries (norm() overflows past 1e154)
   Eigen::Matrix3d R_wc;
   if (angle < 1e-12) {
     Eigen::Matrix3d K;
@@ -107,11 +107,18 @@ Trajectory Trajectory::parse(const std::string& text, const std::string& path) {
     } else if (!std::all_of(v.begin(), v.end(), [](double x) { return std::isfinite(x); })) {
       bad.reason = "NaN or infinite value";
     }
+    std::array<double, 16> pose{};
+    if (bad.reason.empty()) {
+      pose = invert_world_to_camera(&v[1], &v[4]);
+      // Finite but huge values (a translation near 1e308) can still overflow in the inversion.
+      if (!std::all_of(pose.begin(), pose.end(), [](double x) { return std::isfinite(x); }))
+        bad.reason = "rotation or translation too large (the pose is not finite)";
+    }
     if (!bad.reason.empty()) {
       tr.bad_.push_back(bad);
       continue;
     }
-    good.emplace_back(v[0], invert_world_to_camera(&v[1], &v[4]));
+    good.emplace_back(v[0], pose);
   }
   std::stable_sort(good.begin(), good.end(),
                    [](const auto& a, const auto& b) { return a.first < b.first; });

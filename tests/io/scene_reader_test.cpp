@@ -421,6 +421,31 @@ TEST(Trajectory, UnreadableTimestampFailsOnlyFramesWithoutAGoodMatch) {
                            {"missing.traj", "missing trajectory file"});
 }
 
+TEST(Trajectory, HugeButFiniteValuesGiveAFinitePoseOrABadLine) {
+  // Found by fuzz_traj: a rotation vector of 1e159 rad overflowed the plain norm (NaN pose).
+  const fs::path tp = g_root / "huge.traj";
+  write_text(tp,
+             "1000.000 1e159 0 0 1e5 -1e5 0\n"
+             "1000.100 0 0 0 1e308 1e308 1e308\n"
+             "1000.200 0 0 0 0 0 0\n"
+             "1000.300 0 0 0.7853981633974483 1.7e308 1.7e308 0\n");  // rotated: overflows
+  const Trajectory traj = Trajectory::load(tp.string());
+  ASSERT_EQ(traj.bad_lines().size(), 1u);
+  EXPECT_EQ(traj.bad_lines()[0].line, 4);
+  expect_error<FrameError>([&] { traj.lookup(1000.3); }, {tp.string() + ":4", "too large"});
+  const Pose p = traj.lookup(1000.0);
+  ASSERT_TRUE(p.valid);
+  for (double v : p.cam_to_world) EXPECT_TRUE(std::isfinite(v));
+  const Pose q = traj.lookup(1000.1);  // -R t is finite here (identity R): kept
+  ASSERT_TRUE(q.valid);
+  for (double v : q.cam_to_world) EXPECT_TRUE(std::isfinite(v));
+  for (double t : {1000.05, 1000.15}) {  // interpolated between the lines
+    const Pose r = traj.lookup(t);
+    if (!r.valid) continue;
+    for (double v : r.cam_to_world) EXPECT_TRUE(std::isfinite(v)) << t;
+  }
+}
+
 TEST(Trajectory, NoTrajMeansNoPose) {
   const fs::path dir = copy_scene("notraj");
   fs::remove(frames_dir(dir) / "lowres_wide.traj");
