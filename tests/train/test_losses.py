@@ -121,6 +121,27 @@ class Photometric(unittest.TestCase):
         np.testing.assert_allclose(L.ssim(x, y).numpy(), want.numpy(), atol=2e-5)
         self.assertTrue(torch.allclose(L.box3(xp), pool(xp), atol=1e-6))
 
+    def test_photometric_loss_gradient(self):
+        """The chunked function with its hand-written backward against torch's autograd through
+        ssim() and the L1 term, and against finite differences; images of 3 targets in 2
+        leading groups, so chunks straddle targets."""
+        g = torch.Generator().manual_seed(8)
+        x = torch.rand(2, 3, 3, 7, 9, generator=g, dtype=torch.float64, requires_grad=True)
+        y = torch.rand(3, 3, 7, 9, generator=g, dtype=torch.float64)
+        w = torch.rand(2, 3, 1, 7, 9, generator=g, dtype=torch.float64)
+        got = L.photometric_loss(x, y)
+        want = 0.85 * L.ssim(x, y.expand_as(x)).mean(-3, keepdim=True) + \
+            0.15 * (y - x).abs().mean(-3, keepdim=True)
+        torch.testing.assert_close(got, want, rtol=1e-12, atol=1e-14)
+        g_got, = torch.autograd.grad((got * w).sum(), x)
+        g_want, = torch.autograd.grad((want * w).sum(), x)
+        torch.testing.assert_close(g_got, g_want, rtol=1e-10, atol=1e-13)
+        self.assertTrue(torch.autograd.gradcheck(lambda t: L.photometric_loss(t, y), (x,)))
+
+    def test_photometric_loss_target_without_gradient(self):
+        with self.assertRaises(ValueError):
+            L.photometric_loss(torch.rand(1, 3, 4, 4), torch.rand(1, 3, 4, 4, requires_grad=True))
+
 
 class Smooth(unittest.TestCase):
     def test_ramp_on_flat_image(self):
@@ -272,6 +293,23 @@ class PixelCrossEntropy(unittest.TestCase):
         lab[0, :2] = 255  # ignored pixels
         want = torch.nn.functional.cross_entropy(z, lab, ignore_index=255)
         got = pixel_cross_entropy(z, lab)
+        self.assertAlmostEqual(float(got), float(want), places=5)
+        gw, = torch.autograd.grad(want, z)
+        gg, = torch.autograd.grad(got, z)
+        self.assertTrue(torch.allclose(gg, gw, atol=1e-7))
+
+    def test_seg_loss_is_cross_entropy_of_upsampled_logits(self):
+        """seg_loss upsamples channels-last: same loss and gradient as NCHW upsampling."""
+        from mmism_train.objective import seg_loss
+        F = torch.nn.functional
+        g = torch.Generator().manual_seed(7)
+        z = torch.randn(2, 150, 6, 8, generator=g, requires_grad=True)
+        labs = torch.randint(0, 150, (2, 24, 32), generator=g)
+        labs[1, 3:] = 255
+        want = torch.stack([F.cross_entropy(F.interpolate(z[b:b + 1], size=(24, 32), mode="bilinear",
+                                                          align_corners=False), labs[b:b + 1],
+                                            ignore_index=255) for b in range(2)]).mean()
+        got = seg_loss(z, [{"seg_hard": labs[b].numpy()} for b in range(2)], (24, 32))
         self.assertAlmostEqual(float(got), float(want), places=5)
         gw, = torch.autograd.grad(want, z)
         gg, = torch.autograd.grad(got, z)

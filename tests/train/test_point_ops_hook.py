@@ -8,7 +8,9 @@ import torch
 
 from mmism_ref import point_ops as ref_ops
 from mmism_ref import pointnet2
-from mmism_train.point_ops_hook import CachedOps, fast_ops, use_point_ops
+from mmism_train.point_ops_hook import CachedOps, _Group, fast_ops, use_point_ops
+
+_group = _Group.apply
 
 
 def sa_forward(sa, xyz, feats):
@@ -49,6 +51,44 @@ class Hook(unittest.TestCase):
         d, i = ops["three_nn"](self.xyz[:50], self.xyz[50:])
         self.assertTrue(torch.equal(i_ref, i), name)
         self.assertTrue(torch.equal(d_ref, d), name)
+
+    def test_group_gradient_matches_the_reference(self):
+        """Inside the block, group has the reference's values and autograd's gradient of the
+        reference (index_select), duplicated indices included (ball query pads with them)."""
+        g = torch.Generator().manual_seed(1)
+        feats = torch.rand(5, 40, generator=g, dtype=torch.float64, requires_grad=True)
+        idx = torch.randint(0, 40, (12, 6), generator=g)
+        idx[:, 4:] = idx[:, :1]
+        w = torch.rand(5, 12, 6, generator=g, dtype=torch.float64)
+        want = ref_ops.group(feats, idx)
+        g_want, = torch.autograd.grad((want * w).sum(), feats)
+        with use_point_ops({}):
+            got = pointnet2.point_ops.group(feats, idx)
+        self.assertTrue(torch.equal(got, want))
+        g_got, = torch.autograd.grad((got * w).sum(), feats)
+        torch.testing.assert_close(g_got, g_want, rtol=1e-12, atol=1e-14)
+        self.assertTrue(torch.autograd.gradcheck(lambda f: _group(f, idx), (feats,)))
+
+    def test_set_abstraction_max_is_amax(self):
+        """The reference's max over each group (torch.max) gives amax's values exactly and,
+        with ball-query padding repeating points, the same weight and input gradients."""
+        sa = pointnet2.PointnetSAModuleVotes(64, 0.15, 16, [4, 16, 16]).train()
+        xyz = self.xyz.clone().requires_grad_()
+        inds = ref_ops.furthest_point_sample(xyz.detach(), 64)
+        new = ref_ops.gather_points(xyz, inds)
+        idx = ref_ops.ball_query(0.15, 16, xyz.detach(), new.detach())
+        self.assertTrue((idx[:, -1] == idx[:, 0]).any())  # padded groups exist
+        gx = (ref_ops.group(xyz.t().contiguous(), idx) - new.t().unsqueeze(-1)) / \
+            torch.tensor(0.15, dtype=torch.float32)
+        x = torch.cat([gx, ref_ops.group(self.feats, idx)], 0)
+        want = torch.amax(sa.mlp_module(x.unsqueeze(0)), dim=3)[0]
+        got = sa(xyz, self.feats, inds)[1]
+        self.assertTrue(torch.equal(got, want))
+        w = torch.rand(got.shape, generator=torch.Generator().manual_seed(3))
+        params = [xyz] + list(sa.parameters())
+        for a, b in zip(torch.autograd.grad((got * w).sum(), params),
+                        torch.autograd.grad((want * w).sum(), params)):
+            torch.testing.assert_close(a, b, rtol=1e-4, atol=1e-5 * float(b.abs().max()))
 
     def test_cache_replays_without_computing(self):
         counted = {"n": 0}

@@ -4,7 +4,8 @@ backward + Adam) for the 2D part (depth with the photometric loss's neighbour fr
 ego-motion, seg, pose heads) and for the 3D branch (det, predicted and lidar points), batch 4.
 
     tools/python-env tools/bench/bench_train.py \
-        [--threads 2] [--batch 4] [--iters 3] [--num-points 20000] [--json out.json]
+        [--threads 2] [--batch 4] [--iters 3] [--num-points 20000] [--precision fp32|bf16]
+        [--skip-3d] [--json out.json]
 
 Random frames at 256x192 (no file reading). The 3D branch uses mmism.point_ops when importable
 ($MMISM_POINT_OPS_PATH, default build/python), else the reference point ops (printed). Run it
@@ -19,7 +20,7 @@ import torch
 from mmism_ref.config import make_config
 from mmism_ref.model import MMISM
 from mmism_train.centernet_targets import multi_pose_targets
-from mmism_train.objective import MultiTaskObjective, collate_coco, collate_frames
+from mmism_train.objective import PRECISIONS, MultiTaskObjective, collate_coco, collate_frames
 from mmism_train.point_ops_hook import CachedOps, fast_ops
 
 
@@ -60,6 +61,7 @@ def main():
     p.add_argument("--batch", type=int, default=4)
     p.add_argument("--iters", type=int, default=3)
     p.add_argument("--num-points", type=int, default=20000)
+    p.add_argument("--precision", choices=PRECISIONS, default="fp32")
     p.add_argument("--skip-3d", action="store_true")
     p.add_argument("--json")
     a = p.parse_args()
@@ -71,22 +73,24 @@ def main():
     params = [q for q in model.parameters()]
     fb = collate_frames([frame(rng, i) for i in range(a.batch)])
     cb = collate_coco([person(rng) for _ in range(a.batch)])
-    res = {"threads": a.threads, "batch": a.batch}
-    s = time_steps(MultiTaskObjective(model, ("depth", "ego", "seg", "pose")), params, fb, cb, a.iters)
+    res = {"threads": a.threads, "batch": a.batch, "precision": a.precision}
+    s = time_steps(MultiTaskObjective(model, ("depth", "ego", "seg", "pose"), precision=a.precision),
+                   params, fb, cb, a.iters)
     res["2d_step_s"] = s
     res["2d_samples_per_s"] = a.batch / s
-    print(f"2D part (depth+photometric+ego, seg, pose), batch {a.batch}: {s:.2f} s/step = "
+    print(f"2D part (depth+photometric+ego, seg, pose), {a.precision}, batch {a.batch}: {s:.2f} s/step = "
           f"{a.batch / s:.2f} samples/s", flush=True)
     if not a.skip_3d:
         ops, name = fast_ops()
         res["point_ops"] = name
         for mode in ("predicted", "lidar"):
             cache = CachedOps(ops) if mode == "lidar" else None
-            obj = MultiTaskObjective(model, ("det",), mode, ops=ops, cache=cache)
+            obj = MultiTaskObjective(model, ("det",), mode, ops=ops, cache=cache,
+                                     precision=a.precision)
             s = time_steps(obj, params, fb, None, a.iters)
             res[f"3d_{mode}_step_s"] = s
             res[f"3d_{mode}_samples_per_s"] = a.batch / s
-            print(f"3D branch (det, {mode} points, {a.num_points} points, {name}), batch "
+            print(f"3D branch (det, {mode} points, {a.num_points} points, {name}), {a.precision}, batch "
                   f"{a.batch}: {s:.2f} s/step = {a.batch / s:.2f} samples/s", flush=True)
     if a.json:
         with open(a.json, "w") as f:

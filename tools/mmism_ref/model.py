@@ -72,10 +72,12 @@ class MMISM(nn.Module):
         return self.head_egomotion(f_prev, f_cur)
 
     def forward(self, rgb, sparse, tasks=("depth", "seg", "pose"), K=None, pose=None,
-                rgb_uint8=None, prev_features=None, points=None, depth_scales=None):
+                rgb_uint8=None, prev_features=None, points=None, depth_scales=None, decode=True):
         """rgb (B,3,H,W) normalised, sparse (B,2,H/4,W/4). Returns {dump name: tensor}, computing
         only what `tasks` need. depth_scales: disparity scales to compute (default (0,1,2,3) in
-        train mode, (0,) in eval mode). det needs K (fx,fy,cx,cy), optional pose (4x4 cam->world)."""
+        train mode, (0,) in eval mode). det needs K (fx,fy,cx,cy), optional pose (4x4 cam->world).
+        decode=False leaves out the outputs no loss reads (head_seg.labels, head_pose.detections
+        and .joint_scores): the trainer's full-size label arg-max cost 12 % of a 2D step."""
         tasks = tuple(tasks)
         missing = [t for t in tasks if t not in self.tasks]
         if missing:
@@ -116,20 +118,22 @@ class MMISM(nn.Module):
                 logits = self.head_seg(*p)
                 out["head_seg.logits"] = logits
                 out["head_seg.prob"] = torch.softmax(logits, dim=1)
-                out["head_seg.labels"] = logits_to_labels(logits, rgb.shape[2], rgb.shape[3])
+                if decode:
+                    out["head_seg.labels"] = logits_to_labels(logits, rgb.shape[2], rgb.shape[3])
             if "pose" in tasks:
                 heads = self.head_pose(p[0])
                 for k, v in heads.items():
                     out[f"head_pose.{k}"] = v
-                with torch.no_grad():
-                    det, js = multi_pose_decode(
-                        heads["hm"][:1].detach(), heads["wh"][:1].detach(),
-                        heads["hps"][:1].detach(), heads["reg"][:1].detach(),
-                        heads["hm_hp"][:1].detach(), heads["hp_offset"][:1].detach(),
-                        K=cfg["pose_top_k"], joint_threshold=cfg["pose_joint_threshold"],
-                        snap_ratio=cfg["pose_snap_ratio"], output_stride=cfg["output_stride"])
-                out["head_pose.detections"] = det
-                out["head_pose.joint_scores"] = js
+                if decode:
+                    with torch.no_grad():
+                        det, js = multi_pose_decode(
+                            heads["hm"][:1].detach(), heads["wh"][:1].detach(),
+                            heads["hps"][:1].detach(), heads["reg"][:1].detach(),
+                            heads["hm_hp"][:1].detach(), heads["hp_offset"][:1].detach(),
+                            K=cfg["pose_top_k"], joint_threshold=cfg["pose_joint_threshold"],
+                            snap_ratio=cfg["pose_snap_ratio"], output_stride=cfg["output_stride"])
+                    out["head_pose.detections"] = det
+                    out["head_pose.joint_scores"] = js
 
         if "ego" in tasks:
             feat = torch.cat([c[4], s[3]], 1)

@@ -80,7 +80,10 @@ class PointnetSAModuleVotes(nn.Module):
                 raise ValueError("PointnetSAModuleVotes: no features and use_xyz=False")
             x = grouped_xyz
         x = self.mlp_module(x.unsqueeze(0))                              # (1, C', M, S)
-        x = torch.amax(x, dim=3)[0]                                      # (C', M)
+        # max, not amax: the same values; its backward is one scatter (amax's took a third of
+        # a 3D training step) and gives a group's gradient to one of tied maxima (ball-query
+        # padding repeats a point; amax splits it among the copies: the same weight gradient)
+        x = x.max(dim=3).values[0]                                       # (C', M)
         return new_xyz, x, inds
 
 

@@ -9,6 +9,7 @@ import torch.nn.functional as F
 
 from mmism_ref.head_depth import disp_to_depth
 from .losses import photometric_loss, smooth_loss
+from .photometric import target_stats
 
 SMOOTH_WEIGHT = 1e-3
 NO_NEIGHBOUR = 1e4  # photometric error of a missing neighbour: never the minimum
@@ -40,19 +41,46 @@ def invert_rigid(M):
 
 def warp(src, depth, K, T):
     """Sample `src` (B,3,H,W) at the projections of frame t's pixels: X = d·K⁻¹[u v 1],
-    X' = T X, u' = fx x'/z' + cx. Bilinear, border padding, pixel centres at integers."""
+    X' = T X, u' = fx x'/z' + cx. Bilinear, border padding, pixel centres at integers.
+    T X is written out per row: torch's bmm of (3,3) by (3,H·W) was 9 % of a 2D step."""
     b, _, h, w = src.shape
     v, u = torch.meshgrid(torch.arange(h, dtype=depth.dtype, device=depth.device),
                           torch.arange(w, dtype=depth.dtype, device=depth.device), indexing="ij")
     fx, fy, cx, cy = (K[:, i].view(b, 1, 1) for i in range(4))
     d = depth[:, 0]
-    X = torch.stack([(u - cx) / fx * d, (v - cy) / fy * d, d], 1).view(b, 3, -1)
-    Y = T[:, :3, :3] @ X + T[:, :3, 3:]
-    z = Y[:, 2].clamp_min(1e-3)
-    pu = (fx.view(b, 1) * Y[:, 0] / z + cx.view(b, 1)).view(b, h, w)
-    pv = (fy.view(b, 1) * Y[:, 1] / z + cy.view(b, 1)).view(b, h, w)
+    X = ((u - cx) / fx * d, (v - cy) / fy * d, d)
+    T = T[:, :3].reshape(b, 3, 4, 1, 1)
+    x, y, z = (T[:, i, 0] * X[0] + T[:, i, 1] * X[1] + T[:, i, 2] * X[2] + T[:, i, 3]
+               for i in range(3))
+    z = z.clamp_min(1e-3)
+    pu = fx * x / z + cx
+    pv = fy * y / z + cy
     grid = torch.stack([2 * pu / (w - 1) - 1, 2 * pv / (h - 1) - 1], 3)
     return F.grid_sample(src, grid, mode="bilinear", padding_mode="border", align_corners=True)
+
+
+def photometric_term(depths, rgb01, nbr01, nbr_valid, K, T_nbr):
+    """Per scale: the per-pixel minimum over the warped and the unwarped neighbours (auto-mask;
+    a missing neighbour never wins), mean over the pixels of frames with a neighbour.
+    depths (S,B,1,H,W). All S scales x 2 neighbours are warped in one batch; the unwarped
+    errors and the target's SSIM statistics do not depend on the scale and are computed once."""
+    S, B = depths.shape[:2]
+    missing = (nbr_valid <= 0).t().reshape(2, B, 1, 1, 1)
+    nbr = nbr01.transpose(0, 1)  # (2,B,3,H,W)
+    stats = target_stats(rgb01)
+    unwarped = photometric_loss(nbr, rgb01, stats).masked_fill(missing, NO_NEIGHBOUR)
+    src = nbr.expand(S, 2, B, *nbr.shape[2:]).reshape(S * 2 * B, *nbr.shape[2:])
+    dep = depths.unsqueeze(1).expand(S, 2, B, *depths.shape[2:]).reshape(S * 2 * B, *depths.shape[2:])
+    Ks = K.expand(S * 2, *K.shape).reshape(S * 2 * B, 4)
+    Ts = T_nbr.transpose(0, 1).expand(S, 2, B, 4, 4).reshape(S * 2 * B, 4, 4)
+    warped = warp(src, dep, Ks, Ts).view(S, 2, B, *nbr.shape[2:])
+    warped = photometric_loss(warped, rgb01, stats).masked_fill(missing, NO_NEIGHBOUR)
+    # per scale, in the order warped t-1, unwarped t-1, warped t+1, unwarped t+1
+    errs = torch.stack([warped[:, 0], unwarped[0].expand_as(warped[:, 0]),
+                        warped[:, 1], unwarped[1].expand_as(warped[:, 1])], 2)  # (S,B,4,1,H,W)
+    best = errs.min(2)[0][:, :, 0]
+    have = nbr_valid.sum(1) > 0
+    return [best[s][have].mean() for s in range(S)]
 
 
 def sparse_term(depth, sparse, dense=None):
@@ -72,29 +100,19 @@ def depth_loss(disps, rgb01, nbr01, nbr_valid, K, T_nbr, sparse, cfg, dense=None
     """disps {scale: (B,1,h,w)}; rgb01 (B,3,H,W) in [0,1]; nbr01 (B,2,3,H,W) frames t-1, t+1;
     nbr_valid (B,2); T_nbr (B,2,4,4) camera t -> neighbour. -> (L_depth, parts dict)."""
     H, W = rgb01.shape[-2:]
-    have = nbr_valid.sum(1) > 0
     scales = sorted(disps)
-    photo, smooth = [], []
-    full_depth = None
+    depths, smooth = [], []
     for s in scales:
         disp = F.interpolate(disps[s], size=(H, W), mode="bilinear", align_corners=False)
-        depth = disp_to_depth(disp, cfg["min_depth"], cfg["max_depth"])
-        if s == 0:
-            full_depth = depth
-        if have.any():
-            errs = []
-            for n in range(2):
-                ok = (nbr_valid[:, n] > 0).view(-1, 1, 1, 1)
-                warped = warp(nbr01[:, n], depth, K, T_nbr[:, n])
-                for img in (warped, nbr01[:, n]):  # warped, then unwarped (auto-mask)
-                    e = photometric_loss(img, rgb01)
-                    errs.append(torch.where(ok, e, torch.full_like(e, NO_NEIGHBOUR)))
-            best = torch.cat(errs, 1).min(1)[0]
-            photo.append(best[have].mean())
+        depths.append(disp_to_depth(disp, cfg["min_depth"], cfg["max_depth"]))
         d = disps[s]
         norm = d / (d.mean(2, keepdim=True).mean(3, keepdim=True) + 1e-7)
         img = F.interpolate(rgb01, size=d.shape[-2:], mode="area")
         smooth.append(smooth_loss(norm, img) / (2 ** s))
+    full_depth = depths[scales.index(0)]
+    photo = []
+    if (nbr_valid.sum(1) > 0).any():
+        photo = photometric_term(torch.stack(depths), rgb01, nbr01, nbr_valid, K, T_nbr)
     l_sparse = sparse_term(full_depth, sparse, dense)
     l_photo = torch.stack(photo).mean() if photo else l_sparse * 0
     l_smooth = torch.stack(smooth).mean()

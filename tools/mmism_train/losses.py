@@ -14,12 +14,12 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
+from .photometric import PhotometricError, ssim_parts, sum3, target_stats
+
 # VoteNet loss_helper constants (docs/training.md §2).
 FAR_THRESHOLD = 0.6
 NEAR_THRESHOLD = 0.3
 OBJECTNESS_CLS_WEIGHTS = (0.2, 0.8)
-SSIM_C1 = 0.01 ** 2
-SSIM_C2 = 0.03 ** 2
 
 
 def centernet_focal_loss(pred, gt):
@@ -60,30 +60,24 @@ def reg_l1_loss(output, mask, ind, target):
 def box3(x):
     """3x3 mean over the last two dims without padding (= F.avg_pool2d(x, 3, 1)), as two
     separable 3-tap sums of slices: torch's CPU avg_pool2d took 60% of a depth training step."""
-    x = x[..., :-2, :] + x[..., 1:-1, :] + x[..., 2:, :]
-    return (x[..., :-2] + x[..., 1:-1] + x[..., 2:]) / 9
+    return sum3(x) / 9
 
 
 def ssim(x, y):
     """Monodepth2 `SSIM`: per-pixel (1 - SSIM) / 2 on 3x3 windows (mean pooling of a 1-pixel
-    reflection-padded image), C1 = 0.01², C2 = 0.03², clamped to [0, 1]. Same shape as x.
-    The five window means are taken in one box3 call on the stacked maps."""
-    xp = F.pad(x, (1, 1, 1, 1), mode="reflect")
-    yp = F.pad(y, (1, 1, 1, 1), mode="reflect")
-    mu_x, mu_y, xx, yy, xy = box3(torch.stack([xp, yp, xp * xp, yp * yp, xp * yp])).unbind(0)
-    sigma_x = xx - mu_x ** 2
-    sigma_y = yy - mu_y ** 2
-    sigma_xy = xy - mu_x * mu_y
-    num = (2 * mu_x * mu_y + SSIM_C1) * (2 * sigma_xy + SSIM_C2)
-    den = (mu_x ** 2 + mu_y ** 2 + SSIM_C1) * (sigma_x + sigma_y + SSIM_C2)
-    return torch.clamp((1 - num / den) / 2, 0, 1)
+    reflection-padded image), C1 = 0.01², C2 = 0.03², clamped to [0, 1]. Same shape as x."""
+    _, _, a1, a2, b1, b2 = ssim_parts(x, *target_stats(y))
+    return torch.clamp((1 - (a1 * a2) / (b1 * b2)) / 2, 0, 1)
 
 
-def photometric_loss(pred, target):
+def photometric_loss(pred, target, stats=None):
     """Monodepth2 `compute_reprojection_loss`: per pixel 0.85·ssim + 0.15·|pred - target|, each
-    averaged over channels -> (B, 1, H, W)."""
-    l1 = (target - pred).abs().mean(1, keepdim=True)
-    return 0.85 * ssim(pred, target).mean(1, keepdim=True) + 0.15 * l1
+    averaged over channels. pred (..., B, C, H, W) against target (B, C, H, W) -> (..., B, 1,
+    H, W); stats = photometric.target_stats(target) when known (one target, many images).
+    Gradients reach pred only (photometric.PhotometricError, chunked, hand-derived backward)."""
+    if target.requires_grad:
+        raise ValueError("photometric_loss: the target images cannot take gradients")
+    return PhotometricError.apply(pred, target, *(stats or target_stats(target)))
 
 
 def smooth_loss(disp, img):

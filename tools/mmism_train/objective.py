@@ -14,6 +14,7 @@ from .losses import centernet_focal_loss, reg_l1_loss, votenet_loss
 TASK_WEIGHTS = {"depth": 0.05, "seg": 1.0, "det": 1.0, "pose": 1.0}
 POSE_WEIGHTS = {"hm": 1.0, "wh": 0.1, "reg": 1.0, "hps": 1.0, "hm_hp": 1.0, "hp_offset": 1.0}
 KD_TEMPERATURE = 1.0
+PRECISIONS = ("fp32", "bf16")
 
 
 def normalize(rgb_uint8, cfg):
@@ -54,7 +55,7 @@ def collate_coco(samples):
 def pixel_cross_entropy(logits, labels):
     """F.cross_entropy(logits (B,C,H,W), labels (B,H,W), ignore_index=255), computed with the
     classes contiguous: torch's CPU log_softmax over dim 1 of an NCHW map is strided and took a
-    third of a 2D training step (150 classes x 256 x 192)."""
+    third of a 2D training step (150 classes x 256 x 192). Channels-last logits need no copy."""
     c = logits.shape[1]
     flat = logits.permute(0, 2, 3, 1).reshape(-1, c)
     return F.cross_entropy(flat, labels.reshape(-1), ignore_index=SEG_IGNORE)
@@ -62,13 +63,17 @@ def pixel_cross_entropy(logits, labels):
 
 def seg_loss(logits, samples, size):
     """Hard teacher labels: cross-entropy of the upsampled logits (ignore 255); soft (npy):
-    T²·KL(p_teacher^(1/T) ‖ softmax(z/T)) at the teacher's resolution. Mean over samples."""
+    T²·KL(p_teacher^(1/T) ‖ softmax(z/T)) at the teacher's resolution. Mean over samples.
+    The logits are upsampled channels-last: 2.5x faster than NCHW, and the classes come out
+    contiguous for the cross-entropy."""
     terms = []
+    logits_cl = logits.contiguous(memory_format=torch.channels_last)
     for b, s in enumerate(samples):
         if "seg_hard" in s:
             lab = torch.from_numpy(s["seg_hard"])[None].to(logits.device)
             if (lab != SEG_IGNORE).any():
-                up = F.interpolate(logits[b:b + 1], size=size, mode="bilinear", align_corners=False)
+                up = F.interpolate(logits_cl[b:b + 1], size=size, mode="bilinear",
+                                   align_corners=False)
                 terms.append(pixel_cross_entropy(up, lab))
         elif "seg_soft" in s:
             p = torch.from_numpy(s["seg_soft"])[None].to(logits.device).clamp_min(0)
@@ -98,15 +103,38 @@ def pose_loss(heads, t):
     return total, parts
 
 
+def as_float32(x):
+    """Floating tensors (also inside a dict) back to float32: the losses and the pose / warp
+    geometry always run in float32."""
+    if isinstance(x, dict):
+        return {k: as_float32(v) for k, v in x.items()}
+    return x.float() if torch.is_tensor(x) and x.is_floating_point() else x
+
+
 class MultiTaskObjective(nn.Module):
-    """forward(frames batch or None, coco batch or None) -> (total, {name: detached value})."""
+    """forward(frames batch or None, coco batch or None) -> (total, {name: detached value}).
+    precision "bf16": the networks run under bfloat16 autocast (convolutions and matrix
+    products in bf16), every output goes back to float32 before the losses; "fp32": exactly
+    float32 throughout."""
 
     def __init__(self, model, tasks, det_points="predicted", dense_lidar=False, ops=None,
-                 cache=None):
+                 cache=None, precision="fp32"):
         super().__init__()
+        if precision not in PRECISIONS:
+            raise ValueError(f"precision {precision!r} (known: {', '.join(PRECISIONS)})")
         self.model, self.tasks = model, tuple(tasks)
         self.det_points, self.dense_lidar = det_points, dense_lidar
         self.ops, self.cache = ops, cache
+        self.precision = precision
+
+    def _net(self, fn, *args, **kwargs):
+        """fn(*args, **kwargs) of the networks in the chosen precision; outputs in float32."""
+        if self.precision == "fp32":
+            return fn(*args, **kwargs)
+        device = next(self.model.parameters()).device.type
+        with torch.autocast(device, dtype=torch.bfloat16):
+            out = fn(*args, **kwargs)
+        return as_float32(out)
 
     def forward(self, frames=None, coco=None):
         cfg = self.model.cfg
@@ -119,7 +147,7 @@ class MultiTaskObjective(nn.Module):
             rgb = normalize(coco["rgb"], cfg)
             h, w = rgb.shape[-2:]
             sparse = torch.zeros(rgb.shape[0], 2, h // 4, w // 4, device=rgb.device)
-            out = self.model(rgb, sparse, tasks=("pose",))
+            out = self._net(self.model, rgb, sparse, tasks=("pose",), decode=False)
             heads = {k: out[f"head_pose.{k}"] for k in POSE_WEIGHTS}
             losses["pose"], parts = pose_loss(heads, coco)
             losses.update(parts)
@@ -146,7 +174,8 @@ class MultiTaskObjective(nn.Module):
         rgb = normalize(fb["rgb"], cfg)
         sparse = sparse_grid(fb["depth"], cfg)
         scales = (0, 1, 2, 3) if want_depth else (0,)
-        out = self.model(rgb, sparse, tasks=tuple(run), depth_scales=scales)
+        out = self._net(self.model, rgb, sparse, tasks=tuple(run), depth_scales=scales,
+                        decode=False)
         losses = {}
         if want_depth:
             losses["depth"], parts = self._depth(fb, out, sparse, cfg)
@@ -157,8 +186,8 @@ class MultiTaskObjective(nn.Module):
                 losses["seg"] = s
         if want_det:
             depth = out["head_depth.depth"] if self.det_points == "predicted" else fb["depth"][:, None]
-            ep = det_end_points(self.model, fb["samples"], depth,
-                                out.get("head_seg.prob"), self.ops, self.cache)
+            ep = self._net(det_end_points, self.model, fb["samples"], depth,
+                           out.get("head_seg.prob"), self.ops, self.cache)
             if ep is not None:
                 n = len(cfg["det_mean_sizes"])
                 losses["det"], _ = votenet_loss(ep, int(cfg["num_heading_bin"]), n,
@@ -169,11 +198,11 @@ class MultiTaskObjective(nn.Module):
         b = fb["rgb"].shape[0]
         nbr = fb["nbr_rgb"].reshape(b * 2, *fb["nbr_rgb"].shape[2:])
         nd = fb["nbr_depth"].reshape(b * 2, *fb["nbr_depth"].shape[2:])
-        nout = self.model(normalize(nbr, cfg), sparse_grid(nd, cfg), tasks=("ego",))
+        nout = self._net(self.model, normalize(nbr, cfg), sparse_grid(nd, cfg), tasks=("ego",))
         f_t = out["ego.features"]
         f_n = nout["ego.features"].view(b, 2, *f_t.shape[1:])
-        T_prev = invert_rigid(axisangle_to_matrix(self.model.egomotion(f_n[:, 0], f_t)))
-        T_next = axisangle_to_matrix(self.model.egomotion(f_t, f_n[:, 1]))
+        T_prev = invert_rigid(axisangle_to_matrix(self._net(self.model.egomotion, f_n[:, 0], f_t)))
+        T_next = axisangle_to_matrix(self._net(self.model.egomotion, f_t, f_n[:, 1]))
         disps = {s: out[f"head_depth.disp{s}"] for s in (0, 1, 2, 3)}
         rgb01 = fb["rgb"].permute(0, 3, 1, 2).float() / 255.0
         nbr01 = fb["nbr_rgb"].permute(0, 1, 4, 2, 3).float() / 255.0

@@ -2,8 +2,9 @@
 
 The reference `mmism_ref/pointnet2.py` calls `point_ops.furthest_point_sample / ball_query /
 three_nn` through its module global `point_ops`. `use_point_ops(ops)` swaps that global for an
-object with the same functions for the duration of a `with` block; everything else
-(gather_points, group, interpolation weights) stays the reference's own code.
+object with the same functions for the duration of a `with` block; `group` keeps the
+reference's forward with a faster backward (`_Group`); everything else (gather_points,
+interpolation weights) stays the reference's own code.
 
 `fast_ops()` prefers the C++ kernels through the Python binding `mmism.point_ops` (numpy in
 and out, the reference's semantics and argument order; its folder comes from
@@ -26,11 +27,31 @@ _FAST = None
 INDEX_OPS = ("furthest_point_sample", "ball_query", "three_nn")
 
 
+class _Group(torch.autograd.Function):
+    """ref_ops.group (features (C, N), idx (M, S) -> (C, M, S)) with its backward summed over
+    rows of a (N, C) map: autograd's index_add along dim 1 of (C, N) is strided and took a
+    sixth of a 3D training step (set abstraction 2's 128 x 32768 grouped features)."""
+
+    @staticmethod
+    def forward(ctx, features, idx):
+        ctx.save_for_backward(idx)
+        ctx.n = features.shape[1]
+        return ref_ops.group(features, idx)
+
+    @staticmethod
+    def backward(ctx, g):
+        idx, = ctx.saved_tensors
+        c = g.shape[0]
+        rows = g.reshape(c, -1).t().contiguous()  # (M*S, C)
+        gf = rows.new_zeros(ctx.n, c).index_add_(0, idx.reshape(-1), rows)
+        return gf.t(), None
+
+
 class _Delegate:
     """The reference module with some functions replaced."""
 
     def __init__(self, **overrides):
-        self._overrides = overrides
+        self._overrides = {"group": _Group.apply, **overrides}
 
     def __getattr__(self, name):
         if name in self._overrides:

@@ -23,7 +23,7 @@ from mmism_ref.config import ALL_TASKS, make_config
 from mmism_ref.model import MMISM
 from .curves import plot_curves
 from .datasets import CocoDataset, DataError, FrameDataset
-from .objective import MultiTaskObjective, collate_coco, collate_frames
+from .objective import PRECISIONS, MultiTaskObjective, collate_coco, collate_frames
 from .point_ops_hook import CachedOps, fast_ops
 from .validate import ValidationError, validate
 
@@ -64,6 +64,9 @@ def parse_args(argv):
     p.add_argument("--max-steps", type=int, default=0, help="stop after this many steps in all")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--device", choices=("cpu", "cuda"), default="cpu")
+    p.add_argument("--precision", choices=PRECISIONS, default="fp32",
+                   help="bf16: the networks under bfloat16 autocast, losses in float32 "
+                        "(docs/training.md §9)")
     p.add_argument("--threads", type=int, default=0, help="torch threads (0: torch's default)")
     p.add_argument("--size", default="256x192", help="training input WxH (multiple of 32)")
     p.add_argument("--num-points", type=int, default=20000, help="3D branch points per frame")
@@ -319,7 +322,8 @@ def train(args):
     elif rank == 0 and os.path.exists(log_path):
         os.remove(log_path)
     model.to(device)
-    objective = MultiTaskObjective(model, args.tasks, args.det_points, args.dense_lidar, ops, cache)
+    objective = MultiTaskObjective(model, args.tasks, args.det_points, args.dense_lidar, ops, cache,
+                                   args.precision)
     runner = objective
     if world > 1:
         if args.sync_bn and args.device == "cuda":
