@@ -9,8 +9,9 @@ import unittest
 
 import common
 
+# fp32: in bf16 the two runs' last-bit differences in the summed gradients move bf16 roundings
 ARGS = ["--tasks", "seg", "--size", "64x64", "--batch", "1", "--max-steps", "4", "--threads", "1",
-        "--no-progress"]
+        "--precision", "fp32", "--no-progress"]
 
 
 class DDP(unittest.TestCase):

@@ -4,8 +4,8 @@ backward + Adam) for the 2D part (depth with the photometric loss's neighbour fr
 ego-motion, seg, pose heads) and for the 3D branch (det, predicted and lidar points), batch 4.
 
     tools/python-env tools/bench/bench_train.py \
-        [--threads 2] [--batch 4] [--iters 3] [--num-points 20000] [--precision fp32|bf16]
-        [--skip-3d] [--json out.json]
+        [--threads 2] [--batch 4] [--iters 3] [--num-points 20000] [--precision auto|fp32|bf16]
+        [--skip-2d] [--skip-3d] [--json out.json]
 
 Random frames at 256x192 (no file reading). The 3D branch uses mmism.point_ops when importable
 ($MMISM_POINT_OPS_PATH, default build/python), else the reference point ops (printed). Run it
@@ -20,7 +20,8 @@ import torch
 from mmism_ref.config import make_config
 from mmism_ref.model import MMISM
 from mmism_train.centernet_targets import multi_pose_targets
-from mmism_train.objective import PRECISIONS, MultiTaskObjective, collate_coco, collate_frames
+from mmism_train.objective import (PRECISIONS, MultiTaskObjective, collate_coco, collate_frames,
+                                  resolve_precision)
 from mmism_train.point_ops_hook import CachedOps, fast_ops
 
 
@@ -61,11 +62,14 @@ def main():
     p.add_argument("--batch", type=int, default=4)
     p.add_argument("--iters", type=int, default=3)
     p.add_argument("--num-points", type=int, default=20000)
-    p.add_argument("--precision", choices=PRECISIONS, default="fp32")
+    p.add_argument("--precision", choices=("auto",) + PRECISIONS, default="auto",
+                   help="as tools/train's (auto: bf16 where the CPU has it in hardware)")
+    p.add_argument("--skip-2d", action="store_true")
     p.add_argument("--skip-3d", action="store_true")
     p.add_argument("--json")
     a = p.parse_args()
     torch.set_num_threads(a.threads)
+    a.precision = resolve_precision(a.precision, torch.device("cpu"))
     rng = np.random.default_rng(0)
     torch.manual_seed(0)
     model = MMISM(make_config({"num_points": a.num_points}))
@@ -74,12 +78,13 @@ def main():
     fb = collate_frames([frame(rng, i) for i in range(a.batch)])
     cb = collate_coco([person(rng) for _ in range(a.batch)])
     res = {"threads": a.threads, "batch": a.batch, "precision": a.precision}
-    s = time_steps(MultiTaskObjective(model, ("depth", "ego", "seg", "pose"), precision=a.precision),
-                   params, fb, cb, a.iters)
-    res["2d_step_s"] = s
-    res["2d_samples_per_s"] = a.batch / s
-    print(f"2D part (depth+photometric+ego, seg, pose), {a.precision}, batch {a.batch}: {s:.2f} s/step = "
-          f"{a.batch / s:.2f} samples/s", flush=True)
+    if not a.skip_2d:
+        s = time_steps(MultiTaskObjective(model, ("depth", "ego", "seg", "pose"), precision=a.precision),
+                       params, fb, cb, a.iters)
+        res["2d_step_s"] = s
+        res["2d_samples_per_s"] = a.batch / s
+        print(f"2D part (depth+photometric+ego, seg, pose), {a.precision}, batch {a.batch}: {s:.2f} s/step = "
+              f"{a.batch / s:.2f} samples/s", flush=True)
     if not a.skip_3d:
         ops, name = fast_ops()
         res["point_ops"] = name

@@ -17,6 +17,28 @@ KD_TEMPERATURE = 1.0
 PRECISIONS = ("fp32", "bf16")
 
 
+def native_bf16(device):
+    """Whether `device` computes bfloat16 in hardware: a CUDA device that supports it, or a CPU
+    with AVX512-BF16 or AMX (elsewhere oneDNN emulates bf16, slower than float32)."""
+    if device.type == "cuda":
+        return torch.cuda.is_bf16_supported()
+    try:
+        with open("/proc/cpuinfo") as f:
+            flags = f.read()
+    except OSError:
+        return False
+    return "avx512_bf16" in flags or "amx_bf16" in flags
+
+
+def resolve_precision(name, device):
+    """--precision auto|fp32|bf16 -> fp32 or bf16 (auto: bf16 where native_bf16)."""
+    if name == "auto":
+        return "bf16" if native_bf16(device) else "fp32"
+    if name == "bf16" and device.type == "cuda" and not torch.cuda.is_bf16_supported():
+        raise ValueError("--precision bf16: this GPU has no bfloat16; use --precision fp32")
+    return name
+
+
 def normalize(rgb_uint8, cfg):
     """(B,H,W,3) uint8 tensor -> (B,3,H,W) normalised as mmism_ref.preprocess."""
     x = rgb_uint8.permute(0, 3, 1, 2).float() / 255.0

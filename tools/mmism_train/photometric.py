@@ -13,7 +13,7 @@ import torch.nn.functional as F
 SSIM_C1 = 0.01 ** 2
 SSIM_C2 = 0.03 ** 2
 SSIM_WEIGHT = 0.85
-CHUNK = 2  # images per chunk (measured: 1-4 are within noise, all images at once 2x slower)
+CHUNK = 2  # images per chunk (measured on the depth loss: 1-4 within noise, 8 or more 5-10 % slower)
 
 
 def sum3(x):

@@ -23,7 +23,8 @@ from mmism_ref.config import ALL_TASKS, make_config
 from mmism_ref.model import MMISM
 from .curves import plot_curves
 from .datasets import CocoDataset, DataError, FrameDataset
-from .objective import PRECISIONS, MultiTaskObjective, collate_coco, collate_frames
+from .objective import (PRECISIONS, MultiTaskObjective, collate_coco, collate_frames,
+                        resolve_precision)
 from .point_ops_hook import CachedOps, fast_ops
 from .validate import ValidationError, validate
 
@@ -64,9 +65,9 @@ def parse_args(argv):
     p.add_argument("--max-steps", type=int, default=0, help="stop after this many steps in all")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--device", choices=("cpu", "cuda"), default="cpu")
-    p.add_argument("--precision", choices=PRECISIONS, default="fp32",
-                   help="bf16: the networks under bfloat16 autocast, losses in float32 "
-                        "(docs/training.md §9)")
+    p.add_argument("--precision", choices=("auto",) + PRECISIONS, default="auto",
+                   help="bf16: the networks under bfloat16 autocast, losses in float32; auto: "
+                        "bf16 where the CPU/GPU has it in hardware, else fp32 (docs/training.md §5)")
     p.add_argument("--threads", type=int, default=0, help="torch threads (0: torch's default)")
     p.add_argument("--size", default="256x192", help="training input WxH (multiple of 32)")
     p.add_argument("--num-points", type=int, default=20000, help="3D branch points per frame")
@@ -296,6 +297,10 @@ def train(args):
     device = torch.device("cuda" if args.device == "cuda" else "cpu")
     if args.device == "cuda" and not torch.cuda.is_available():
         raise TrainError("--device cuda: no CUDA device available")
+    try:
+        args.precision = resolve_precision(args.precision, device)  # the checkpoint records it
+    except ValueError as e:
+        raise TrainError(str(e))
     model, frozen = build_model(args)
     frames, coco = build_data(args, model.cfg)
     ops = cache = None
