@@ -177,7 +177,10 @@ class MultiTaskObjective(nn.Module):
         if not torch.is_tensor(total):
             # nothing to learn from in this batch; a zero that still touches the graph for DDP
             total = sum(p.sum() * 0 for p in self.model.parameters() if p.requires_grad)
-        return total, {k: float(v.detach()) for k, v in losses.items()}
+        # one device-to-host copy for all logged values (one sync per step on a GPU)
+        names = list(losses)
+        values = torch.stack([losses[k].detach().float() for k in names]).tolist() if names else []
+        return total, dict(zip(names, values))
 
     def _frame_losses(self, fb, cfg):
         want_depth = "depth" in self.tasks

@@ -4,8 +4,9 @@ hand-derived backward that recomputes the window statistics instead of keeping t
 
 Why: the depth loss compares 32 warped images (4 scales x 2 neighbours x batch 4) with their
 targets. Written as torch operations, each of its ~35 element-wise steps streams maps of all
-32 images through memory and autograd keeps every intermediate for the backward pass: 0.44 s
-of a 2D training step. Chunk by chunk the working set stays in cache and nothing is kept.
+32 images through memory and autograd keeps every intermediate for the backward pass (the
+depth loss took 0.56 s so, 0.41 s with this function). Chunk by chunk the working set stays
+in cache and nothing is kept.
 Same values as the composition of torch operations (tests/train/test_losses.py)."""
 import torch
 import torch.nn.functional as F
