@@ -11,6 +11,9 @@
 #        in stage 2d it drifts off at lr 1e-3 (Adam amplifies the tiny gradient the auto-mask
 #        leaves it while the depth is still poor) and never recovers.
 #   3d   the VoteNet branch on LiDAR points with everything 2D frozen (docs/training.md §3).
+# Precision: float32 (--precision fp32), as the shipped file was trained. The trainer's default
+# is bf16 on CPUs with AVX512-BF16 (faster, docs/training.md §5), which would train a close but
+# different model.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 RUN=${RUN:-runs/synthetic-v1}
@@ -32,7 +35,7 @@ stage() {  # stage NAME TRAIN-ARGS...: runs once; resumes from its last checkpoi
   [ -f "$RUN/$name/last.pth" ] && resume=(--resume)
   echo "train_synthetic_v1: stage $name ($(date -u +%H:%M:%S))"
   tools/train "$RUN/train" --out "$RUN/$name" "${resume[@]}" --threads "$THREADS" --seed 0 \
-    --mmism "$MMISM" --val "$RUN/val" --no-progress "$@"
+    --mmism "$MMISM" --val "$RUN/val" --no-progress --precision fp32 "$@"
   touch "$RUN/$name/.done"
 }
 
