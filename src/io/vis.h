@@ -15,6 +15,7 @@
 #include <vector>
 
 #include <mmism/mmism.h>
+#include "src/io/write.h"  // Durability
 
 namespace mmism::io {
 
@@ -40,6 +41,6 @@ struct PanelInput {
 
 // JPEG bytes of the panel.
 std::string render_panel_jpg(const PanelInput& in, int quality = 85);
-void write_panel_jpg(const std::string& path, const PanelInput& in);
+void write_panel_jpg(const std::string& path, const PanelInput& in, Durability durability = Durability::Fsync);
 
 }  // namespace mmism::io

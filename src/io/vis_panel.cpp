@@ -359,8 +359,8 @@ std::string render_panel_jpg(const PanelInput& in, int quality) {
   return std::string(buf.begin(), buf.end());
 }
 
-void write_panel_jpg(const std::string& path, const PanelInput& in) {
-  write_file_atomic(path, render_panel_jpg(in));
+void write_panel_jpg(const std::string& path, const PanelInput& in, Durability durability) {
+  write_file_atomic(path, render_panel_jpg(in), durability);
 }
 
 }  // namespace mmism::io

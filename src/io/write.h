@@ -17,10 +17,19 @@ namespace mmism::io {
 // this; these images are small, the pool buys nothing).
 void set_image_threads(int threads);
 
-// Writes `bytes` to `path` via `<dir>/.<name>.tmp<pid>` (fsynced) + rename + fsync of the
-// folder. Fault injection for tests: MMISM_FAULT=abort_after_temp_write[:<path part>] aborts
-// between the temp write and the rename; MMISM_FAULT=fail_write[:<path part>] fails as ENOSPC.
-void write_file_atomic(const std::string& path, const std::string& bytes);
+// How far a write goes before it returns. Both are atomic (a temp file renamed over the target:
+// no reader, and no killed process, ever leaves half a file). Fsync also survives a power cut.
+// RenameOnly leaves the flush to the file system: it saves two fsyncs per file (about 0.7 ms of
+// CPU and 1.4 ms of waiting on ext4). `mmism run` uses it for the per-frame outputs, because
+// its --resume re-checks every file of a frame and redoes a frame whose file a power cut lost.
+enum class Durability { Fsync, RenameOnly };
+
+// Writes `bytes` to `path` via `<dir>/.<name>.tmp<pid>` + rename (with Fsync: the temp file is
+// fsynced before the rename and the folder after it). Fault injection for tests:
+// MMISM_FAULT=abort_after_temp_write[:<path part>] aborts between the temp write and the
+// rename; MMISM_FAULT=fail_write[:<path part>] fails as ENOSPC.
+void write_file_atomic(const std::string& path, const std::string& bytes,
+                       Durability durability = Durability::Fsync);
 std::string temp_path_for(const std::string& path);  // the temp file write_file_atomic uses
 bool is_temp_name(const std::string& name);  // ".<name>.tmp<digits>", a file name without folder
 // Creates the directory and its parents; throws naming it.
@@ -29,9 +38,11 @@ bool file_exists(const std::string& path);
 
 // 16-bit PNG, millimetres (round to nearest, clamped to 65535); 0 for NaN / non-positive —
 // the encoding of ARKitScenes `lowres_depth`.
-void write_depth_png(const std::string& path, const float* metres, int width, int height);
+void write_depth_png(const std::string& path, const float* metres, int width, int height,
+                     Durability durability = Durability::Fsync);
 // 8-bit single-channel PNG of class indices.
-void write_labels_png(const std::string& path, const uint8_t* labels, int width, int height);
+void write_labels_png(const std::string& path, const uint8_t* labels, int width, int height,
+                      Durability durability = Durability::Fsync);
 
 // COCO keypoint results: [{"image_id", "category_id": 1, "bbox": [x, y, w, h],
 // "keypoints": [x, y, score] x 17, "score"}, ...].
@@ -48,7 +59,8 @@ void write_poses_json(const std::string& path, const std::vector<PoseRecord>& re
 std::string boxes_json(const std::vector<Box3D>& boxes, const std::vector<std::string>& class_names,
                        const std::string& image_id);
 void write_boxes_json(const std::string& path, const std::vector<Box3D>& boxes,
-                      const std::vector<std::string>& class_names, const std::string& image_id);
+                      const std::vector<std::string>& class_names, const std::string& image_id,
+                      Durability durability = Durability::Fsync);
 
 // One `.traj` line: "ts rx ry rz tx ty tz", angle-axis and translation of world->camera.
 struct TrajEntry {

@@ -94,7 +94,8 @@ bool is_temp_name(const std::string& name) {
          name.find_first_not_of("0123456789", t + 4) == std::string::npos;
 }
 
-void write_file_atomic(const std::string& path, const std::string& bytes) {
+void write_file_atomic(const std::string& path, const std::string& bytes, Durability durability) {
+  const bool sync = durability == Durability::Fsync;
   const size_t slash = path.rfind('/');
   const std::string dir = slash == std::string::npos ? std::string(".") : path.substr(0, slash);
   const std::string tmp = temp_path_for(path);
@@ -103,7 +104,7 @@ void write_file_atomic(const std::string& path, const std::string& bytes) {
   const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0666);
   if (fd < 0) throw std::runtime_error(path + ": cannot write: " + errno_text());
   // fsync before rename: after a crash the name points at the whole new file or the old one.
-  bool ok = write_all(fd, bytes) && ::fsync(fd) == 0;
+  bool ok = write_all(fd, bytes) && (!sync || ::fsync(fd) == 0);
   std::string why = errno_text();
   if (::close(fd) != 0 && ok) {
     ok = false;
@@ -119,7 +120,7 @@ void write_file_atomic(const std::string& path, const std::string& bytes) {
     std::remove(tmp.c_str());
     throw std::runtime_error(path + ": rename failed: " + why);
   }
-  sync_dir(dir, path);
+  if (sync) sync_dir(dir, path);
 }
 
 std::array<double, 16> multiply(const std::array<double, 16>& A, const std::array<double, 16>& B) {

@@ -57,8 +57,9 @@ std::string boxes_json(const std::vector<Box3D>& boxes, const std::vector<std::s
 }
 
 void write_boxes_json(const std::string& path, const std::vector<Box3D>& boxes,
-                      const std::vector<std::string>& class_names, const std::string& image_id) {
-  write_file_atomic(path, boxes_json(boxes, class_names, image_id));
+                      const std::vector<std::string>& class_names, const std::string& image_id,
+                      Durability durability) {
+  write_file_atomic(path, boxes_json(boxes, class_names, image_id), durability);
 }
 
 std::string traj_text(const std::vector<TrajEntry>& entries) {

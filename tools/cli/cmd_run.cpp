@@ -285,9 +285,11 @@ void check_finite(const Result& r) {
 }
 
 void Runner::write_frame(const Paths& p, const io::LoadedFrame& f, const Result& r, const std::string& id) {
-  if (tasks_.has(Task::Depth)) io::write_depth_png(p.depth(id), r.depth.data(), r.width, r.height);
-  if (tasks_.has(Task::Seg)) io::write_labels_png(p.seg(id), r.labels.data(), r.width, r.height);
-  if (tasks_.has(Task::Det)) io::write_boxes_json(p.boxes(id), r.boxes, model_->det_class_names(), id);
+  // Per-frame files are atomic but not fsynced (io::Durability): --resume re-checks them all.
+  constexpr io::Durability kFrame = io::Durability::RenameOnly;
+  if (tasks_.has(Task::Depth)) io::write_depth_png(p.depth(id), r.depth.data(), r.width, r.height, kFrame);
+  if (tasks_.has(Task::Seg)) io::write_labels_png(p.seg(id), r.labels.data(), r.width, r.height, kFrame);
+  if (tasks_.has(Task::Det)) io::write_boxes_json(p.boxes(id), r.boxes, model_->det_class_names(), id, kFrame);
   if (!opts_.no_vis) {
     io::PanelInput v;
     v.rgb = f.rgb.data();
@@ -308,7 +310,7 @@ void Runner::write_frame(const Paths& p, const io::LoadedFrame& f, const Result&
     v.min_score = opts_.vis_min_score;
     v.max_boxes = opts_.vis_max_boxes;
     v.max_people = opts_.vis_max_people;
-    io::write_panel_jpg(p.vis(id), v);
+    io::write_panel_jpg(p.vis(id), v, kFrame);
   }
   if (opts_.save_points) {
     std::vector<float> xyz;
@@ -406,7 +408,8 @@ void Runner::write_outputs(SceneRun& s, FrameJob& j) {
       rec.pose = j.frame.pose.cam_to_world;
       rec.pose_missing = j.frame.pose_missing;
       rec.timings = r.timings;
-      io::write_file_atomic(s.paths.meta(j.id), meta_text(rec, tasks_, model_->checksum()));
+      io::write_file_atomic(s.paths.meta(j.id), meta_text(rec, tasks_, model_->checksum()),
+                            io::Durability::RenameOnly);  // re-checked by --resume like the rest
       s.done.push_back(rec);
       s.last_done = long(j.k);
       ++n_.done;
