@@ -4,7 +4,8 @@
 
 Defaults in every --help; range errors in English; unknown commands, options and tensor names
 named with close matches (exit 2); `dump --list` names every tensor with its shape; a file that
-is not safetensors says so; "already done" only with --resume; verify's hint names tools/export.
+is not safetensors says so; "already done" only with --resume; verify's hint names tools/export;
+without mmism-io.so beside it, `info` works and `synth` / `run` name the missing or broken plugin.
 """
 import argparse
 import os
@@ -96,6 +97,23 @@ def main():
     p = run([M, "verify", a.depth_only], 2)
     check("tools/export" in p.stderr and "--selftest" in p.stderr and "export.py" not in p.stderr,
           f"verify hint names tools/export: {p.stderr!r}")
+
+    # --- the I/O plugin (tools/cli/io_commands.h) --------------------------------------------------
+    # The executable alone: the core commands run, the image commands say what is missing.
+    lone = os.path.join(a.work, "lone")
+    os.makedirs(lone)
+    shutil.copy(M, lone)
+    L = os.path.join(lone, os.path.basename(M))
+    run([L, "info", W], 0)
+    p = run([L, "synth", "--out", os.path.join(a.work, "s2")], 2)
+    check("cannot load mmism-io.so" in p.stderr and os.path.join(lone, "mmism-io.so") in p.stderr
+          and "not there" in p.stderr, f"synth without the plugin: {p.stderr!r}")
+    check(not os.path.exists(os.path.join(a.work, "s2")), "synth without the plugin writes nothing")
+    with open(os.path.join(lone, "mmism-io.so"), "w") as f:
+        f.write("not a shared library\n")
+    p = run([L, "run", "--weights", W, "--out", out, scene], 2)
+    check("cannot load mmism-io.so" in p.stderr and "mmism-io.so" in p.stderr.split("Tried:")[-1],
+          f"run with a broken plugin names it: {p.stderr!r}")
 
     finish("cli usage")
 

@@ -9,11 +9,25 @@
 #include <CLI/CLI.hpp>
 
 #include "tools/cli/commands.h"
+#include "tools/cli/io_commands.h"
 #include "tools/cli/suggest.h"
 
 namespace {
 
 using mmism::cli::close_matches;
+
+// run, eval, synth and dump are in mmism-io.so (tools/cli/io_commands.h says why); null, with
+// the reason on stderr, when it cannot be loaded.
+const mmism::cli::IoCommands* io_commands(const char* command) {
+  std::string why;
+  const mmism::cli::IoCommands* io = mmism::cli::load_io_commands(why);
+  if (!io)
+    std::cerr << "mmism " << command << ": cannot load " << mmism::cli::kIoPluginName
+              << ", the part of mmism that reads and writes images and point clouds; it belongs"
+                 " beside the executable or in its install's lib/mmism folder. Tried:"
+              << why << "\n";
+  return io;
+}
 using mmism::cli::did_you_mean;
 
 // An option with a lower bound: the bound is named in --help ("... (>= 1)") and the error reads
@@ -238,9 +252,13 @@ int main(int argc, char** argv) {
         return kUsage;
       }
       run.progress = !no_progress;
-      return cmd_run(run, std::cout, std::cerr);
+      const auto* io = io_commands("run");
+      return io ? io->run(run, std::cout, std::cerr) : kUsage;
     }
-    if (*c_eval) return cmd_eval(e_pred, e_gt, e_json, e_baseline, std::cout, std::cerr);
+    if (*c_eval) {
+      const auto* io = io_commands("eval");
+      return io ? io->eval(e_pred, e_gt, e_json, e_baseline, std::cout, std::cerr) : kUsage;
+    }
     if (*c_bench) {
       if (bench.weights.empty() && !bench.random) {
         std::cerr << "mmism bench: give --weights FILE or --random\n";
@@ -250,8 +268,14 @@ int main(int argc, char** argv) {
     }
     if (*c_info) return cmd_info(info_file, std::cout, std::cerr);
     if (*c_verify) return cmd_verify(verify_file, verify_threads, std::cout, std::cerr);
-    if (*c_dump) return cmd_dump(dump, std::cout, std::cerr);
-    if (*c_synth) return cmd_synth(s_out, s_opt, std::cout, std::cerr);
+    if (*c_dump) {
+      const auto* io = io_commands("dump");
+      return io ? io->dump(dump, std::cout, std::cerr) : kUsage;
+    }
+    if (*c_synth) {
+      const auto* io = io_commands("synth");
+      return io ? io->synth(s_out, s_opt, std::cout, std::cerr) : kUsage;
+    }
   } catch (const std::exception& e) {
     std::cerr << "mmism: " << e.what() << "\n";
     return kUsage;

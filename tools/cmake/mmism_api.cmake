@@ -53,6 +53,7 @@ if(MMISM_BUILD_IO)
   list(APPEND MMISM_INSTALL_TARGETS mmism_frame_io)
   if(TARGET mmism_cli)
     install(TARGETS mmism_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+    install(TARGETS mmism_cli_io LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/mmism)
   endif()
 endif()
 
