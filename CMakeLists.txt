@@ -28,6 +28,14 @@ set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
 if(NOT MMISM_PORTABLE)
   add_compile_options(-march=native)
 endif()
+# A portable x86-64 build compiles the kernels for AVX-512, AVX2 + FMA and SSE2 and picks one at
+# load by cpuid (src/kernels/isa.h); everything else is plain x86-64. Not in the fuzzing build
+# (clang, instrumented: the baseline alone is what it tests).
+set(MMISM_ISA_DISPATCH OFF)
+if(MMISM_PORTABLE AND CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64)$" AND NOT MMISM_FUZZ)
+  set(MMISM_ISA_DISPATCH ON)
+  include(tools/cmake/isa_dispatch.cmake)
+endif()
 # The point ops (FPS, ball query, three-NN) must reproduce float32 distances bit for bit
 # (docs/model.md §8.5): no fused multiply-add contraction anywhere in the project.
 # Eigen's GEMM uses explicit FMA intrinsics, so this costs the conv kernels nothing.

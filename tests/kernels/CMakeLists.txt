@@ -8,3 +8,21 @@ mmism_add_gtest(NAME kernels_gemm SOURCES test_gemm.cpp LIBS mmism_kernels)
 mmism_add_gtest(NAME kernels_point_ops SOURCES test_point_ops.cpp LIBS mmism_kernels)
 # Interposes malloc: its own binary, no goldens needed.
 mmism_add_gtest(NAME kernels_no_alloc SOURCES test_no_alloc.cpp ${CMAKE_SOURCE_DIR}/tests/common/alloc_counter.cpp LIBS mmism_kernels)
+# The ISA level (src/kernels/isa.h); in a dispatching build also run with MMISM_ISA=avx2 and
+# =sse, together with every kernel test (the same oracles and tolerances at each level), and the
+# check that each variant object is self-contained.
+mmism_add_gtest(NAME kernels_isa SOURCES test_isa.cpp LIBS mmism_kernels)
+if(MMISM_ISA_DISPATCH)
+  foreach(isa avx2 sse)
+    foreach(t isa conv2d elementwise sampling topk gemm point_ops)
+      add_test(NAME kernels_${t}_at_${isa} COMMAND kernels_${t})
+      set_tests_properties(kernels_${t}_at_${isa} PROPERTIES ENVIRONMENT MMISM_ISA=${isa})
+      if(t MATCHES "^(conv2d|elementwise|sampling|topk)$")
+        set_tests_properties(kernels_${t}_at_${isa} PROPERTIES FIXTURES_REQUIRED kernels)
+      endif()
+    endforeach()
+  endforeach()
+  get_target_property(isa_objects mmism_kernels MMISM_ISA_OBJECTS)
+  add_test(NAME kernels_isa_variants COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/check_isa_variants.sh
+    ${CMAKE_NM} ${CMAKE_OBJDUMP} ${CMAKE_READELF} $<TARGET_FILE:mmism_runtime> ${isa_objects})
+endif()

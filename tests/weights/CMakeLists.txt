@@ -9,7 +9,7 @@ mmism_add_gtest(NAME test_weights
 # `mmism info` is tested here on its own (its source compiled in), without OpenCV/PCL.
 mmism_add_gtest(NAME test_cmd_info
   SOURCES test_cmd_info.cpp weights_builder.cpp ${CMAKE_SOURCE_DIR}/tools/cli/cmd_info.cpp
-  LIBS mmism_weights)
+  LIBS mmism_weights mmism_kernels)
 # test_weights writes the hostile and bit-flipped cases the Python reader is checked against.
 set_tests_properties(test_weights PROPERTIES FIXTURES_SETUP weights_cases)
 

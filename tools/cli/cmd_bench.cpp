@@ -26,6 +26,7 @@
 
 #include <mmism/mmism.h>
 #include "src/io/write.h"
+#include "src/kernels/isa.h"
 #include "src/runtime/stage_timer.h"
 #include "tools/cli/cmd_bench_contend.h"
 #include "tools/cli/commands.h"
@@ -228,6 +229,7 @@ int cmd_bench(const BenchOptions& o, std::ostream& out, std::ostream& err) {
   out << "mmism bench: " << model->source() << " (" << model->checksum() << "), tasks " << tasks.str()
       << ", " << o.iters << " frames after " << o.warmup << " warm-up, "
       << (adaptive ? "adaptive team (--fixed-threads: off)" : "fixed team") << "\n";
+  out << "kernels at " << kern::isa_summary() << "\n";
   for (size_t i = 0; i < all.size(); ++i) {
     const RunStats& st = all[i];
     const FrameTimes ft = frame_times(st.frame_ms);

@@ -2,6 +2,7 @@
 // reader's message when the file is unusable.
 #include <exception>
 
+#include "src/kernels/isa.h"
 #include "src/weights/describe.h"
 #include "src/weights/weights_file.h"
 #include "tools/cli/commands.h"
@@ -12,6 +13,7 @@ int cmd_info(const std::string& path, std::ostream& out, std::ostream& err) {
   try {
     WeightsFile w = WeightsFile::open(path);
     out << describe_weights(w);
+    out << "kernels:    " << kern::isa_summary() << "\n";  // the ISA this process runs them at
     return kOk;
   } catch (const WeightsError& e) {
     err << "mmism info: " << e.what() << "\n";
