@@ -2,7 +2,10 @@ cmake_minimum_required(VERSION 3.18)
 project(mmism VERSION 0.1.0 LANGUAGES CXX)
 
 # Options -------------------------------------------------------------------
-option(MMISM_PORTABLE "Build without -march=native (e.g. for distribution or cross-compiling)" OFF)
+# Portable by default: what `cmake --install` packages get runs on any CPU of the architecture,
+# and on x86-64 its kernels still use AVX-512 or AVX2 through runtime dispatch (1-4 % slower
+# than -march=native here, docs/performance.md). tools/build turns it OFF for development.
+option(MMISM_PORTABLE "Build without -march=native (packages, cross-compiling): x86-64 kernels dispatch by cpuid" ON)
 option(MMISM_BUILD_IO "Build the OpenCV/PCL I/O library and the mmism CLI" ON)
 option(MMISM_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(MMISM_BUILD_BENCH "Build the Google Benchmark targets" ON)
@@ -29,10 +32,12 @@ if(NOT MMISM_PORTABLE)
   add_compile_options(-march=native)
 endif()
 # A portable x86-64 build compiles the kernels for AVX-512, AVX2 + FMA and SSE2 and picks one at
-# load by cpuid (src/kernels/isa.h); everything else is plain x86-64. Not in the fuzzing build
-# (clang, instrumented: the baseline alone is what it tests).
+# load by cpuid (src/kernels/isa.h); everything else is plain x86-64. Not in instrumented
+# builds (fuzzing, sanitizers): the partial link is untested with their runtime hooks, and the
+# baseline alone is what they test.
 set(MMISM_ISA_DISPATCH OFF)
-if(MMISM_PORTABLE AND CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64)$" AND NOT MMISM_FUZZ)
+if(MMISM_PORTABLE AND CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64)$" AND NOT MMISM_FUZZ
+   AND NOT CMAKE_CXX_FLAGS MATCHES "-fsanitize")
   set(MMISM_ISA_DISPATCH ON)
   include(tools/cmake/isa_dispatch.cmake)
 endif()

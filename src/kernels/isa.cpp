@@ -12,7 +12,7 @@ namespace {
 
 // The best level this CPU (and its OS: libgcc checks the XSAVE state too) runs. The features
 // are exactly the -m flags of the variants (tools/cmake/isa_dispatch.cmake).
-Isa cpu_best() {
+[[maybe_unused]] Isa cpu_best() {
 #if defined(__x86_64__) && defined(MMISM_ISA_DISPATCH)
   __builtin_cpu_init();  // may run before libgcc's own constructor
   const bool avx2 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
