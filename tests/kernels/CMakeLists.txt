@@ -25,4 +25,7 @@ if(MMISM_ISA_DISPATCH)
   get_target_property(isa_objects mmism_kernels MMISM_ISA_OBJECTS)
   add_test(NAME kernels_isa_variants COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/check_isa_variants.sh
     ${CMAKE_NM} ${CMAKE_OBJDUMP} ${CMAKE_READELF} $<TARGET_FILE:mmism_runtime> ${isa_objects})
+  add_test(NAME kernels_isa_variants_selftest COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/check_isa_variants.sh
+    --self-test ${CMAKE_NM} ${CMAKE_OBJDUMP} ${CMAKE_READELF} $<TARGET_FILE:mmism_runtime>
+    "$<FILTER:$<TARGET_OBJECTS:mmism_kernels_avx512>,INCLUDE,/gemm\\.cpp>")
 endif()

@@ -9,7 +9,22 @@
 #  - its instructions fit its level: no ymm/zmm register in the SSE variant, no zmm or mask
 #    register in the AVX2 one (and the AVX-512 one does use zmm, so the flags took effect).
 # Exit status 1 names every violation.
+#   check_isa_variants.sh --self-test NM OBJDUMP READELF RUNTIME_LIB RAW_AVX512.o
+# checks that the check catches a leak: an AVX-512 object as it leaves the compiler (weak
+# Eigen symbols global, plain names), passed off as an SSE variant, must fail on both counts.
 set -u
+if [ "${1:-}" = --self-test ]; then
+  shift
+  tmp=$(mktemp -d)
+  trap 'rm -rf "$tmp"' EXIT
+  cp "$5" "$tmp/leak_sse.o"
+  log=$(sh "$0" "$1" "$2" "$3" "$4" "$tmp/leak_sse.o" 2>&1) && { echo "self-test: a leaking object passed" >&2; exit 1; }
+  for want in "global symbols other than .sse entry points" "AVX register in the SSE variant"; do
+    echo "$log" | grep -q "$want" || { echo "self-test: not reported: $want" >&2; exit 1; }
+  done
+  echo "check_isa_variants: self-test passed (a leaking object is caught)"
+  exit 0
+fi
 nm=$1 objdump=$2 readelf=$3 runtime=$4
 shift 4
 status=0
