@@ -9,9 +9,9 @@
 # tests/kernels/check_isa_variants.sh checks the objects.
 
 # The levels, lowest first (the order of kern::Isa), and their flags: the features
-# src/kernels/isa.cpp asks cpuid for. The baseline is plain x86-64 (SSE2): SSE4.2 would buy the
-# kernels nothing measurable (Eigen's float packets are SSE2 apart from a few rounding ops), and
-# every x86-64 CPU runs SSE2.
+# src/kernels/isa.cpp asks cpuid for. The baseline is plain x86-64 (SSE2), which every x86-64
+# CPU runs; SSE4.1/4.2 add to Eigen's float packets only rounding and blend ops the kernels
+# hardly use (docs/performance.md).
 set(MMISM_ISA_LEVELS sse avx2 avx512)
 set(MMISM_ISA_FLAGS_sse "")
 set(MMISM_ISA_FLAGS_avx2 -mavx2 -mfma)
