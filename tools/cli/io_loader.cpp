@@ -19,17 +19,14 @@ std::string executable_dir() {
   const size_t slash = path.rfind('/');
   return slash == std::string::npos ? "." : path.substr(0, slash);
 }
-}  // namespace
 
-const IoCommands* load_io_commands(std::string& why) {
-  static const IoCommands* table = nullptr;
-  static std::string failure;
-  static bool tried = false;
-  if (tried) {
-    why = failure;
-    return table;
-  }
-  tried = true;
+struct Loaded {
+  const IoCommands* table = nullptr;
+  std::string failure;  // every path tried and why it failed; empty once loaded
+};
+
+Loaded open_plugin() {
+  Loaded out;
   const std::string dir = executable_dir();
   std::vector<std::string> candidates = {dir + "/" + kIoPluginName};
 #ifdef MMISM_IO_PLUGIN_RELDIR
@@ -37,28 +34,32 @@ const IoCommands* load_io_commands(std::string& why) {
 #endif
   for (const std::string& path : candidates) {
     if (::access(path.c_str(), F_OK) != 0) {
-      failure += "\n  " + path + ": not there";
+      out.failure += "\n  " + path + ": not there";
       continue;
     }
     // RTLD_LOCAL: the plugin's own copy of the core stays out of the executable's namespace.
     void* handle = ::dlopen(path.c_str(), RTLD_NOW | RTLD_LOCAL);
     if (!handle) {
-      failure += std::string("\n  ") + ::dlerror();  // names the file
+      out.failure += std::string("\n  ") + ::dlerror();  // names the file
       continue;
     }
     using Entry = const IoCommands* (*)();
     auto entry = reinterpret_cast<Entry>(::dlsym(handle, kIoPluginSymbol));
     const IoCommands* t = entry ? entry() : nullptr;
     if (!t || t->version != kIoCommandsVersion) {
-      failure += "\n  " + path + ": not an mmism-io plugin of this version (rebuild or reinstall mmism)";
+      out.failure += "\n  " + path + ": not an mmism-io plugin of this version (rebuild or reinstall mmism)";
       continue;
     }
-    table = t;
-    failure.clear();
-    break;
+    return {t, ""};
   }
-  why = failure;
-  return table;
+  return out;
+}
+}  // namespace
+
+const IoCommands* load_io_commands(std::string& why) {
+  static const Loaded loaded = open_plugin();  // once, thread-safe
+  why = loaded.failure;
+  return loaded.table;
 }
 
 }  // namespace mmism::cli
