@@ -1,5 +1,6 @@
 """mmism_train.losses against hand-computed values and independent loop re-derivations."""
 import math
+import os
 import unittest
 
 import common  # noqa: F401  (sys.path, threads)
@@ -314,6 +315,91 @@ class PixelCrossEntropy(unittest.TestCase):
         gw, = torch.autograd.grad(want, z)
         gg, = torch.autograd.grad(got, z)
         self.assertTrue(torch.allclose(gg, gw, atol=1e-7))
+
+
+class FusedPhotometric(unittest.TestCase):
+    """The C++ photometric error (mmism.train_ops, taken for float32 CPU images) against the torch
+    code of photometric.PhotometricError and against float64 autograd of the plain composition."""
+
+    def setUp(self):
+        from mmism_train import photometric as P
+        self.P = P
+        P._FUSED = None
+        self.ops = P.fused_ops()
+        if self.ops is None:
+            if os.environ.get("MMISM_POINT_OPS_PATH"):  # ctest: the binding is part of the build
+                self.fail("mmism.train_ops is not importable from $MMISM_POINT_OPS_PATH")
+            self.skipTest("the Python binding is not built")
+
+    def tearDown(self):
+        self.P._FUSED = None
+
+    def both_paths(self, x, y, w):
+        res = []
+        for fused in (False, None):  # False: the torch code; None: look the binding up again
+            self.P._FUSED = fused
+            x_ = x.detach().clone().requires_grad_(True)
+            out = L.photometric_loss(x_, y)
+            g, = torch.autograd.grad((out * w).sum(), x_)
+            res.append((out, g))
+        self.assertIsNotNone(self.P._FUSED or None, "the fused path was not taken")
+        return res
+
+    def test_matches_the_torch_code(self):
+        g = torch.Generator().manual_seed(3)
+        for shape, b in (((2, 3, 3, 7, 9), 3), ((2, 2, 3, 24, 32), 2), ((5, 1, 2, 2), 1)):
+            x = torch.rand(*shape, generator=g)
+            y = torch.rand(b, *shape[-3:], generator=g)
+            y[..., :3, :3] = x.reshape(-1, *shape[-3:])[0, ..., :3, :3]  # equal pixels: sign 0
+            w = torch.rand(*shape[:-3], 1, *shape[-2:], generator=g)
+            (o_t, g_t), (o_f, g_f) = self.both_paths(x, y, w)
+            torch.testing.assert_close(o_f, o_t, rtol=1e-6, atol=1e-7)
+            torch.testing.assert_close(g_f, g_t, rtol=1e-6, atol=1e-6 * float(g_t.abs().max()))
+
+    def test_matches_float64_autograd(self):
+        g = torch.Generator().manual_seed(4)
+        x64 = torch.rand(3, 3, 11, 13, generator=g, dtype=torch.float64, requires_grad=True)
+        y64 = torch.rand(3, 3, 11, 13, generator=g, dtype=torch.float64)
+        w = torch.rand(3, 1, 11, 13, generator=g, dtype=torch.float64)
+        want = 0.85 * L.ssim(x64, y64).mean(1, keepdim=True) + 0.15 * (y64 - x64).abs().mean(1, keepdim=True)
+        g_want, = torch.autograd.grad((want * w).sum(), x64)
+        x = x64.detach().float().requires_grad_(True)
+        got = L.photometric_loss(x, y64.float())
+        g_got, = torch.autograd.grad((got * w.float()).sum(), x)
+        np.testing.assert_allclose(got.detach().numpy(), want.detach().numpy(), atol=2e-6)
+        np.testing.assert_allclose(g_got.numpy(), g_want.numpy(), atol=2e-5 * float(g_want.abs().max()))
+
+    def test_threads_give_the_same_result(self):
+        g = torch.Generator().manual_seed(5)
+        x, y = torch.rand(6, 3, 16, 20, generator=g), torch.rand(2, 3, 16, 20, generator=g)
+        gin = torch.rand(6, 1, 16, 20, generator=g)
+        outs = []
+        for threads in (1, 2):
+            out, gx = torch.empty(6, 1, 16, 20), torch.empty(6, 3, 16, 20)
+            self.ops.photometric_error(x.numpy(), y.numpy(), out.numpy(), threads)
+            self.ops.photometric_error_backward(x.numpy(), y.numpy(), gin.numpy(), gx.numpy(), threads)
+            outs.append((out, gx))
+        self.assertTrue(torch.equal(outs[0][0], outs[1][0]) and torch.equal(outs[0][1], outs[1][1]))
+
+    def test_bad_arrays_are_named(self):
+        x, y, out = np.zeros((4, 3, 8, 8), np.float32), np.zeros((2, 3, 8, 8), np.float32), \
+            np.zeros((4, 1, 8, 8), np.float32)
+        cases = [((x, np.zeros((3, 3, 8, 8), np.float32), out), "not a multiple of 3 targets"),
+                 ((x, np.zeros((2, 3, 8, 9), np.float32), out), "differ in (C, H, W)"),
+                 ((x.astype(np.float64), y, out), "photometric_error x: expected a float32"),
+                 ((x, y, np.zeros((4, 1, 8, 8), np.float64)), "photometric_error out: expected a writable"),
+                 ((x, y, out[:, :, ::2]), "photometric_error out: expected a writable"),
+                 ((x[:, :, :1], y[:, :, :1], out[:, :, :1]), "at least 2 x 2 pixels")]
+        ro = out.copy()
+        ro.flags.writeable = False
+        cases.append(((x, y, ro), "photometric_error out: expected a writable"))
+        for args, msg in cases:
+            with self.assertRaises(ValueError) as e:
+                self.ops.photometric_error(*args)
+            self.assertIn(msg, str(e.exception))
+        with self.assertRaises(ValueError) as e:
+            self.ops.photometric_error_backward(x, y, out[:2], np.zeros((4, 3, 8, 8), np.float32))
+        self.assertIn("photometric_error_backward g: expected a float32", str(e.exception))
 
 
 if __name__ == "__main__":

@@ -4,7 +4,7 @@ backward + Adam) for the 2D part (depth with the photometric loss's neighbour fr
 ego-motion, seg, pose heads) and for the 3D branch (det, predicted and lidar points), batch 4.
 
     tools/python-env tools/bench/bench_train.py \
-        [--threads 2] [--batch 4] [--iters 3] [--num-points 20000] [--precision auto|fp32|bf16]
+        [--threads 2] [--batch 4] [--iters 5] [--num-points 20000] [--precision auto|fp32|bf16]
         [--skip-2d] [--skip-3d] [--json out.json]
 
 Random frames at 256x192 (no file reading). The 3D branch uses mmism.point_ops when importable
@@ -42,16 +42,21 @@ def person(rng):
     return t
 
 
+# Steps before timing: the first allocates and builds oneDNN's primitives, the second still
+# ran 1.5-2.5x slower than the later ones (profile of a bf16 2D step).
+WARMUP = 2
+
+
 def time_steps(objective, params, fb, cb, iters):
     opt = torch.optim.Adam(params, lr=1e-4)
     times = []
-    for i in range(iters + 1):  # the first step warms up (allocations, caches)
+    for i in range(iters + WARMUP):
         t0 = time.perf_counter()
         opt.zero_grad(set_to_none=True)
         total, _ = objective(fb, cb)
         total.backward()
         opt.step()
-        if i:
+        if i >= WARMUP:
             times.append(time.perf_counter() - t0)
     return float(np.median(times))
 
@@ -60,7 +65,7 @@ def main():
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--threads", type=int, default=2)
     p.add_argument("--batch", type=int, default=4)
-    p.add_argument("--iters", type=int, default=3)
+    p.add_argument("--iters", type=int, default=5)
     p.add_argument("--num-points", type=int, default=20000)
     p.add_argument("--precision", choices=("auto",) + PRECISIONS, default="auto",
                    help="as tools/train's (auto: bf16 where the CPU has it in hardware)")

@@ -13,15 +13,13 @@ one-line warning. `CachedOps` records the index results of one frame and replays
 next visit, for `--det-points lidar` where a frame's points never change.
 """
 import contextlib
-import importlib
-import os
-import sys
 
 import numpy as np
 import torch
 
 from mmism_ref import point_ops as ref_ops
 from mmism_ref import pointnet2
+from .binding import import_binding
 
 _FAST = None
 INDEX_OPS = ("furthest_point_sample", "ball_query", "three_nn")
@@ -100,18 +98,9 @@ def fast_ops(quiet=False):
     """-> (ops dict, name of the implementation). Cached after the first call."""
     global _FAST
     if _FAST is None:
-        path = os.environ.get("MMISM_POINT_OPS_PATH") or os.path.join(
-            os.path.dirname(os.path.abspath(__file__)), "..", "..", "build", "python")
-        if os.path.isdir(path) and path not in sys.path:
-            sys.path.insert(0, path)
-        try:
-            mod = importlib.import_module("mmism.point_ops")
-            _FAST = (_binding_ops(mod), "mmism.point_ops")
-        except Exception as e:  # noqa: BLE001 - any import failure means: use the reference
-            if not quiet:
-                print(f"mmism_train: mmism.point_ops not importable ({type(e).__name__}: {e}); "
-                      "using the slow mmism_ref.point_ops", file=sys.stderr)
-            _FAST = (_detached_reference(), "mmism_ref.point_ops")
+        mod = import_binding("point_ops", "the slow mmism_ref.point_ops", quiet)
+        _FAST = (_binding_ops(mod), "mmism.point_ops") if mod else (
+            _detached_reference(), "mmism_ref.point_ops")
     return _FAST
 
 

@@ -3,7 +3,9 @@
 # into ${MMISM_PYTHON_INSTALL_DIR} (a site-packages folder under the prefix).
 # NO_EXTRAS: no LTO of the glue (the kernels are in the static core libraries anyway).
 pybind11_add_module(_mmism NO_EXTRAS src/module.cpp src/errors.cpp src/arrays.cpp src/frame.cpp
-  src/model.cpp src/point_ops.cpp)
+  src/model.cpp src/point_ops.cpp src/train_ops.cpp src/photometric_error.cpp)
+# The fused photometric error rounds as torch's composition of element-wise ops does: no FMA.
+set_source_files_properties(src/photometric_error.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 target_link_libraries(_mmism PRIVATE mmism mmism_io mmism_internal)
 target_include_directories(_mmism PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 set(MMISM_PYTHON_PACKAGE_DIR ${CMAKE_BINARY_DIR}/python/mmism)

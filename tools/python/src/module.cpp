@@ -8,4 +8,5 @@ PYBIND11_MODULE(_mmism, m) {
   bind_frame(m);
   bind_model(m);
   bind_point_ops(m);
+  bind_train_ops(m);
 }
