@@ -56,11 +56,11 @@ def ssim_parts(x, yp, mu_y, sigma_y):
 _FUSED = None  # mmism.train_ops once looked up, False when absent (tests set it to choose)
 
 
-def fused_ops():
-    """mmism.train_ops, or None when the binding is not built."""
+def fused_ops(quiet=False):
+    """mmism.train_ops, or None when the binding is not built (said once on stderr)."""
     global _FUSED
     if _FUSED is None:
-        _FUSED = import_binding("train_ops", "the torch photometric error") or False
+        _FUSED = import_binding("train_ops", "the torch photometric error", quiet) or False
     return _FUSED or None
 
 

@@ -25,6 +25,7 @@ from .curves import plot_curves
 from .datasets import CocoDataset, DataError, FrameDataset
 from .objective import (PRECISIONS, MultiTaskObjective, collate_coco, collate_frames,
                         resolve_precision)
+from .photometric import fused_ops
 from .point_ops_hook import CachedOps, fast_ops
 from .validate import ValidationError, validate
 
@@ -304,6 +305,8 @@ def train(args):
     model, frozen = build_model(args)
     frames, coco = build_data(args, model.cfg)
     ops = cache = None
+    if "depth" in args.tasks and device.type == "cpu":
+        fused_ops(quiet=rank != 0)  # look the C++ photometric error up now, not mid-step
     if "det" in args.tasks:
         ops, name = fast_ops(quiet=rank != 0)
         if args.det_points == "lidar":
