@@ -1,0 +1,54 @@
+// The set-abstraction MLP layers 2 and 3 (PointLinear) on one cache block of 512 rows, one
+// thread, as SetAbstraction::process_block runs them: sa1's 64 -> 64 -> 128 (groups of 64 rows)
+// and sa2-sa4's 128 -> 128 -> 256 (groups of 32 / 16). GFLOP/s against the same-run peak of
+// bench_kernels' gemm_1024 tells how close each shape is to the FMA limit.
+// Run: build/tools/bench/bench_point_linear [--benchmark_filter=...]
+#include <benchmark/benchmark.h>
+
+#include <random>
+#include <vector>
+
+#include "src/kernels/point_linear.h"
+
+namespace mmism {
+namespace {
+
+constexpr int kRows = 512;  // backbones/pointnet2_sa.cpp kBlockRows
+
+std::vector<float> random_vec(size_t n, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<float> nd(0.f, 0.2f);
+  std::vector<float> v(n);
+  for (float& x : v) x = nd(rng);
+  return v;
+}
+
+// args: in, mid, out, group (rows per max-pool group)
+void BM_SaLayers23(benchmark::State& st) {
+  const int in = int(st.range(0)), mid = int(st.range(1)), out = int(st.range(2)), group = int(st.range(3));
+  const PointLinear l2(in, mid, random_vec(size_t(in) * mid, 1), random_vec(mid, 2), true);
+  const PointLinear l3(mid, out, random_vec(size_t(mid) * out, 3), random_vec(out, 4), true);
+  const std::vector<float> H1 = random_vec(size_t(kRows) * in, 5);
+  std::vector<float> H2(size_t(kRows) * l2.out_padded());
+  std::vector<float> pooled(size_t(kRows / group) * l3.out_padded());
+  std::vector<int32_t> owner(kRows / 8);
+  for (int t = 0; t < kRows / 8; ++t) owner[t] = t * 8 / group;
+  for (auto _ : st) {
+    std::fill(pooled.begin(), pooled.end(), 0.f);
+    l2.run(H1.data(), in, kRows, H2.data(), l2.out_padded());
+    l3.run_maxpool_tiles(H2.data(), l2.out_padded(), kRows / 8, owner.data(), pooled.data(), l3.out_padded());
+    benchmark::DoNotOptimize(pooled.data());
+    benchmark::ClobberMemory();
+  }
+  const double flops = l2.flops(kRows) + l3.flops(kRows);
+  st.counters["GFLOP/s"] = benchmark::Counter(flops * double(st.iterations()) * 1e-9, benchmark::Counter::kIsRate);
+}
+
+BENCHMARK(BM_SaLayers23)->ArgNames({"in", "mid", "out", "group"})
+    ->Args({64, 64, 128, 64})->Args({128, 128, 256, 32})->Args({128, 128, 256, 16})
+    ->UseRealTime()->Unit(benchmark::kMicrosecond);
+
+}  // namespace
+}  // namespace mmism
+
+BENCHMARK_MAIN();
