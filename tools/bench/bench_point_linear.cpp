@@ -2,6 +2,7 @@
 // thread, as SetAbstraction::process_block runs them: sa1's 64 -> 64 -> 128 (groups of 64 rows)
 // and sa2-sa4's 128 -> 128 -> 256 (groups of 32 / 16). GFLOP/s against the same-run peak of
 // bench_kernels' gemm_1024 tells how close each shape is to the FMA limit.
+// Also fp2's and the voting module's layers (run, one thread's half of 1024 rows).
 // Run: build/tools/bench/bench_point_linear [--benchmark_filter=...]
 #include <benchmark/benchmark.h>
 
@@ -43,6 +44,36 @@ void BM_SaLayers23(benchmark::State& st) {
   const double flops = l2.flops(kRows) + l3.flops(kRows);
   st.counters["GFLOP/s"] = benchmark::Counter(flops * double(st.iterations()) * 1e-9, benchmark::Counter::kIsRate);
 }
+
+// Plain layers (run) on one thread's share of 1024 rows: fp2 512 -> 256 -> 256 and the voting
+// MLP 256 -> 256 -> 256 -> 259 (docs/model.md §8).
+void BM_Mlp(benchmark::State& st, std::vector<int> w) {
+  const int rows = 512;
+  std::vector<PointLinear> layers;
+  std::vector<std::vector<float>> act{random_vec(size_t(rows) * w[0], 5)};
+  double flops = 0;
+  for (size_t i = 0; i + 1 < w.size(); ++i) {
+    layers.emplace_back(w[i], w[i + 1], random_vec(size_t(w[i]) * w[i + 1], unsigned(i)),
+                        random_vec(w[i + 1], unsigned(i + 7)), i + 2 < w.size());
+    act.emplace_back(size_t(rows) * layers.back().out_padded());
+    flops += layers.back().flops(rows);
+  }
+  for (auto _ : st) {
+    int64_t ld = w[0];
+    for (size_t i = 0; i < layers.size(); ++i) {
+      layers[i].run(act[i].data(), ld, rows, act[i + 1].data(), layers[i].out_padded());
+      ld = layers[i].out_padded();
+    }
+    benchmark::DoNotOptimize(act.back().data());
+    benchmark::ClobberMemory();
+  }
+  st.counters["GFLOP/s"] = benchmark::Counter(flops * double(st.iterations()) * 1e-9, benchmark::Counter::kIsRate);
+}
+
+BENCHMARK_CAPTURE(BM_Mlp, fp2_512-256-256, std::vector<int>{512, 256, 256})
+    ->UseRealTime()->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_Mlp, vote_256-256-256-259, std::vector<int>{256, 256, 256, 259})
+    ->UseRealTime()->Unit(benchmark::kMicrosecond);
 
 BENCHMARK(BM_SaLayers23)->ArgNames({"in", "mid", "out", "group"})
     ->Args({64, 64, 128, 64})->Args({128, 128, 256, 32})->Args({128, 128, 256, 16})
