@@ -19,6 +19,21 @@ namespace {
 
 constexpr int kScale = 2;
 
+// The panel and its temporaries, per thread and reused from frame to frame: a fresh
+// multi-megabyte cv::Mat per tile costs its page faults on first touch (about 9 us per 4 KiB
+// page on some machines), which took more time than the drawing. Tiles are views into `panel`.
+struct Canvas {
+  cv::Mat panel;               // 2 x 2 tiles
+  cv::Mat bgr, grey, colour;   // input-size temporaries
+  cv::Mat labels_big;          // tile-size class colours
+  std::vector<uchar> jpg;
+};
+
+Canvas& canvas() {
+  thread_local Canvas c;
+  return c;
+}
+
 // COCO-17 skeleton (CenterNet's edges).
 const int kEdges[][2] = {{0, 1},  {0, 2},   {1, 3},   {2, 4},   {3, 5},   {4, 6},
                          {5, 6},  {5, 7},   {7, 9},   {6, 8},   {8, 10},  {5, 11},
@@ -95,11 +110,11 @@ std::array<std::array<double, 3>, 8> box_corners(const Box3D& b) {
   return w;
 }
 
-cv::Mat rgb_tile(const PanelInput& in) {
-  cv::Mat rgb(in.height, in.width, CV_8UC3, const_cast<uint8_t*>(in.rgb)), bgr, big;
-  cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
-  cv::resize(bgr, big, {in.width * kScale, in.height * kScale}, 0, 0, cv::INTER_LINEAR);
-  return big;
+// Writes every pixel of `tile` (a view of the panel, tile-sized; so do the other *_tile).
+void rgb_tile(const PanelInput& in, Canvas& c, cv::Mat tile) {
+  cv::Mat rgb(in.height, in.width, CV_8UC3, const_cast<uint8_t*>(in.rgb));
+  cv::cvtColor(rgb, c.bgr, cv::COLOR_RGB2BGR);
+  cv::resize(c.bgr, tile, tile.size(), 0, 0, cv::INTER_LINEAR);
 }
 
 void draw_boxes(cv::Mat& tile, const PanelInput& in) {
@@ -176,14 +191,14 @@ void draw_people(cv::Mat& tile, const PanelInput& in) {
   }
 }
 
-cv::Mat blank_tile(const PanelInput& in, const std::string& note) {
-  cv::Mat t(in.height * kScale, in.width * kScale, CV_8UC3, cv::Scalar(64, 64, 64));
-  cv::putText(t, note, {20, t.rows / 2}, cv::FONT_HERSHEY_SIMPLEX, 0.6, cv::Scalar(200, 200, 200), 1, cv::LINE_AA);
-  return t;
+void blank_tile(cv::Mat tile, const std::string& note) {
+  tile.setTo(cv::Scalar(64, 64, 64));
+  cv::putText(tile, note, {20, tile.rows / 2}, cv::FONT_HERSHEY_SIMPLEX, 0.6, cv::Scalar(200, 200, 200), 1,
+              cv::LINE_AA);
 }
 
-cv::Mat depth_tile(const PanelInput& in) {
-  if (!in.depth) return blank_tile(in, "no depth (task depth/det not run)");
+void depth_tile(const PanelInput& in, Canvas& c, cv::Mat big) {
+  if (!in.depth) return blank_tile(big, "no depth (task depth/det not run)");
   const size_t n = static_cast<size_t>(in.width) * in.height;
   float lo = std::numeric_limits<float>::infinity(), hi = 0;
   for (size_t i = 0; i < n; ++i)
@@ -197,7 +212,9 @@ cv::Mat depth_tile(const PanelInput& in) {
   }
   // near = warm (turbo's high end); invalid pixels black
   auto level = [&](float d) { return static_cast<uint8_t>(std::lround(255.f * (1.f - std::clamp((d - lo) / (hi - lo), 0.f, 1.f)))); };
-  cv::Mat grey(in.height, in.width, CV_8UC1), colour, big;
+  cv::Mat& grey = c.grey;
+  cv::Mat& colour = c.colour;
+  grey.create(in.height, in.width, CV_8UC1);
   for (int y = 0; y < in.height; ++y)
     for (int x = 0; x < in.width; ++x) {
       const float d = in.depth[int64_t(y) * in.width + x];
@@ -209,7 +226,7 @@ cv::Mat depth_tile(const PanelInput& in) {
       const float d = in.depth[int64_t(y) * in.width + x];
       if (!(std::isfinite(d) && d > 0)) colour.at<cv::Vec3b>(y, x) = cv::Vec3b(0, 0, 0);
     }
-  cv::resize(colour, big, {in.width * kScale, in.height * kScale}, 0, 0, cv::INTER_NEAREST);
+  cv::resize(colour, big, big.size(), 0, 0, cv::INTER_NEAREST);
   // Colour bar on the right: far at the top, near at the bottom.
   const int bx = big.cols - 30, by0 = 40, by1 = big.rows - 40;
   cv::Mat bar_grey(by1 - by0, 1, CV_8UC1), bar;
@@ -232,19 +249,19 @@ cv::Mat depth_tile(const PanelInput& in) {
   }
   std::snprintf(txt, sizeof txt, "depth %.2f-%.2f m", lo, hi);
   caption(big, txt);
-  return big;
 }
 
-cv::Mat label_tile(const PanelInput& in, const cv::Mat& rgb_big) {
-  if (!in.labels) return blank_tile(in, "no labels (task seg not run)");
-  cv::Mat lab(in.height, in.width, CV_8UC3);
+// rgb_big: the RGB tile before anything is drawn on it.
+void label_tile(const PanelInput& in, Canvas& c, const cv::Mat& rgb_big, cv::Mat out) {
+  if (!in.labels) return blank_tile(out, "no labels (task seg not run)");
+  cv::Mat& lab = c.colour;
+  lab.create(in.height, in.width, CV_8UC3);
   for (int y = 0; y < in.height; ++y)
     for (int x = 0; x < in.width; ++x) {
       lab.at<cv::Vec3b>(y, x) = palette()[in.labels[int64_t(y) * in.width + x]];
     }
-  cv::Mat big, out;
-  cv::resize(lab, big, {in.width * kScale, in.height * kScale}, 0, 0, cv::INTER_NEAREST);
-  cv::addWeighted(rgb_big, 0.45, big, 0.55, 0, out);
+  cv::resize(lab, c.labels_big, out.size(), 0, 0, cv::INTER_NEAREST);
+  cv::addWeighted(rgb_big, 0.45, c.labels_big, 0.55, 0, out);
   caption(out, "labels");
   // Legend: the classes present, largest first (at most 8).
   std::array<long long, 256> count{};
@@ -267,13 +284,12 @@ cv::Mat label_tile(const PanelInput& in, const cv::Mat& rgb_big) {
     label(out, name + pct, {22, y}, 0.42, cv::Scalar(255, 255, 255));
     y += 16;
   }
-  return out;
 }
 
 // Upright frame of docs/model.md §8.2: camera at the origin looking along +y, z up.
-cv::Mat bev_tile(const PanelInput& in) {
-  const int W = in.width * kScale, H = in.height * kScale;
-  cv::Mat t(H, W, CV_8UC3, cv::Scalar(24, 24, 24));
+void bev_tile(const PanelInput& in, cv::Mat t) {
+  const int W = t.cols, H = t.rows;
+  t.setTo(cv::Scalar(24, 24, 24));
   // Range: the frame's farthest depth (whole metres, 2 m at least), so the room fills the tile.
   double range = 2;
   if (in.depth)
@@ -334,29 +350,29 @@ cv::Mat bev_tile(const PanelInput& in) {
       label(t, std::to_string(r) + " m", cv::Point(int(at.x) + 3, int(at.y) + 12), 0.4, cv::Scalar(220, 220, 220));
     }
   caption(t, "bird's-eye view (upright frame)");
-  return t;
 }
 
 }  // namespace
 
 std::string render_panel_jpg(const PanelInput& in, int quality) {
   if (!in.rgb || in.width <= 0 || in.height <= 0) throw std::runtime_error("panel: no image");
-  cv::Mat rgb_big = rgb_tile(in);
-  cv::Mat first = rgb_big.clone();
-  draw_boxes(first, in);
-  draw_people(first, in);
-  caption(first, in.title.empty() ? std::string("rgb") : in.title);
-  cv::Mat tiles[4] = {first, depth_tile(in), label_tile(in, rgb_big), bev_tile(in)};
+  Canvas& c = canvas();
+  const int tw = in.width * kScale, th = in.height * kScale;
+  c.panel.create(2 * th, 2 * tw, CV_8UC3);
+  cv::Mat tiles[4] = {c.panel(cv::Rect(0, 0, tw, th)), c.panel(cv::Rect(tw, 0, tw, th)),
+                      c.panel(cv::Rect(0, th, tw, th)), c.panel(cv::Rect(tw, th, tw, th))};
+  rgb_tile(in, c, tiles[0]);
+  label_tile(in, c, tiles[0], tiles[2]);  // blends the RGB tile before boxes are drawn on it
+  draw_boxes(tiles[0], in);
+  draw_people(tiles[0], in);
+  caption(tiles[0], in.title.empty() ? std::string("rgb") : in.title);
+  depth_tile(in, c, tiles[1]);
+  bev_tile(in, tiles[3]);
   if (in.random_weights)
     for (auto& t : tiles) stamp_random(t);
-  cv::Mat top, bottom, panel;
-  cv::hconcat(tiles[0], tiles[1], top);
-  cv::hconcat(tiles[2], tiles[3], bottom);
-  cv::vconcat(top, bottom, panel);
-  std::vector<uchar> buf;
-  if (!cv::imencode(".jpg", panel, buf, {cv::IMWRITE_JPEG_QUALITY, quality}))
+  if (!cv::imencode(".jpg", c.panel, c.jpg, {cv::IMWRITE_JPEG_QUALITY, quality}))
     throw std::runtime_error("panel: JPEG encoding failed");
-  return std::string(buf.begin(), buf.end());
+  return std::string(c.jpg.begin(), c.jpg.end());
 }
 
 void write_panel_jpg(const std::string& path, const PanelInput& in, Durability durability) {
