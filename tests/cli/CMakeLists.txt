@@ -4,6 +4,7 @@
 # --serial (cli_pipeline.py); bench --contend starting and stopping its competitor (cli_bench_contend.py). Weights: the model_weights fixture of tests/model (tools/export.py --random --seed 0).
 if(TARGET mmism_cli)
   mmism_add_gtest(NAME cli_writers SOURCES test_writers.cpp LIBS mmism_io)
+  mmism_add_gtest(NAME cli_io_window SOURCES test_io_window.cpp)
   set(W ${MMISM_GOLDEN_DIR}/model_weights)
   add_test(NAME cli_end_to_end
     COMMAND ${MMISM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/cli_end_to_end.py --mmism $<TARGET_FILE:mmism_cli>

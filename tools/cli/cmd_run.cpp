@@ -40,6 +40,7 @@
 #include "src/io/write.h"
 #include <mmism/mmism.h>
 #include "tools/cli/run_output_dir.h"
+#include "tools/cli/io_window.h"
 #include "tools/cli/run_queue.h"
 
 namespace mmism::cli {
@@ -211,9 +212,11 @@ struct SceneRun {
 
 class Runner {
  public:
-  Runner(const RunOptions& o, std::shared_ptr<const Model> m, Tasks t, std::ostream& err, int total)
+  // `window`: opened by the model's progress callback when a frame's 2D part ends.
+  Runner(const RunOptions& o, std::shared_ptr<const Model> m, Tasks t, std::ostream& err, int total,
+         IoWindow& window)
       : opts_(o), model_(std::move(m)), tasks_(t), err_(err), progress_(err, o.progress, total),
-        state_(model_->new_state()) {}
+        window_(window), state_(model_->new_state()) {}
 
   bool run_scene(const SceneJob& job);  // false if some frame failed
   const Counters& counters() const { return n_; }
@@ -239,6 +242,7 @@ class Runner {
   Tasks tasks_;
   std::ostream& err_;
   Progress progress_;
+  IoWindow& window_;
   std::unique_ptr<State> state_;
   std::vector<float> empty_grid_;  // the model stage's
   Counters n_;
@@ -438,7 +442,8 @@ void Runner::run_frames_serial(SceneRun& s) {
 
 // Reading frame k+1 and writing frame k-1 overlap the model's run of frame k: a reader and a
 // writer thread around this one, which alone uses the State. Frames pass every stage in
-// order, so done/failed and everything built from them come out as in the serial run.
+// order, so done/failed and everything built from them come out as in the serial run. The
+// reader and writer start each frame's work only while the window is open (io_window.h).
 void Runner::run_frames_pipelined(SceneRun& s) {
   BoundedQueue<FrameJob> to_model(2), to_writer(2);
   std::exception_ptr failure;
@@ -460,18 +465,30 @@ void Runner::run_frames_pipelined(SceneRun& s) {
   };
   std::thread reader([&] {
     guarded(to_model, [&] {
-      for (size_t k = 0; k < s.job.frames.size(); ++k)
+      for (size_t k = 0; k < s.job.frames.size(); ++k) {
+        window_.wait();
         if (!to_model.push(read_frame(s, k))) return;
+      }
     });
   });
   std::thread writer([&] {
     guarded(to_model, [&] {  // nothing after it: a failure here must stop the reader too
-      while (std::optional<FrameJob> j = to_writer.pop()) write_outputs(s, *j);
+      while (std::optional<FrameJob> j = to_writer.pop()) {
+        window_.wait();
+        write_outputs(s, *j);
+      }
     });
   });
   guarded(to_writer, [&] {
     while (std::optional<FrameJob> j = to_model.pop()) {
-      run_model(s, *j);
+      {
+        window_.close();
+        struct Reopen {
+          IoWindow& w;
+          ~Reopen() { w.open(); }  // also when the run throws
+        } reopen{window_};
+        run_model(s, *j);
+      }
       if (!to_writer.push(std::move(*j))) return;
     }
   });
@@ -603,8 +620,13 @@ bool Runner::finish_scene(const SceneJob& job, const Paths& p, const std::vector
 int cmd_run(const RunOptions& opts, std::ostream& out, std::ostream& err) {
   io::set_image_threads(1);
   io::set_max_image_pixels(opts.max_image_pixels);
+  IoWindow io_window;  // before the model: its progress callback refers to it
   std::shared_ptr<const Model> model;
   Options mo;
+  mo.progress = [&io_window](const std::string& part, double) {
+    if (part == "network2d") io_window.open();
+    return true;
+  };
   mo.threads = opts.threads;
   mo.adapt_threads = !opts.fixed_threads;
   mo.memory_limit_mb = opts.memory_limit_mb;
@@ -688,7 +710,7 @@ int cmd_run(const RunOptions& opts, std::ostream& out, std::ostream& err) {
     err << "mmism run: shard " << opts.shard_index << "/" << opts.shard_count << ": " << jobs.size()
         << " of " << scenes.size() << " scenes\n";
 
-  Runner runner(opts, model, tasks, err, total);
+  Runner runner(opts, model, tasks, err, total, io_window);
   bool all_ok = true;
   for (const auto& job : jobs) {
     try {
