@@ -482,7 +482,8 @@ void Runner::run_frames_pipelined(SceneRun& s) {
   guarded(to_writer, [&] {
     while (std::optional<FrameJob> j = to_model.pop()) {
       {
-        window_.close();
+        // Without the 3D branch the 2D part is the whole frame: no window to wait for.
+        if (tasks_.has(Task::Det)) window_.close();
         struct Reopen {
           IoWindow& w;
           ~Reopen() { w.open(); }  // also when the run throws
