@@ -6,7 +6,8 @@
 // set-abstraction layers hand out their blocks dynamically and wait by yielding, so there a
 // pre-empted thread costs only its own share. The window closes when a frame starts and opens
 // when its 2D part is done (Model's progress callback "network2d"), and stays open whenever the
-// model is not inside a 2D part. I/O only waits to start; work in progress is never paused.
+// model is not inside a 2D part (always, when the det task is not run). I/O only waits to
+// start; work in progress is never paused.
 #pragma once
 #include <chrono>
 #include <condition_variable>
