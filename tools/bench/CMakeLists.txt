@@ -2,6 +2,9 @@ find_package(benchmark REQUIRED)
 file(GLOB MMISM_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench_*.cpp)
 foreach(src ${MMISM_BENCH_SOURCES})
   get_filename_component(name ${src} NAME_WE)
+  if(name STREQUAL "bench_panel" AND NOT TARGET mmism_io)  # MMISM_BUILD_IO=OFF
+    continue()
+  endif()
   add_executable(${name} ${src})
   if(name STREQUAL "bench_kernels")  # kernels only: builds without the other parts
     target_link_libraries(${name} PRIVATE mmism_kernels mmism_internal benchmark::benchmark)
