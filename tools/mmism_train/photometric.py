@@ -8,8 +8,8 @@ targets. Written as torch operations, each of its ~35 element-wise steps streams
 depth loss took 0.56 s so, 0.41 s with this function). Chunk by chunk the working set stays
 in cache and nothing is kept.
 Float32 images on the CPU go through the C++ version of the same function when the binding is
-built (mmism.train_ops, tools/python/src/photometric_error.cpp: one pass per image, the depth
-loss 0.2 s faster per step); everything else through the torch code below.
+built (mmism.train_ops, tools/python/src/photometric_error.cpp: one pass per image: the error and
+its gradient for 32 images in 56 instead of ~180 ms); everything else through the torch code below.
 Same values as the composition of torch operations (tests/train/test_losses.py)."""
 import torch
 import torch.nn.functional as F
