@@ -55,6 +55,41 @@ inline Tap bilinear_tap(int dst, int in, int out, bool align_corners) {
 // Per-row/per-column taps live on the stack for typical sizes; bigger maps use a fallback path.
 constexpr int kMaxTaps = 4096;
 
+// Two horizontally blended source rows (tx applied), tagged with their source row: output rows
+// that share a source row reuse its blend.
+class BlendedRows {
+ public:
+  BlendedRows(const float* plane, int W, const Tap* tx, int ow) : plane_(plane), W_(W), tx_(tx), ow_(ow) {}
+  // The blend of source row i: wx0 * row[i0] + wx1 * row[i1] per output column (torch's inner
+  // term). Rows are asked for in non-decreasing order, two at a time (i0 then i1 <= i0 + 1), so
+  // the slot with the smaller row is never needed again.
+  const float* row(int i) {
+    for (int k = 0; k < 2; ++k)
+      if (tag_[k] == i) return buf_[k];
+    const int k = tag_[0] <= tag_[1] ? 0 : 1;
+    const float* r = plane_ + size_t(i) * W_;
+    float* h = buf_[k];
+    for (int x = 0; x < ow_; ++x) {
+      const Tap& t = tx_[x];
+      const float wx1 = t.l1, wx0 = 1.f - wx1;
+      h[x] = wx0 * r[t.i0] + wx1 * r[t.i1];
+    }
+    tag_[k] = i;
+    return h;
+  }
+
+ private:
+  const float* plane_;
+  int W_;
+  const Tap* tx_;
+  int ow_;
+  int tag_[2] = {-1, -1};
+  float buf_[2][kMaxTaps];
+};
+
+// Separable: each source row is blended along W once, then every output row is a blend of two
+// blended rows along H, contiguous and vectorised. The arithmetic per output value is torch's
+// (and the plain 2D loop's): wy0 * (wx0 * a + wx1 * b) + wy1 * (wx0 * c + wx1 * d).
 template <bool Accumulate>
 void bilinear(ConstCHW in, CHW out, bool align_corners, int threads) {
   if (out.h > kMaxTaps || out.w > kMaxTaps)
@@ -64,18 +99,15 @@ void bilinear(ConstCHW in, CHW out, bool align_corners, int threads) {
   for (int x = 0; x < out.w; ++x) tx[x] = bilinear_tap(x, in.w, out.w, align_corners);
   const int W = in.w, ow = out.w;
   kern::parallel_for(out.numel() >= kern::kParallelMinElems ? threads : 1, in.c, [&](int64_t c) {
-    const float* ip = in.channel(c);
+    BlendedRows rows(in.channel(c), W, tx, ow);
     float* op = out.channel(c);
     for (int y = 0; y < out.h; ++y) {
-      const float* r0 = ip + size_t(ty[y].i0) * W;
-      const float* r1 = ip + size_t(ty[y].i1) * W;
+      const float* h0 = rows.row(ty[y].i0);
+      const float* h1 = rows.row(ty[y].i1);
       const float wy1 = ty[y].l1, wy0 = 1.f - wy1;
       float* o = op + size_t(y) * ow;
       for (int x = 0; x < ow; ++x) {
-        const Tap& t = tx[x];
-        const float wx1 = t.l1, wx0 = 1.f - wx1;
-        // Same association as torch: h0lambda * (w0lambda * a + w1lambda * b) + h1lambda * (...)
-        const float v = wy0 * (wx0 * r0[t.i0] + wx1 * r0[t.i1]) + wy1 * (wx0 * r1[t.i0] + wx1 * r1[t.i1]);
+        const float v = wy0 * h0[x] + wy1 * h1[x];
         if (Accumulate)
           o[x] += v;
         else

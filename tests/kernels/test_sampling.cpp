@@ -1,6 +1,7 @@
 // Max-pool, nearest/bilinear resize and bilinear grid sampling vs torch goldens.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <fstream>
 
 #include "src/kernels/grid_sample.h"
@@ -31,6 +32,33 @@ TEST(KernelsPool, MaxPoolPaddingNeverWins) {
   check_pool("neg_big", 3, 2, 1);
   check_pool("k2", 2, 2, 0);
   check_pool("k3s1", 3, 1, 1);
+}
+
+// The plain 2D loop of torch's upsample_bilinear2d (align_corners false), per output pixel: the
+// separable kernel must give exactly these values (same products and sums in the same order).
+Tensor plain_bilinear(const Tensor& in, int oh, int ow) {
+  const int C = int(in.dim(0)), H = int(in.dim(1)), W = int(in.dim(2));
+  auto tap = [](int d, int n_in, int n_out, int* i0, int* i1, float* l1) {
+    float src = float(n_in) / float(n_out) * (float(d) + 0.5f) - 0.5f;
+    if (src < 0.f) src = 0.f;
+    *i0 = std::min(int(src), n_in - 1);
+    *i1 = *i0 + (*i0 < n_in - 1 ? 1 : 0);
+    *l1 = std::max(src - float(*i0), 0.f);
+  };
+  Tensor out({C, oh, ow});
+  for (int c = 0; c < C; ++c)
+    for (int y = 0; y < oh; ++y)
+      for (int x = 0; x < ow; ++x) {
+        int y0, y1, x0, x1;
+        float hy, hx;
+        tap(y, H, oh, &y0, &y1, &hy);
+        tap(x, W, ow, &x0, &x1, &hx);
+        const float* p = in.data() + int64_t(c) * H * W;
+        const float t0 = (1.f - hx) * p[y0 * W + x0] + hx * p[y0 * W + x1];
+        const float t1 = (1.f - hx) * p[y1 * W + x0] + hx * p[y1 * W + x1];
+        out[(int64_t(c) * oh + y) * ow + x] = (1.f - hy) * t0 + hy * t1;
+      }
+  return out;
 }
 
 struct ResizeCase {
@@ -64,6 +92,9 @@ TEST(KernelsResize, NearestAndBilinear) {
         resize_bilinear(as_chw(in), as_chw(o), ac == 1, threads);
         EXPECT_TRUE(close_to(golden("bilinear" + id + "_ac" + std::to_string(ac) + "_out"), o.data()))
             << "bilinear align_corners " << ac;
+        if (ac == 0) {
+          EXPECT_TRUE(close_to(plain_bilinear(in, c.oh, c.ow), o.data(), 0.0)) << "plain loop";
+        }
       }
       Tensor acc = golden("addbilinear" + id + "_base");
       add_resize_bilinear(as_chw(in), as_chw(acc), threads);
