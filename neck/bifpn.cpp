@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <stdexcept>
 
-#include "src/kernels/activation.h"
+#include "src/kernels/weighted_fusion.h"
 #include "src/layers/load_layers.h"
 #include "src/runtime/parallel.h"
 
@@ -85,70 +85,17 @@ void BiFPN::run_node(const Node& n, std::initializer_list<Source> srcs, CHW out,
                      float* scratch, int threads) const {
   const int H = out.h, W = out.w;
   CHW fused{work.fused.data(), C, H, W};
+  FusionInput in[3];
+  int ns = 0;
   for (const Source& s : srcs) {
-    const bool ok = s.how == Sample::Same ? (s.x.h == H && s.x.w == W)
-                                          : s.how == Sample::Up ? (2 * s.x.h == H && 2 * s.x.w == W)
-                                                                : (s.x.h == 2 * H && s.x.w == 2 * W);
-    if (!ok || s.x.c != C) throw std::logic_error("BiFPN: fusion input of the wrong size");
+    if (ns == 3) throw std::logic_error("BiFPN: more than three fusion inputs");
+    in[ns] = {s.x, s.how, n.weights[ns]};
+    ++ns;
   }
-  const int ns = int(srcs.size());
-  const Source* sv = srcs.begin();
-  auto fuse_channel = [&](int c) {
-    float* dst = fused.channel(c);
-    for (int y = 0; y < H; ++y) {
-      float* drow = dst + int64_t(y) * W;
-      for (int i = 0; i < ns; ++i) {
-        const Source& s = sv[i];
-        const float wi = n.weights[i];
-        const float* sp = s.x.channel(c);
-        if (s.how == Sample::Same) {
-          const float* row = sp + int64_t(y) * W;
-          if (i == 0)
-            for (int x = 0; x < W; ++x) drow[x] = wi * row[x];
-          else
-            for (int x = 0; x < W; ++x) drow[x] += wi * row[x];
-        } else if (s.how == Sample::Up) {  // nearest, exact factor 2: src = dst / 2
-          const float* row = sp + int64_t(y / 2) * s.x.w;
-          if (i == 0)
-            for (int x = 0; x < W; ++x) drow[x] = wi * row[x >> 1];
-          else
-            for (int x = 0; x < W; ++x) drow[x] += wi * row[x >> 1];
-        } else {
-          // max_pool2d(3, stride 2, padding 1) with s.x = 2H x 2W: output (y, x) reads rows
-          // 2y-1 .. 2y+1 and columns 2x-1 .. 2x+1, only row / column -1 is out of range, and a
-          // padded cell never wins; reading row (column) 0 in its place leaves the max
-          // unchanged, so the loop runs without bounds tests and vectorises.
-          const int sw = s.x.w;
-          const float* r1 = sp + int64_t(2 * y) * sw;
-          const float* r0 = y > 0 ? r1 - sw : r1;
-          const float* r2 = r1 + sw;
-          float m0 = std::max(std::max(r0[0], r0[1]), std::max(std::max(r1[0], r1[1]), std::max(r2[0], r2[1])));
-          if (i == 0)
-            drow[0] = wi * m0;
-          else
-            drow[0] += wi * m0;
-          for (int x = 1; x < W; ++x) {
-            const int j = 2 * x;
-            const float m = std::max(std::max(std::max(r0[j - 1], r0[j]), std::max(r0[j + 1], r1[j - 1])),
-                                     std::max(std::max(r1[j], r1[j + 1]), std::max(std::max(r2[j - 1], r2[j]), r2[j + 1])));
-            if (i == 0)
-              drow[x] = wi * m;
-            else
-              drow[x] += wi * m;
-          }
-        }
-      }
-      // swish on the row while it is in L1 (bitwise the same as one pass over the map:
-      // apply_act is element-wise with a padded-packet tail).
-      apply_act(Act::SiLU, drow, W, 1);
-    }
-  };
-  // No OpenMP region at all with one thread: libgomp allocates a team for every region that
-  // runs single-threaded, and run() must not allocate.
   // Threads pay only on the big levels: on P4 / P5 a whole node is a few tens of
   // microseconds, less than what a fork/join costs when the machine is busy.
   const int nt = level_threads(H, W, threads);
-  kern::parallel_for(nt, C, [&](int64_t c) { fuse_channel(int(c)); });
+  weighted_fusion(in, ns, fused, Act::SiLU, nt);  // swish of the fusion, as docs/model.md §3
   CHW dwv{work.dw.data(), C, H, W};
   n.dw.run(fused, dwv, scratch, nt);
   n.pw.run(dwv, out, scratch, nt);
@@ -159,14 +106,14 @@ void BiFPN::run_cell(const Cell& cell, const std::array<ConstCHW, kLevels>& p,
                      int threads) const {
   CHW t4{work.t4.data(), C, h_[2], w_[2]};
   CHW t3{work.t3.data(), C, h_[1], w_[1]};
-  run_node(cell.nodes[0], {{p[2], Sample::Same}, {p[3], Sample::Up}}, t4, work, scratch, threads);
-  run_node(cell.nodes[1], {{p[1], Sample::Same}, {t4, Sample::Up}}, t3, work, scratch, threads);
-  run_node(cell.nodes[2], {{p[0], Sample::Same}, {t3, Sample::Up}}, o[0], work, scratch, threads);
-  run_node(cell.nodes[3], {{p[1], Sample::Same}, {t3, Sample::Same}, {o[0], Sample::Down}}, o[1],
+  run_node(cell.nodes[0], {{p[2], Resample::Same}, {p[3], Resample::NearestUp2}}, t4, work, scratch, threads);
+  run_node(cell.nodes[1], {{p[1], Resample::Same}, {t4, Resample::NearestUp2}}, t3, work, scratch, threads);
+  run_node(cell.nodes[2], {{p[0], Resample::Same}, {t3, Resample::NearestUp2}}, o[0], work, scratch, threads);
+  run_node(cell.nodes[3], {{p[1], Resample::Same}, {t3, Resample::Same}, {o[0], Resample::MaxPool3s2}}, o[1],
            work, scratch, threads);
-  run_node(cell.nodes[4], {{p[2], Sample::Same}, {t4, Sample::Same}, {o[1], Sample::Down}}, o[2],
+  run_node(cell.nodes[4], {{p[2], Resample::Same}, {t4, Resample::Same}, {o[1], Resample::MaxPool3s2}}, o[2],
            work, scratch, threads);
-  run_node(cell.nodes[5], {{p[3], Sample::Same}, {o[2], Sample::Down}}, o[3], work, scratch, threads);
+  run_node(cell.nodes[5], {{p[3], Resample::Same}, {o[2], Resample::MaxPool3s2}}, o[3], work, scratch, threads);
 }
 
 void BiFPN::run(const std::array<ConstCHW, kLevels>& in, const std::array<CHW, kLevels>& out,

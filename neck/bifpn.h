@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "src/kernels/conv2d.h"
+#include "src/kernels/weighted_fusion.h"
 #include "src/runtime/tensor.h"
 #include "src/weights/weights_file.h"
 
@@ -47,10 +48,9 @@ class BiFPN {
            float* scratch, int threads) const;
 
  private:
-  enum class Sample { Same, Up, Down };
   struct Source {
     ConstCHW x;
-    Sample how;
+    Resample how;
   };
   struct Node {
     std::vector<float> weights;  // normalised fusion weights
