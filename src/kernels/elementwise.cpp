@@ -1,6 +1,8 @@
 // Channel-wise and element-wise kernels. Per-pixel reductions over channels walk the planes in
 // blocks of pixels with a small stack buffer so every inner loop is contiguous.
 #include "src/kernels/elementwise.h"
+
+#include "src/kernels/act_packet.h"
 #include "src/runtime/parallel.h"
 
 #include <algorithm>
@@ -33,6 +35,31 @@ void for_each_pixel_block(ConstCHW in, int threads, F&& f) {
     const int64_t p0 = b * kBlock;
     f(p0, int(std::min<int64_t>(kBlock, P - p0)));
   });
+}
+
+// y[i] = exp(x[i] - mx[i]) and sum[i] += y[i] for i < n, on packets (Eigen's exp: a libm call
+// per value cost as much as the rest of the segmentation head), the tail through a padded packet.
+// y may alias x.
+void exp_shifted_accumulate(const float* x, const float* mx, float* y, float* sum, int n) {
+  using namespace Eigen::internal;
+  using kern::Packet;
+  constexpr int P = kern::kPacket;
+  int i = 0;
+  for (; i + P <= n; i += P) {
+    const Packet e = pexp(psub(ploadu<Packet>(x + i), ploadu<Packet>(mx + i)));
+    pstoreu(y + i, e);
+    pstoreu(sum + i, padd(ploadu<Packet>(sum + i), e));
+  }
+  if (i < n) {
+    alignas(64) float a[P] = {}, m[P] = {};
+    std::memcpy(a, x + i, sizeof(float) * size_t(n - i));
+    std::memcpy(m, mx + i, sizeof(float) * size_t(n - i));
+    pstore(a, pexp(psub(pload<Packet>(a), pload<Packet>(m))));
+    for (int k = 0; k < n - i; ++k) {
+      y[i + k] = a[k];
+      sum[i + k] += a[k];
+    }
+  }
 }
 
 }  // namespace
@@ -100,14 +127,7 @@ void softmax_channels(ConstCHW in, CHW out, int threads) {
       const float* x = in.channel(c) + p0;
       for (int i = 0; i < n; ++i) mx[i] = std::max(mx[i], x[i]);
     }
-    for (int c = 0; c < C; ++c) {
-      const float* x = in.channel(c) + p0;
-      float* y = out.channel(c) + p0;
-      for (int i = 0; i < n; ++i) {
-        y[i] = std::exp(x[i] - mx[i]);
-        sum[i] += y[i];
-      }
-    }
+    for (int c = 0; c < C; ++c) exp_shifted_accumulate(in.channel(c) + p0, mx, out.channel(c) + p0, sum, n);
     for (int i = 0; i < n; ++i) sum[i] = 1.f / sum[i];
     for (int c = 0; c < C; ++c) {
       float* y = out.channel(c) + p0;
