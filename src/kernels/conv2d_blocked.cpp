@@ -11,6 +11,7 @@
 // input packets and broadcasts 8 weights.
 #include <algorithm>
 #include <cstring>
+#include <type_traits>
 
 #include "src/kernels/act_packet.h"
 #include "src/kernels/conv2d_impl.h"
@@ -583,35 +584,87 @@ void depthwise_channel(const Conv2d::Spec& s, const Geometry& g, const float* pl
 
 namespace {
 
-// Stride-1, zero-padded depthwise row by row from a ring of padded input rows: no padded planes
-// are built (on BiFPN's 64ch @48x64 building them cost as much as the convolution).
-// V packets of output columns starting at x[0..V) (the last may overlap the one before: same
-// values), each an independent accumulator chain over the taps.
-template <int V>
-inline void dw_row_tile(const float* const* rows, int nrows, const int* row_tap, int kw, int dil,
-                        const float* w, float b, const int* x, float* dst) {
+// Stride-1, zero-padded depthwise, kDwRows output rows at a time from a ring of padded input
+// rows: no padded planes are built (on BiFPN's 64ch @48x64 building them cost as much as the
+// convolution), and each input packet loaded serves every output row of the group it reaches
+// (up to kh FMAs per load instead of one). Each output value still sums its taps in (ky, kx)
+// order from the bias, as the one-row form did.
+constexpr int kDwRows = 4;
+
+// Output rows r < R of the group x V packets of output columns starting at x[0..V) (the last may
+// overlap the one before: same values). lines[j] is the j-th input row the group reads (in
+// ascending order); tap[j][r] the kernel row by which it reaches output row r, or -1.
+template <int R, int V>
+inline void dw_rows_tile(const float* const* lines, int nlines, const int (*tap)[kDwRows], int kw, int dil,
+                         const float* w, float b, const int* x, float* const* dst) {
   using namespace Eigen::internal;
-  Packet acc[V];
-  for (int v = 0; v < V; ++v) acc[v] = pset1<Packet>(b);
-  for (int r = 0; r < nrows; ++r) {
-    const float* wr = w + row_tap[r] * kw;
+  Packet acc[R][V];
+  for (int r = 0; r < R; ++r)
+    for (int v = 0; v < V; ++v) acc[r][v] = pset1<Packet>(b);
+  for (int j = 0; j < nlines; ++j)
     for (int kx = 0; kx < kw; ++kx) {
-      const Packet wv = pset1<Packet>(wr[kx]);
-      const float* p = rows[r] + kx * dil;
-      for (int v = 0; v < V; ++v) acc[v] = pmadd(wv, ploadu<Packet>(p + x[v]), acc[v]);
+      Packet p[V];
+      const float* src = lines[j] + kx * dil;
+      for (int v = 0; v < V; ++v) p[v] = ploadu<Packet>(src + x[v]);
+      for (int r = 0; r < R; ++r) {
+        const int ky = tap[j][r];
+        if (ky < 0) continue;
+        const Packet wv = pset1<Packet>(w[ky * kw + kx]);
+        for (int v = 0; v < V; ++v) acc[r][v] = pmadd(wv, p[v], acc[r][v]);
+      }
     }
+  for (int r = 0; r < R; ++r)
+    for (int v = 0; v < V; ++v) pstoreu(dst[r] + x[v], acc[r][v]);
+}
+
+// Packets of columns per tile: R x kDwV accumulators stay within the register file (32 vector
+// registers with AVX-512, 16 with AVX2 / SSE).
+constexpr int kDwV = kP >= 16 ? 4 : 2;
+
+// One group of R output rows over the whole row width: tiles of kDwV packets, then the last
+// 1-kDwV with the final one ending at ow; a row narrower than a packet goes through tmp.
+template <int R>
+void dw_rows(const float* const* lines, int nlines, const int (*tap)[kDwRows], int kw, int dil,
+             const float* w, float b, int ow, float* const* dst) {
+  auto tile = [&](auto packets, const int* xs, float* const* d) {
+    dw_rows_tile<R, decltype(packets)::value>(lines, nlines, tap, kw, dil, w, b, xs, d);
+  };
+  using One = std::integral_constant<int, 1>;
+  int xs[4];
+  if (ow < kP) {  // one packet into tmp (the lines' slack covers the reads)
+    alignas(64) float tmp[R][kP];
+    float* t[R];
+    for (int r = 0; r < R; ++r) t[r] = tmp[r];
+    xs[0] = 0;
+    tile(One{}, xs, t);
+    for (int r = 0; r < R; ++r) std::memcpy(dst[r], tmp[r], sizeof(float) * size_t(ow));
+    return;
   }
-  for (int v = 0; v < V; ++v) pstoreu(dst + x[v], acc[v]);
+  int x = 0;
+  for (; ow - x > kDwV * kP; x += kDwV * kP) {
+    for (int v = 0; v < kDwV; ++v) xs[v] = x + v * kP;
+    tile(std::integral_constant<int, kDwV>{}, xs, dst);
+  }
+  const int n = (ow - x + kP - 1) / kP;  // 1 .. kDwV
+  for (int v = 0; v < n - 1; ++v) xs[v] = x + v * kP;
+  xs[n - 1] = ow - kP;
+  switch (n) {
+    case 1: tile(One{}, xs, dst); break;
+    case 2: tile(std::integral_constant<int, 2>{}, xs, dst); break;
+    case 3: tile(std::integral_constant<int, 3>{}, xs, dst); break;
+    default: tile(std::integral_constant<int, kDwV>{}, xs, dst); break;
+  }
 }
 
 // Padded input rows live in a small ring on the stack (one copy per input row, in L1), so the
 // border columns run the same vector code as the interior.
 constexpr int kDwRingFloats = 16384;
+constexpr int kDwMaxLines = 64;  // input rows one group reads: (kh - 1) * dilation + kDwRows
 
-int dw_ring_lines(const Conv2d::Spec& s) { return (s.kh - 1) * s.dilation + 1; }
+int dw_ring_lines(const Conv2d::Spec& s) { return (s.kh - 1) * s.dilation + kDwRows; }
 int dw_line_floats(const Conv2d::Spec& s, int W) { return (W + 2 * s.pad + kP + 15) / 16 * 16; }
 bool dw_direct_supports(const Conv2d::Spec& s, int W) {
-  return s.stride == 1 && s.pad_mode == PadMode::Zero &&
+  return s.stride == 1 && s.pad_mode == PadMode::Zero && dw_ring_lines(s) <= kDwMaxLines &&
          int64_t(dw_ring_lines(s)) * dw_line_floats(s, W) <= kDwRingFloats;
 }
 
@@ -620,49 +673,37 @@ void depthwise_direct_channel(const Conv2d::Spec& s, const float* w, float b, Co
   const int H = in.h, W = in.w, ow = out.w, pad = s.pad, dil = s.dilation, kw = s.kw;
   const int R = dw_ring_lines(s), L = dw_line_floats(s, W);
   alignas(64) float ring[kDwRingFloats];
-  alignas(64) float tmp[kP];
   const float* ip = in.channel(c);
   float* op = out.channel(c);
   // Zero the pad columns and slack once; the copies below only overwrite [pad, pad + W).
   for (int r = 0; r < R; ++r) std::memset(ring + r * L, 0, sizeof(float) * size_t(L));
   int next_row = 0;  // next input row to copy into the ring
-  const float* rows[kMaxTapOffsets];
-  int row_tap[kMaxTapOffsets];
-  for (int oy = 0; oy < out.h; ++oy) {
-    const int last = std::min(H - 1, oy - pad + (s.kh - 1) * dil);
-    for (; next_row <= last; ++next_row)
-      std::memcpy(ring + (next_row % R) * L + pad, ip + int64_t(next_row) * W, sizeof(float) * size_t(W));
-    int nrows = 0;
-    for (int ky = 0; ky < s.kh; ++ky) {
-      const int iy = oy - pad + ky * dil;
-      if (iy < 0 || iy >= H) continue;
-      rows[nrows] = ring + (iy % R) * L;
-      row_tap[nrows++] = ky;
-    }
-    float* o = op + int64_t(oy) * ow;
-    int xs[4];
-    if (ow < kP) {  // one packet into tmp (the line's slack covers the reads)
-      xs[0] = 0;
-      dw_row_tile<1>(rows, nrows, row_tap, kw, dil, w, b, xs, tmp);
-      std::memcpy(o, tmp, sizeof(float) * size_t(ow));
-    } else {
-      int x = 0;
-      for (; ow - x > 4 * kP; x += 4 * kP) {
-        for (int v = 0; v < 4; ++v) xs[v] = x + v * kP;
-        dw_row_tile<4>(rows, nrows, row_tap, kw, dil, w, b, xs, o);
-      }
-      // The last 1-4 packets, the final one ending at ow (overlapping: same values).
-      const int n = (ow - x + kP - 1) / kP;
-      for (int v = 0; v < n - 1; ++v) xs[v] = x + v * kP;
-      xs[n - 1] = ow - kP;
-      switch (n) {
-        case 1: dw_row_tile<1>(rows, nrows, row_tap, kw, dil, w, b, xs, o); break;
-        case 2: dw_row_tile<2>(rows, nrows, row_tap, kw, dil, w, b, xs, o); break;
-        case 3: dw_row_tile<3>(rows, nrows, row_tap, kw, dil, w, b, xs, o); break;
-        default: dw_row_tile<4>(rows, nrows, row_tap, kw, dil, w, b, xs, o); break;
+  const float* lines[kDwMaxLines];
+  int tap[kDwMaxLines][kDwRows];
+  for (int oy0 = 0; oy0 < out.h; oy0 += kDwRows) {
+    const int rows = std::min(kDwRows, out.h - oy0);
+    // Input rows the group reads, inside the image (zero padding: the others add nothing).
+    const int lo = std::max(0, oy0 - pad), hi = std::min(H - 1, oy0 + rows - 1 - pad + (s.kh - 1) * dil);
+    for (; next_row <= hi; ++next_row) kern::copy_floats(ring + (next_row % R) * L + pad, ip + int64_t(next_row) * W, W);
+    int nlines = 0;
+    for (int iy = lo; iy <= hi; ++iy, ++nlines) {
+      lines[nlines] = ring + (iy % R) * L;
+      for (int r = 0; r < kDwRows; ++r) {
+        const int d = iy - (oy0 + r - pad);  // = ky * dil when row r reads iy
+        const bool hit = r < rows && d >= 0 && d < s.kh * dil && (dil == 1 || d % dil == 0);
+        tap[nlines][r] = hit ? (dil == 1 ? d : d / dil) : -1;
       }
     }
-    if (s.act != Act::None) kern::bias_act_span(s.act, 0.f, o, ow);
+    float* dst[kDwRows];
+    for (int r = 0; r < rows; ++r) dst[r] = op + int64_t(oy0 + r) * ow;
+    switch (rows) {
+      case 1: dw_rows<1>(lines, nlines, tap, kw, dil, w, b, ow, dst); break;
+      case 2: dw_rows<2>(lines, nlines, tap, kw, dil, w, b, ow, dst); break;
+      case 3: dw_rows<3>(lines, nlines, tap, kw, dil, w, b, ow, dst); break;
+      default: dw_rows<4>(lines, nlines, tap, kw, dil, w, b, ow, dst); break;
+    }
+    if (s.act != Act::None)
+      for (int r = 0; r < rows; ++r) kern::bias_act_span(s.act, 0.f, dst[r], ow);
   }
 }
 
