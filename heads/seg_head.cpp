@@ -204,16 +204,19 @@ void SegHead::run(const std::array<ConstCHW, 4>& p, Work& work, CHW logits, CHW 
     throw std::invalid_argument("SegHead::run: logits / prob have the wrong size");
   if (work.s.numel() < int64_t(C) * h2_ * w2_) throw std::logic_error("SegHead: work not planned");
   CHW s{work.s.data(), C, h2_, w2_};
-  // s = P2' + up(P3') + up(P4') + up(P5'), one channel at a time: the channel stays in L1 over
-  // the four terms and the whole sum is one parallel region instead of three (the per-element
-  // order of the additions is unchanged).
-  auto sum_channel = [&](int c) {
-    CHW sc{s.channel(c), 1, h2_, w2_};
-    std::memcpy(sc.data, p[0].channel(c), sizeof(float) * size_t(sc.numel()));
-    for (int l = 1; l < 4; ++l)
-      add_resize_bilinear(ConstCHW(p[l].channel(c), 1, p[l].h, p[l].w), sc, 1);
+  // s = P2' + up(P3') + up(P4') + up(P5'), kSumChannels channels at a time: the block stays in
+  // L2 over the four terms, the resize computes its taps once per block rather than per
+  // channel, and the whole sum is one parallel region (the per-element order of the additions
+  // is unchanged).
+  constexpr int kSumChannels = 8;
+  auto sum_block = [&](int c0) {
+    const int n = std::min(kSumChannels, C - c0);
+    CHW sb{s.channel(c0), n, h2_, w2_};
+    std::memcpy(sb.data, p[0].channel(c0), sizeof(float) * size_t(sb.numel()));
+    for (int l = 1; l < 4; ++l) add_resize_bilinear(ConstCHW(p[l].channel(c0), n, p[l].h, p[l].w), sb, 1);
   };
-  kern::parallel_for(threads, C, [&](int64_t c) { sum_channel(int(c)); });
+  const int blocks = (C + kSumChannels - 1) / kSumChannels;
+  kern::parallel_for(threads, blocks, [&](int64_t b) { sum_block(int(b) * kSumChannels); });
   CHW t{work.t.data(), C, h2_, w2_};
   conv0_.run(s, t, scratch, threads);
   CHW u{work.conv1.data(), C, h2_, w2_};
