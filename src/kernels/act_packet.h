@@ -22,10 +22,6 @@ inline Packet act_packet(Act act, const Packet& x) {
     case Act::ReLU:
       return pmax(x, zero);
     case Act::ELU:  // max(x,0) + exp(min(x,0)) - 1: exactly x for x > 0
-      // A packet without a lane <= 0 skips the exp: the formula gives x + (exp(0) - 1) = x + 0
-      // there, bit for bit (Eigen's exp(0) is exactly 1; -0 lanes take the formula, which
-      // turns them into +0).
-      if (!predux_any(pcmp_le(x, zero))) return x;
       return padd(pmax(x, zero), psub(pexp(pmin(x, zero)), pset1<Packet>(1.f)));
     case Act::SiLU:
       return pmul(x, scalar_logistic_op<float>().packetOp(x));
