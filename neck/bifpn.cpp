@@ -88,7 +88,7 @@ void BiFPN::run_node(const Node& n, std::initializer_list<Source> srcs, CHW out,
   FusionInput in[3];
   int ns = 0;
   for (const Source& s : srcs) {
-    if (ns == 3) throw std::logic_error("BiFPN: more than three fusion inputs");
+    if (ns == 3 || ns == int(n.weights.size())) throw std::logic_error("BiFPN: more fusion inputs than weights");
     in[ns] = {s.x, s.how, n.weights[ns]};
     ++ns;
   }
