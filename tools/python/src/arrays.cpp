@@ -46,6 +46,23 @@ py::array_t<T, py::array::c_style> checked(const py::handle& obj, const std::str
 
 }  // namespace
 
+py::array writable_float_array(const py::handle& obj, const std::string& what,
+                               const std::vector<py::ssize_t>& shape) {
+  py::array a = py::array::ensure(obj);
+  bool ok = a && py::isinstance<py::array_t<float>>(a) && a.ndim() == py::ssize_t(shape.size()) &&
+            (a.flags() & py::array::c_style) && a.writeable();
+  for (size_t i = 0; ok && i < shape.size(); ++i) ok = a.shape(py::ssize_t(i)) == shape[i];
+  if (!ok)
+    throw Error(what + ": expected a writable C-contiguous float32 " + want_str(shape, false) + " array, got " +
+                (a ? std::string(py::str(a.dtype())) + " " + shape_str(a) : std::string("no array")));
+  return a;
+}
+
+int check_threads(int threads, const std::string& what) {
+  if (threads < 1) throw Error(what + ": threads must be >= 1, got " + std::to_string(threads));
+  return threads;
+}
+
 template <typename T>
 py::array_t<T, py::array::c_style> checked_array(const py::handle& obj, const std::string& what,
                                                  const std::vector<py::ssize_t>& want) {

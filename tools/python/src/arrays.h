@@ -30,6 +30,15 @@ template <typename T>
 py::array_t<T, py::array::c_style> checked_batch(const py::handle& obj, const std::string& what,
                                                  const std::vector<py::ssize_t>& want);
 
+// `obj` as a writable C-contiguous float32 array of exactly `shape`, to be written in place
+// (never a copy: the caller's buffer, e.g. a torch tensor's .numpy()). Anything else throws
+// mmism::Error "<what>: expected a writable C-contiguous float32 <shape> array, got ...".
+py::array writable_float_array(const py::handle& obj, const std::string& what,
+                               const std::vector<py::ssize_t>& shape);
+
+// `threads` if >= 1, else mmism::Error "<what>: threads must be >= 1, got ...".
+int check_threads(int threads, const std::string& what);
+
 // A numpy array that takes over `v` (no copy); the vector is freed with the array.
 template <typename T>
 py::array_t<T> to_numpy(std::vector<T>&& v, const std::vector<py::ssize_t>& shape) {

@@ -61,11 +61,6 @@ std::vector<py::ssize_t> out_shape(const Cloud& c, std::vector<py::ssize_t> rest
   return rest;
 }
 
-int check_threads(int threads, const std::string& what) {
-  if (threads < 1) throw Error(what + ": threads must be >= 1, got " + std::to_string(threads));
-  return threads;
-}
-
 void widen(const std::vector<int32_t>& src, int64_t* dst) {
   for (size_t i = 0; i < src.size(); ++i) dst[i] = src[i];
 }

@@ -15,21 +15,6 @@ namespace {
 
 using F32 = py::array_t<float, py::array::c_style>;
 
-// A writable float32 C-order array of exactly `shape`, written in place (never a copy).
-py::array output(const py::handle& obj, const std::string& what, const std::vector<py::ssize_t>& shape) {
-  py::array a = py::array::ensure(obj);
-  bool ok = a && py::isinstance<py::array_t<float>>(a) && a.ndim() == py::ssize_t(shape.size()) &&
-            (a.flags() & py::array::c_style) && a.writeable();
-  for (size_t i = 0; ok && i < shape.size(); ++i) ok = a.shape(py::ssize_t(i)) == shape[i];
-  if (!ok) {
-    std::string want = "(";
-    for (size_t i = 0; i < shape.size(); ++i) want += (i ? ", " : "") + std::to_string(shape[i]);
-    throw Error(what + ": expected a writable C-contiguous float32 " + want + ")" + " array, got " +
-                (a ? std::string(py::str(a.dtype())) + " " + shape_str(a) : std::string("no array")));
-  }
-  return a;
-}
-
 struct Images {
   F32 x, y;
   train::PhotometricShape s;
@@ -57,16 +42,11 @@ Images images(const py::handle& x_obj, const py::handle& y_obj, const std::strin
   return im;
 }
 
-int checked_threads(int threads, const std::string& what) {
-  if (threads < 1) throw Error(what + ": threads must be >= 1, got " + std::to_string(threads));
-  return threads;
-}
-
 void photometric_error(const py::handle& x, const py::handle& y, const py::handle& out_obj, int threads) {
   const std::string what = "photometric_error";
-  checked_threads(threads, what);
+  check_threads(threads, what);
   const Images im = images(x, y, what);
-  py::array out = output(out_obj, what + " out", {im.s.n, 1, im.s.h, im.s.w});
+  py::array out = writable_float_array(out_obj, what + " out", {im.s.n, 1, im.s.h, im.s.w});
   float* o = static_cast<float*>(out.mutable_data());
   py::gil_scoped_release unlocked;
   train::photometric_error(im.x.data(), im.y.data(), im.s, o, threads);
@@ -75,10 +55,10 @@ void photometric_error(const py::handle& x, const py::handle& y, const py::handl
 void photometric_error_backward(const py::handle& x, const py::handle& y, const py::handle& g_obj,
                                 const py::handle& gx_obj, int threads) {
   const std::string what = "photometric_error_backward";
-  checked_threads(threads, what);
+  check_threads(threads, what);
   const Images im = images(x, y, what);
   const F32 g = checked_array<float>(g_obj, what + " g", {im.s.n, 1, im.s.h, im.s.w});
-  py::array gx = output(gx_obj, what + " gx", {im.s.n, im.s.c, im.s.h, im.s.w});
+  py::array gx = writable_float_array(gx_obj, what + " gx", {im.s.n, im.s.c, im.s.h, im.s.w});
   float* o = static_cast<float*>(gx.mutable_data());
   py::gil_scoped_release unlocked;
   train::photometric_error_backward(im.x.data(), im.y.data(), g.data(), im.s, o, threads);
