@@ -123,9 +123,12 @@ def main():
     # --- resume: nothing redone -------------------------------------------------------------
     def stamps(root):
         r = {}
+        # Only the per-frame folders, judged below root: the checkout's own path may contain
+        # "/depth" (a worktree named depth) and must not pull in summary.json.
+        per_frame = {"meta", "depth", "seg", "boxes", "vis"}
         for dp, _, fs in os.walk(root):
             for f in fs:
-                if "/meta" in dp or "/depth" in dp or "/seg" in dp or "/boxes" in dp or "/vis" in dp:
+                if per_frame & set(os.path.relpath(dp, root).split(os.sep)):
                     st = os.stat(os.path.join(dp, f))
                     r[os.path.join(dp, f)] = (st.st_ino, st.st_mtime_ns)
         return r
