@@ -178,6 +178,9 @@ DepthHead::DepthHead(const WeightsFile& w, const std::string& prefix,
         L.phase_ab[ab] = Conv2d(spec(d, d, 2, 0, PadMode::Zero, Act::None),
                                 std::vector<float>(wp.begin() + ab * per, wp.begin() + (ab + 1) * per),
                                 std::vector<float>(bp.begin() + ab * d, bp.begin() + (ab + 1) * d));
+    } else if (L.skip_c == 0) {
+      L.fused = true;
+      L.phase_fused = PhaseUpConv(d, d, wp, bp);
     } else {
       L.phase = Conv2d(spec(d, 4 * d, 2, 0, PadMode::Zero, Act::None), wp, bp);
     }
@@ -189,18 +192,21 @@ DepthHead::DepthHead(const WeightsFile& w, const std::string& prefix,
       L.skip = Conv2d(spec(L.skip_c, d, 3, 1, PadMode::Reflect, Act::None), ws, {});
     }
     const int H = 2 * L.h, W = 2 * L.w;
-    const double phase_flops = L.split ? 4 * L.phase_ab[0].flops(L.h + 1, L.w + 1)
-                                       : L.phase.flops(L.h + 2, L.w + 2);
-    const size_t phase_scratch = L.split ? L.phase_ab[0].scratch_floats(L.h + 1, L.w + 1)
-                                         : L.phase.scratch_floats(L.h + 2, L.w + 2);
+    const double phase_flops = L.split   ? 4 * L.phase_ab[0].flops(L.h + 1, L.w + 1)
+                               : L.fused ? L.phase_fused.flops(L.h, L.w)
+                                         : L.phase.flops(L.h + 2, L.w + 2);
+    const size_t phase_scratch = L.split   ? L.phase_ab[0].scratch_floats(L.h + 1, L.w + 1)
+                                 : L.fused ? L.phase_fused.scratch_floats(L.h, L.w)
+                                           : L.phase.scratch_floats(L.h + 2, L.w + 2);
     flops_ += L.up0.flops(L.h, L.w) + phase_flops + (L.skip_c > 0 ? L.skip.flops(H, W) : 0.0);
     scratch_ = std::max({scratch_, L.up0.scratch_floats(L.h, L.w), phase_scratch,
                          L.skip_c > 0 ? L.skip.scratch_floats(H, W) : size_t(0)});
     x0_floats_ = std::max(x0_floats_, size_t(d) * L.h * L.w);
     pad_floats_ = std::max(pad_floats_, L.split ? size_t(4) * d * (L.h + 1) * (L.w + 1)
                                                 : size_t(d) * (L.h + 2) * (L.w + 2));
-    q_floats_ = std::max(q_floats_, L.split ? size_t(4) * d * L.h * L.w
-                                            : size_t(4) * d * (L.h + 1) * (L.w + 1));
+    q_floats_ = std::max(q_floats_, L.split   ? size_t(4) * d * L.h * L.w
+                                    : L.fused ? size_t(0)
+                                              : size_t(4) * d * (L.h + 1) * (L.w + 1));
     x1_floats_ = std::max(x1_floats_, size_t(d) * H * W);
   }
   disp_ = load_conv(w, prefix + "dispconv0.conv", Bias::Yes, "", spec(dec_c_[0], 1, 3, 1, PadMode::Reflect, Act::Sigmoid));
@@ -244,6 +250,10 @@ void DepthHead::run(const std::array<ConstCHW, kLevels>& e, Work& work, CHW disp
                            CHW{work.q.data() + ab * ph, L.d, L.h, L.w}, scratch, threads);
       if (L.skip_c > 0) L.skip.run(e[i - 1], x1, scratch, threads);
       interleave_split_elu(work.q.data(), x1, L.d, L.skip_c > 0, threads);
+    } else if (L.fused) {
+      CHW pad{work.pad.data(), L.d, L.h + 2, L.w + 2};
+      pad_replicate(x0, pad);
+      L.phase_fused.run(pad, x1, scratch, threads);
     } else {
       CHW pad{work.pad.data(), L.d, L.h + 2, L.w + 2};
       pad_replicate(x0, pad);

@@ -9,13 +9,16 @@
 // reflected border row is x's edge row: so the output at (2y+a, 2x+b) is a 2x2 conv of x padded by
 // edge replication, with weights summed per phase (a, b) — the four phases run as one conv of
 // 4x the output channels on the padded x (4/9 of the FLOPs). The E part is an ordinary
-// reflection-padded 3x3 conv at full size; the phases are interleaved onto it, then ELU.
+// reflection-padded 3x3 conv at full size; the phases are interleaved onto it, then ELU. The
+// last level (no E part) writes the phase tiles straight into the interleaved output
+// (src/kernels/phase_conv.h).
 #pragma once
 #include <array>
 #include <cstddef>
 #include <string>
 
 #include "src/kernels/conv2d.h"
+#include "src/kernels/phase_conv.h"
 #include "src/runtime/tensor.h"
 #include "src/weights/weights_file.h"
 
@@ -27,7 +30,7 @@ class DepthHead {
   struct Work {
     Tensor x0;   // upconv{i}_0 output (low resolution)
     Tensor pad;  // x0 with a 1-pixel edge-replicated border (or its four phase windows)
-    Tensor q;    // the four phase outputs, 4*D x (h+1) x (w+1) (or 4 x D x h x w)
+    Tensor q;    // the four phase outputs, 4*D x (h+1) x (w+1) (or 4 x D x h x w; none at level 0)
     Tensor x1;   // upconv{i}_1 output (full resolution)
   };
 
@@ -56,6 +59,11 @@ class DepthHead {
     int h = 0, w = 0;       // size of upconv{i}_0's input / output (before the upsample)
     Conv2d up0;             // upconv{i}_0
     Conv2d phase;           // 2x2 conv on the padded x0, 4*d outputs, carries the bias
+    // Level 0 (no skip): the same phases written interleaved with the ELU, no q map (it would
+    // be 3.2 MB at 192x256). With a skip conv the sum comes first; adding onto the skip output
+    // inside the tiles measured slower than the separate interleave pass.
+    bool fused = false;
+    PhaseUpConv phase_fused;
     // Small levels (split): one 2x2 conv of d outputs per phase (a, b) on the (h+1) x (w+1)
     // window of the padded x0 at offset (a, b), so each phase computes exactly h x w pixels
     // (the joint conv's (h+1) x (w+1) output is ~30% waste at 6x8, and its odd width fills

@@ -48,6 +48,13 @@ size_t blocked_scratch_floats(const Conv2d::Spec& s, int in_h, int in_w, int out
 // ChannelTiles falls back to PixelTiles when unsupported (or out_w < 8).
 void blocked_conv(const Conv2d::Spec& s, const float* packed_weight, const float* bias, ConstCHW in,
                   CHW out, float* scratch, int threads, BlockedScheme scheme = BlockedScheme::Auto);
+// The 2x2 phase conv of a nearest-x2 upsample followed by a 3x3 conv (src/kernels/phase_conv.h)
+// on pixel tiles, each tile written straight into the interleaved output: output channel
+// 4 * o + 2 * a + b at (u, v) goes to out[o][2u - a][2v - b] (where that lies inside out) as
+// elu(value). Needs groups == 1, stride 1, no padding, out_c == 4 * out.c, out_c % 8 == 0, no
+// activation in s, and in of (out.h / 2 + 2) x (out.w / 2 + 2).
+void phase_interleave_elu_conv(const Conv2d::Spec& s, const float* packed_weight, const float* bias,
+                               ConstCHW in, CHW out, float* scratch, int threads);
 // Depthwise on the same padded planes (torch weight layout [c][kh][kw]); needs
 // blocked_supports(s) and blocked_scratch_floats() of scratch.
 void depthwise_conv(const Conv2d::Spec& s, const float* weight, const float* bias, ConstCHW in,
