@@ -489,7 +489,8 @@ bool channel_tile_preferred(const Conv2d::Spec& s, int out_h, int out_w) {
 namespace {
 
 // One output channel (Monodepth2's disparity convs, 16 -> 1): an 8-channel pixel tile would
-// compute 7 zero channels, so this kernel runs tiles of one channel x kOneV packets on the same
+// compute 7 zero channels, so this kernel (for the specs conv2d_one_channel.cpp does not take,
+// and as its oracle) runs tiles of one channel x kOneV packets on the same
 // planes (each step: one weight broadcast, kOneV loads and FMAs), the ragged end packet by packet.
 constexpr int kOneV = 8;
 
@@ -543,6 +544,14 @@ void one_channel_conv(const Conv2d::Spec& s, const Geometry& g, const float* pac
 void blocked_conv(const Conv2d::Spec& s, const float* packed, const float* bias, ConstCHW in,
                   CHW out, float* scratch, int threads, BlockedScheme scheme) {
   const Geometry g = geometry(s, in.h, in.w, out.h, out.w);
+  if (scheme == BlockedScheme::Auto && one_channel_rows_supports(s)) {
+    // As many threads as rings fit in the planes' scratch (all of them but on tiny maps).
+    const int64_t fit = int64_t(blocked_scratch_floats(s, in.h, in.w, out.h, out.w) / one_channel_rows_floats(s, in.w));
+    if (fit >= 1) {
+      one_channel_rows_conv(s, packed, bias, in, out, scratch, int(std::min<int64_t>(threads, fit)));
+      return;
+    }
+  }
   if (scheme != BlockedScheme::ChannelTiles && one_channel_supports(s)) {
     one_channel_conv(s, g, packed, bias, in, out, scratch, threads);
     return;

@@ -55,6 +55,13 @@ void blocked_conv(const Conv2d::Spec& s, const float* packed_weight, const float
 // activation in s, and in of (out.h / 2 + 2) x (out.w / 2 + 2).
 void phase_interleave_elu_conv(const Conv2d::Spec& s, const float* packed_weight, const float* bias,
                                ConstCHW in, CHW out, float* scratch, int threads);
+// One output channel, 3x3, stride 1, no dilation (conv2d_one_channel.cpp): blocks of output
+// rows from per-thread rings of padded input rows, one_channel_rows_floats() of scratch per
+// thread; bit for bit the flat one-channel tiles of blocked_conv (BlockedScheme::PixelTiles).
+bool one_channel_rows_supports(const Conv2d::Spec& s);
+size_t one_channel_rows_floats(const Conv2d::Spec& s, int in_w);
+void one_channel_rows_conv(const Conv2d::Spec& s, const float* packed_weight, const float* bias, ConstCHW in,
+                           CHW out, float* scratch, int threads);
 // Depthwise on the same padded planes (torch weight layout [c][kh][kw]); needs
 // blocked_supports(s) and blocked_scratch_floats() of scratch.
 void depthwise_conv(const Conv2d::Spec& s, const float* weight, const float* bias, ConstCHW in,
