@@ -595,7 +595,7 @@ void phase_interleave_elu_conv(const Conv2d::Spec& s, const float* packed, const
   constexpr int kPerTile = kOcb / 4;  // decoder channels per 8-channel tile
   pixel_tile_conv(s, g, packed, bias, in, scratch, threads, [&](int, int ob, float* tile, int p0, int p1) {
     // The ELU on the tile's packets first: a packet load right after the scalar stores of the
-    // interleave would stall on store forwarding (twice the time).
+    // interleave would stall on store forwarding (measured slower than the old two passes).
     for (int i = 0; i < kOcb * g.tile; i += kP) {
       using namespace Eigen::internal;
       pstoreu(tile + i, kern::act_packet(Act::ELU, ploadu<Packet>(tile + i)));
