@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <stdexcept>
 
+#include "src/kernels/subsample.h"
 #include "src/layers/load_layers.h"
 #include "src/runtime/check_chw.h"
 
@@ -16,36 +17,17 @@ constexpr int kWidths[4] = {32, 64, 160, 400};
 constexpr int kDepths[4] = {1, 2, 7, 12};
 constexpr int kGroupWidth = 16;
 
-// out = relu(out + x), the identity residual of ResBottleneckBlock.
-void add_relu_inplace(float* out, const float* x, int64_t n) {
-  for (int64_t i = 0; i < n; ++i) {
-    const float v = out[i] + x[i];
-    out[i] = v > 0.f ? v : 0.f;
-  }
-}
-
-// dst[c][i][j] = src[c][s*i][s*j]: the input a 1x1 stride-s projection sees.
-void subsample(ConstCHW src, int s, CHW dst) {
-  for (int c = 0; c < dst.c; ++c) {
-    const float* sp = src.channel(c);
-    float* dp = dst.channel(c);
-    for (int i = 0; i < dst.h; ++i) {
-      const float* row = sp + int64_t(i) * s * src.w;
-      float* drow = dp + int64_t(i) * dst.w;
-      for (int j = 0; j < dst.w; ++j) drow[j] = row[j * s];
-    }
-  }
-}
-
 }  // namespace
 
 RegNetX400MF::RegNetX400MF(const WeightsFile& w, const std::string& prefix, int in_h, int in_w)
     : in_h_(in_h), in_w_(in_w) {
   if (in_h <= 0 || in_w <= 0 || in_h % 32 != 0 || in_w % 32 != 0)
     throw std::invalid_argument("RegNetX400MF: input size must be positive multiples of 32");
+  int level = 0;  // the level whose convs are being loaded (0 = stem)
   auto track = [&](const Conv2d& conv, int h, int wd) {
     scratch_ = std::max(scratch_, conv.scratch_floats(h, wd));
     flops_ += conv.flops(h, wd);
+    level_flops_[level] += conv.flops(h, wd);
   };
 
   stem_ = load_conv(w, prefix + "stem.0", Bias::No, prefix + "stem.1", conv_spec(3, kStemWidth, 3, Act::ReLU, 2));
@@ -57,6 +39,7 @@ RegNetX400MF::RegNetX400MF(const WeightsFile& w, const std::string& prefix, int 
   int c_in = kStemWidth, h = level_h_[0], wd = level_w_[0];
   stages_.resize(4);
   for (int s = 0; s < 4; ++s) {
+    level = s + 1;
     const int c_out = kWidths[s];
     for (int i = 0; i < kDepths[s]; ++i) {
       Block b;
@@ -90,7 +73,8 @@ RegNetX400MF::RegNetX400MF(const WeightsFile& w, const std::string& prefix, int 
         b.c = Conv2d(conv_spec(k, c_out, 1, Act::ReLU), wt, bias);
         stacked_floats_ = std::max(stacked_floats_, size_t(k) * b.out_h * b.out_w);
       } else {
-        b.c = load_conv(w, p + "f.c.0", Bias::No, p + "f.c.1", conv_spec(b.w_b, c_out, 1));
+        // ReLU after the residual, which run_residual adds in the conv's epilogue.
+        b.c = load_conv(w, p + "f.c.0", Bias::No, p + "f.c.1", conv_spec(b.w_b, c_out, 1, Act::ReLU));
         stacked_floats_ = std::max(stacked_floats_, size_t(b.w_b) * b.out_h * b.out_w);
       }
       track(b.a, h, wd);
@@ -127,17 +111,16 @@ void RegNetX400MF::run_block(const Block& blk, ConstCHW x, CHW out, Work& work, 
   blk.b.run(a, fb, scratch, threads);
   if (blk.proj) {
     CHW xs{fb.data + fb.numel(), blk.c_in, blk.out_h, blk.out_w};
-    subsample(x, blk.stride, xs);
+    subsample(x, blk.stride, xs, threads);
     CHW stacked{fb.data, blk.w_b + blk.c_in, blk.out_h, blk.out_w};
     blk.c.run(stacked, out, scratch, threads);
   } else {
-    blk.c.run(fb, out, scratch, threads);
-    add_relu_inplace(out.data, x.data, out.numel());
+    blk.c.run_residual(fb, x, out, threads);
   }
 }
 
 void RegNetX400MF::run(ConstCHW rgb, const std::array<CHW, kLevels>& out, Work& work,
-                       float* scratch, int threads) const {
+                       float* scratch, int threads, std::vector<StageTime>* stage_times) const {
   check_chw(rgb, 3, in_h_, in_w_, "RegNetX400MF", "input");
   for (int l = 0; l < kLevels; ++l)
     check_chw(out[l], level_c_[l], level_h_[l], level_w_[l], "RegNetX400MF", "output");
@@ -145,8 +128,13 @@ void RegNetX400MF::run(ConstCHW rgb, const std::array<CHW, kLevels>& out, Work& 
       work.ping.numel() < int64_t(ping_floats_))
     throw std::logic_error("RegNetX400MF::run: work not planned");
 
-  stem_.run(rgb, out[0], scratch, threads);
+  StageTimer timer(stage_times);
+  {
+    auto t = timer.scope("stem", level_flops_[0] * 1e-9);
+    stem_.run(rgb, out[0], scratch, threads);
+  }
   for (size_t s = 0; s < stages_.size(); ++s) {
+    auto t = timer.scope("stage" + std::to_string(s + 1), level_flops_[s + 1] * 1e-9);
     const auto& blocks = stages_[s];
     const int n = int(blocks.size());
     ConstCHW x = out[s];

@@ -5,7 +5,8 @@
 // first block of a stage)+BN+ReLU, f.c 1x1+BN, residual (proj 1x1 stride s + BN when the shape
 // changes), add, ReLU. With a projection, f.c and proj are one 1x1 conv over the stacked input
 // [f.b output ‖ strided block input] (weights [Wc | Wp], bias bc + bp, ReLU fused), so the add
-// costs nothing; identity blocks add the residual in one pass after f.c.
+// costs nothing; identity blocks add the residual and the ReLU in f.c's epilogue
+// (Conv2d::run_residual), in registers.
 #pragma once
 #include <array>
 #include <cstddef>
@@ -13,6 +14,7 @@
 #include <vector>
 
 #include "src/kernels/conv2d.h"
+#include "src/runtime/stage_timer.h"
 #include "src/runtime/tensor.h"
 #include "src/weights/weights_file.h"
 
@@ -45,8 +47,9 @@ class RegNetX400MF {
 
   // rgb: 3 x in_h x in_w. out[k] = C(k+1) with channels(k+1) x height(k+1) x width(k+1); the views
   // may live inside larger buffers (the depth decoder's concat buffers) but must not overlap.
+  // stage_times, when given, receives "stem", "stage1" .. "stage4" (for the benchmarks).
   void run(ConstCHW rgb, const std::array<CHW, kLevels>& out, Work& work, float* scratch,
-           int threads) const;
+           int threads, std::vector<StageTime>* stage_times = nullptr) const;
 
  private:
   struct Block {
@@ -62,6 +65,7 @@ class RegNetX400MF {
   Conv2d stem_;
   std::vector<std::vector<Block>> stages_;
   std::array<int, kLevels> level_c_{}, level_h_{}, level_w_{};
+  std::array<double, kLevels> level_flops_{};  // stem, stage1 .. stage4
   size_t scratch_ = 0, a_floats_ = 0, stacked_floats_ = 0, ping_floats_ = 0;
   double flops_ = 0;
 };

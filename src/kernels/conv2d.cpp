@@ -90,7 +90,7 @@ double Conv2d::flops(int in_h, int in_w) const {
          double(out_h(in_h)) * out_w(in_w);
 }
 
-void Conv2d::run(ConstCHW in, CHW out, float* scratch, int threads) const {
+void Conv2d::check_run(ConstCHW in, CHW out, float* scratch) const {
   const Spec& s = spec_;
   if (in.c != s.in_c)
     throw std::invalid_argument(spec_str(s) + ": input has " + std::to_string(in.c) + " channels");
@@ -108,7 +108,24 @@ void Conv2d::run(ConstCHW in, CHW out, float* scratch, int threads) const {
   if (!in.data || !out.data) throw std::invalid_argument(spec_str(s) + ": null tensor view");
   if (scratch_floats(in.h, in.w) > 0 && !scratch)
     throw std::invalid_argument(spec_str(s) + ": scratch required");
-  conv_impl::run(s, weight_.data(), bias_.data(), in, out, scratch, threads < 1 ? 1 : threads);
+}
+
+void Conv2d::run(ConstCHW in, CHW out, float* scratch, int threads) const {
+  check_run(in, out, scratch);
+  conv_impl::run(spec_, weight_.data(), bias_.data(), in, out, scratch, threads < 1 ? 1 : threads);
+}
+
+void Conv2d::run_residual(ConstCHW in, ConstCHW residual, CHW out, int threads) const {
+  const Spec& s = spec_;
+  if (conv_impl::choose_path(s) != conv_impl::Path::Pointwise)
+    throw std::invalid_argument(spec_str(s) + ": a fused residual needs a 1x1 stride-1 conv");
+  check_run(in, out, nullptr);
+  if (residual.c != out.c || residual.h != out.h || residual.w != out.w || !residual.data)
+    throw std::invalid_argument(spec_str(s) + ": residual view is " + std::to_string(residual.c) + "x" +
+                                std::to_string(residual.h) + "x" + std::to_string(residual.w) +
+                                ", expected the output's shape");
+  conv_impl::run_pointwise(s, weight_.data(), bias_.data(), in, out, threads < 1 ? 1 : threads,
+                           residual.data);
 }
 
 }  // namespace mmism

@@ -42,8 +42,13 @@ class Conv2d {
   double flops(int in_h, int in_w) const;  // 2 * MACs
   // in: in_c x in_h x in_w; out: out_c x out_h x out_w (must not alias in).
   void run(ConstCHW in, CHW out, float* scratch, int threads) const;
+  // out = act(conv(in) + residual), the residual (out's shape) added before the activation in
+  // the conv's own epilogue: ResNet-style blocks need no separate add pass. 1x1 stride-1 convs
+  // without padding only (std::invalid_argument otherwise).
+  void run_residual(ConstCHW in, ConstCHW residual, CHW out, int threads) const;
 
  private:
+  void check_run(ConstCHW in, CHW out, float* scratch) const;
   Spec spec_;
   std::vector<float> weight_;  // packed; layout private to the implementation
   std::vector<float> bias_;    // out_c (zeros when absent), BN folded

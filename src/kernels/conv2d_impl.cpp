@@ -219,21 +219,32 @@ void im2col_gemm_conv(const Conv2d::Spec& s, const float* weight, const float* b
   });
 }
 
+// A tiny conv runs on the calling thread: the fork/join would cost more than it saves.
+static int conv_threads(const Conv2d::Spec& s, CHW out, int threads) {
+  const double flops = 2.0 * s.out_c * (s.in_c / s.groups) * s.kh * s.kw * double(out.h) * out.w;
+  return flops < kern::kParallelMinFlops ? 1 : threads;
+}
+
+void run_pointwise(const Conv2d::Spec& s, const float* weight, const float* bias, ConstCHW in, CHW out,
+                   int threads, const float* residual) {
+  // register kernel straight on the input planes
+  threads = conv_threads(s, out, threads);
+  const int G = s.groups, cin_g = s.in_c / G, cout_g = s.out_c / G;
+  const size_t per = pointwise::packed_floats(cout_g, cin_g);
+  const int64_t n = in.plane();
+  for (int g = 0; g < G; ++g)
+    pointwise::run(weight + per * g, bias + g * cout_g, cout_g, cin_g, in.channel(g * cin_g), n,
+                   out.channel(g * cout_g), n, n, s.act, threads,
+                   residual ? residual + int64_t(g) * cout_g * n : nullptr, n);
+}
+
 void run(const Conv2d::Spec& s, const float* weight, const float* bias, ConstCHW in, CHW out,
          float* scratch, int threads) {
-  // A tiny conv runs on the calling thread: the fork/join would cost more than it saves.
-  const double flops = 2.0 * s.out_c * (s.in_c / s.groups) * s.kh * s.kw * double(out.h) * out.w;
-  if (flops < kern::kParallelMinFlops) threads = 1;
+  threads = conv_threads(s, out, threads);
   switch (choose_path(s)) {
-    case Path::Pointwise: {  // register kernel straight on the input planes
-      const int G = s.groups, cin_g = s.in_c / G, cout_g = s.out_c / G;
-      const size_t per = pointwise::packed_floats(cout_g, cin_g);
-      const int64_t n = in.plane();
-      for (int g = 0; g < G; ++g)
-        pointwise::run(weight + per * g, bias + g * cout_g, cout_g, cin_g, in.channel(g * cin_g), n,
-                       out.channel(g * cout_g), n, n, s.act, threads);
+    case Path::Pointwise:
+      run_pointwise(s, weight, bias, in, out, threads);
       return;
-    }
     case Path::Depthwise:
       depthwise_conv(s, weight, bias, in, out, scratch, threads);
       return;

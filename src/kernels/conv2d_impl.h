@@ -25,6 +25,10 @@ size_t scratch_floats(const Conv2d::Spec& s, int in_h, int in_w, int out_h, int 
 void run(const Conv2d::Spec& s, const float* packed_weight, const float* bias, ConstCHW in, CHW out,
          float* scratch, int threads);
 
+// The Pointwise path, optionally with a residual (out's shape) added before the activation.
+void run_pointwise(const Conv2d::Spec& s, const float* packed_weight, const float* bias, ConstCHW in,
+                   CHW out, int threads, const float* residual = nullptr);
+
 // Straightforward direct convolution for any spec (torch weight layout); used by the depthwise
 // path and as a cross-check in tests.
 void direct_conv(const Conv2d::Spec& s, const float* weight, const float* bias, ConstCHW in,

@@ -27,12 +27,21 @@ inline void tile(const float* w, int K, const float* x, int64_t ldx, const float
   for (int k = 0; k < K; ++k, w += kOcb) kern::tile_fma_step(x + k * ldx, w, acc);
 }
 
+// A residual to add before the activation (res == nullptr: none): out = act(W x + bias + res).
+struct Residual {
+  const float* res = nullptr;
+  int64_t ldr = 0;
+};
+
 template <int V>
 void full_tiles(const float* packed, const float* bias8, int n_oc, int K, const float* x,
-                int64_t ldx, float* out, int64_t ldo, Act act) {
+                int64_t ldx, float* out, int64_t ldo, Act act, Residual r) {
   using namespace Eigen::internal;
   Packet acc[kOcb][V];
   tile<V>(packed, K, x, ldx, bias8, acc);
+  if (r.res)
+    for (int o = 0; o < n_oc; ++o)
+      for (int v = 0; v < V; ++v) acc[o][v] = padd(acc[o][v], ploadu<Packet>(r.res + o * r.ldr + v * kP));
   for (int o = 0; o < kOcb; ++o)
     for (int v = 0; v < V; ++v) acc[o][v] = kern::act_packet(act, acc[o][v]);
   if (n_oc == kOcb) {
@@ -48,29 +57,31 @@ void full_tiles(const float* packed, const float* bias8, int n_oc, int K, const 
 
 // Fewer columns than one packet: scalar (only tiny maps get here). Output channels [oc0, oc1).
 void scalar_columns(const float* packed, const float* bias, int oc0, int oc1, int K, const float* x,
-                    int64_t ldx, float* out, int64_t ldo, int ncols, Act act) {
+                    int64_t ldx, float* out, int64_t ldo, int ncols, Act act, Residual r) {
   for (int oc = oc0; oc < oc1; ++oc) {
     const float* w = packed + size_t(oc / kOcb) * K * kOcb + oc % kOcb;
     float* d = out + oc * ldo;
     for (int j = 0; j < ncols; ++j) {
       float sum = 0.f;
       for (int k = 0; k < K; ++k) sum += w[k * kOcb] * x[k * ldx + j];
-      d[j] = sum;
+      d[j] = r.res ? (sum + bias[oc]) + r.res[oc * r.ldr + j] : sum;
     }
-    kern::bias_act_span(act, bias[oc], d, ncols);
+    kern::bias_act_span(act, r.res ? 0.f : bias[oc], d, ncols);
   }
 }
 
 // Columns [c0, c1) and output-channel blocks [ob0, ob1).
 void run_block(const float* packed, const float* bias, int out_c, int in_c, const float* x,
                int64_t ldx, float* out, int64_t ldo, int64_t c0, int64_t c1, int ob0, int ob1,
-               Act act) {
+               Act act, Residual r = {}) {
   float bias8[kOcb];
   auto block = [&](int ob, int64_t c, auto tiles) {
     const int n_oc = std::min(kOcb, out_c - ob * kOcb);
     for (int o = 0; o < kOcb; ++o) bias8[o] = o < n_oc ? bias[ob * kOcb + o] : 0.f;
+    Residual rt = r;
+    if (rt.res) rt.res += int64_t(ob) * kOcb * rt.ldr + c;
     tiles(packed + size_t(ob) * in_c * kOcb, bias8, n_oc, in_c, x + c, ldx,
-          out + int64_t(ob) * kOcb * ldo + c, ldo, act);
+          out + int64_t(ob) * kOcb * ldo + c, ldo, act, rt);
   };
   // Column tiles outermost, output-channel blocks inside: a tile's input rows stay in L1
   // while every block of weights passes over them.
@@ -85,8 +96,10 @@ void run_block(const float* packed, const float* bias, int out_c, int in_c, cons
       // (recomputed to the same values, inside this call's own range).
       for (int ob = ob0; ob < ob1; ++ob) block(ob, c1 - kP, full_tiles<1>);
     } else {
+      Residual rc = r;
+      if (rc.res) rc.res += c;
       scalar_columns(packed, bias, ob0 * kOcb, std::min(out_c, ob1 * kOcb), in_c, x + c, ldx, out + c,
-                     ldo, int(c1 - c), act);
+                     ldo, int(c1 - c), act, rc);
     }
   }
 }
@@ -113,7 +126,9 @@ void run_columns(const float* packed, const float* bias, int out_c, int in_c, co
 }
 
 void run(const float* packed, const float* bias, int out_c, int in_c, const float* x, int64_t ldx,
-         float* out, int64_t ldo, int64_t n, Act act, int threads) {
+         float* out, int64_t ldo, int64_t n, Act act, int threads, const float* residual,
+         int64_t ldr) {
+  const Residual r{residual, ldr};
   const int nob = (out_c + kOcb - 1) / kOcb;
   const int64_t tiles = (n + kP - 1) / kP;
   const bool par = threads > 1 && (tiles >= 2 || nob >= 2) &&
@@ -124,11 +139,11 @@ void run(const float* packed, const float* bias, int out_c, int in_c, const floa
   kern::parallel(par ? threads : 1, [&](int t, int nt) {
     if (split_oc) {
       const int ob0 = int(int64_t(nob) * t / nt), ob1 = int(int64_t(nob) * (t + 1) / nt);
-      if (ob1 > ob0) run_block(packed, bias, out_c, in_c, x, ldx, out, ldo, 0, n, ob0, ob1, act);
+      if (ob1 > ob0) run_block(packed, bias, out_c, in_c, x, ldx, out, ldo, 0, n, ob0, ob1, act, r);
     } else {
       // Split on whole packets so only the last range has a ragged tail.
       const int64_t c0 = std::min(n, tiles * t / nt * kP), c1 = std::min(n, tiles * (t + 1) / nt * kP);
-      if (c1 > c0) run_columns(packed, bias, out_c, in_c, x, ldx, out, ldo, c0, c1, act);
+      if (c1 > c0) run_block(packed, bias, out_c, in_c, x, ldx, out, ldo, c0, c1, 0, nob, act, r);
     }
   });
 }

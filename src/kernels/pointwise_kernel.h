@@ -21,9 +21,12 @@ size_t packed_floats(int out_c, int in_c);
 void run_columns(const float* packed, const float* bias, int out_c, int in_c, const float* x,
                  int64_t ldx, float* out, int64_t ldo, int64_t c0, int64_t c1, Act act);
 
-// Whole product over n columns, split over threads by column ranges.
+// Whole product over n columns, split over threads by column ranges. With a residual
+// (out_c x ldr, same columns): out = act(W x + bias + residual), added in registers before the
+// activation (ResNet-style blocks: no separate add pass).
 void run(const float* packed, const float* bias, int out_c, int in_c, const float* x, int64_t ldx,
-         float* out, int64_t ldo, int64_t n, Act act, int threads);
+         float* out, int64_t ldo, int64_t n, Act act, int threads, const float* residual = nullptr,
+         int64_t ldr = 0);
 
 }  // namespace pointwise
 }  // namespace mmism

@@ -160,6 +160,56 @@ TEST(KernelsConv2d, SharedMlpConv1d) {
   }
 }
 
+// run_residual = act(conv(in) + residual): against the plain direct kernel plus the add (the
+// oracle), and bit for bit against run() without activation followed by the add and ReLU (the
+// fused epilogue adds in the same order). Shapes cover full and partial 8-channel blocks, full
+// tiles, a ragged tail, fewer columns than a packet, and the output-channel split of tiny maps.
+TEST(KernelsConv2d, ResidualFusedInEpilogue) {
+  struct Shape3 { int in_c, out_c, h, w; };
+  for (const Shape3& sh : {Shape3{40, 20, 5, 7}, Shape3{16, 32, 12, 16}, Shape3{24, 12, 2, 3},
+                           Shape3{400, 400, 6, 8}}) {
+    Conv2d::Spec s;
+    s.in_c = sh.in_c;
+    s.out_c = sh.out_c;
+    s.act = Act::ReLU;
+    Conv2d::Spec plain = s;
+    plain.act = Act::None;
+    std::vector<float> w(size_t(s.out_c) * s.in_c), b(size_t(s.out_c));
+    Tensor in({s.in_c, sh.h, sh.w}), res({s.out_c, sh.h, sh.w});
+    for (size_t i = 0; i < w.size(); ++i) w[i] = float(int(i * 7919 % 201) - 100) * 1e-3f;
+    for (size_t i = 0; i < b.size(); ++i) b[i] = float(int(i * 31 % 11) - 5) * 0.05f;
+    for (int64_t i = 0; i < in.numel(); ++i) in[i] = float(int(i * 104729 % 199) - 99) * 0.01f;
+    for (int64_t i = 0; i < res.numel(); ++i) res[i] = float(int(i * 613 % 97) - 48) * 0.02f;
+    const Conv2d fused(s, w, b), unfused(plain, w, b);
+    Tensor ref({s.out_c, sh.h, sh.w}), split({s.out_c, sh.h, sh.w});
+    conv_impl::direct_conv(plain, w.data(), b.data(), as_chw(in), as_chw(ref), 1);
+    unfused.run(as_chw(in), as_chw(split), nullptr, 1);
+    for (int64_t i = 0; i < ref.numel(); ++i) {
+      ref[i] = std::max(ref[i] + res[i], 0.f);
+      split[i] = std::max(split[i] + res[i], 0.f);
+    }
+    ASSERT_TRUE(nontrivial(ref));
+    for (int threads : {1, 2}) {
+      Tensor out = nan_tensor({s.out_c, sh.h, sh.w});
+      fused.run_residual(as_chw(in), as_chw(res), as_chw(out), threads);
+      EXPECT_TRUE(close_to(ref, out.data())) << sh.in_c << "->" << sh.out_c << " threads " << threads;
+      for (int64_t i = 0; i < out.numel(); ++i)
+        ASSERT_EQ(out[i], split[i]) << "not the unfused rounding at " << i << ", threads " << threads;
+    }
+  }
+  Conv2d::Spec k3;
+  k3.in_c = k3.out_c = 4;
+  k3.kh = k3.kw = 3;
+  k3.pad = 1;
+  const Conv2d conv3(k3, std::vector<float>(4 * 4 * 9, 0.1f), {});
+  Tensor in({4, 5, 5}), out({4, 5, 5}), bad({4, 5, 4});
+  EXPECT_THROW(conv3.run_residual(as_chw(in), as_chw(in), as_chw(out), 1), std::invalid_argument);
+  Conv2d::Spec k1;
+  k1.in_c = k1.out_c = 4;
+  const Conv2d conv1(k1, std::vector<float>(16, 0.1f), {});
+  EXPECT_THROW(conv1.run_residual(as_chw(in), as_chw(bad), as_chw(out), 1), std::invalid_argument);
+}
+
 TEST(KernelsConv2d, RejectsBadSizes) {
   Conv2d::Spec s;
   s.in_c = 4;

@@ -1,10 +1,12 @@
-// BatchNorm, activations, softmax, concat, add, L2-normalise and spatial mean vs torch goldens.
+// BatchNorm, activations, softmax, concat, add, L2-normalise and spatial mean vs torch goldens;
+// the subsampling against its definition.
 #include <gtest/gtest.h>
 
 #include <cstring>
 
 #include "src/kernels/activation.h"
 #include "src/kernels/elementwise.h"
+#include "src/kernels/subsample.h"
 #include "tests/kernels/golden_util.h"
 
 namespace mmism {
@@ -13,6 +15,31 @@ using namespace kernel_test;
 
 CHW view(Tensor& t) { return as_chw(t); }
 Tensor copy_of(const Tensor& t) { return Tensor(t); }
+
+// Pure indexing: exact against the definition dst[c][i][j] = src[c][s*i][s*j], for the RegNet
+// shapes (stride 2, even and odd sizes), a large map (split over threads) and stride 1 and 3.
+TEST(KernelsElementwise, Subsample) {
+  struct Case { int c, h, w, s; };
+  for (const Case& k : {Case{32, 96, 128, 2}, Case{160, 12, 16, 2}, Case{5, 7, 9, 2}, Case{3, 10, 11, 3},
+                        Case{4, 6, 5, 1}}) {
+    Tensor src({k.c, k.h, k.w});
+    for (int64_t i = 0; i < src.numel(); ++i) src[i] = float(i % 1009) - 500.f;
+    const int oh = (k.h - 1) / k.s + 1, ow = (k.w - 1) / k.s + 1;
+    for (int threads : {1, 2}) {
+      Tensor dst = nan_tensor({k.c, oh, ow});
+      subsample(as_chw(src), k.s, view(dst), threads);
+      for (int c = 0; c < k.c; ++c)
+        for (int i = 0; i < oh; ++i)
+          for (int j = 0; j < ow; ++j)
+            ASSERT_EQ(dst[(int64_t(c) * oh + i) * ow + j], src[(int64_t(c) * k.h + k.s * i) * k.w + k.s * j])
+                << k.c << "x" << k.h << "x" << k.w << " s" << k.s << " at " << c << "," << i << "," << j;
+    }
+  }
+  Tensor src({2, 5, 5}), big({2, 4, 3}), chans({3, 3, 3});
+  EXPECT_THROW(subsample(as_chw(src), 2, view(big), 1), std::invalid_argument);  // 2 * 3 >= 5 rows
+  EXPECT_THROW(subsample(as_chw(src), 2, view(chans), 1), std::invalid_argument);
+  EXPECT_THROW(subsample(as_chw(src), 0, view(chans), 1), std::invalid_argument);
+}
 
 TEST(KernelsElementwise, BatchNorm) {
   const Tensor in = golden("bn_in"), ref = golden("bn_out");

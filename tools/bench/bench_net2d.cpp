@@ -5,6 +5,7 @@
 //   BM_Net2D/threads        all 2D tasks (depth, seg, pose, ego), per-stage ms and GFLOP/s as
 //                           counters (mean per iteration)
 //   BM_RegNetTrunk/threads  the RGB trunk alone (compare with tools/bench/ort/bench_ort.js)
+//   BM_RegNetStages/threads the trunk per stage (compare with tools/bench/ort/profile_ort.js)
 //   BM_Conv/<layer>/threads every distinct conv shape of the 2D network, alone, with GFLOP/s —
 //                           the numbers to hand to the kernels' owner
 #include <benchmark/benchmark.h>
@@ -92,35 +93,65 @@ void BM_Net2D(benchmark::State& st) {
 }
 BENCHMARK(BM_Net2D)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);
 
+// The RGB trunk alone with its outputs and planned work.
+struct TrunkRun {
+  RegNetX400MF net;
+  RegNetX400MF::Work work;
+  std::vector<float> scratch;
+  std::array<Tensor, 5> c;
+  std::array<CHW, 5> v;
+  explicit TrunkRun(const WeightsFile& w) : net(w, "backbone_rgb.", 192, 256) {
+    net.plan(work);
+    scratch.assign(net.scratch_floats() + 1, 0.f);
+    for (int l = 1; l <= 5; ++l) {
+      c[l - 1].resize({1, net.channels(l), net.height(l), net.width(l)});
+      c[l - 1].fill(0.f);
+      v[l - 1] = as_chw(c[l - 1]);
+    }
+  }
+  void run(ConstCHW rgb, int threads, std::vector<StageTime>* times = nullptr) {
+    net.run(rgb, v, work, scratch.data(), threads, times);
+  }
+};
+
 void BM_RegNetTrunk(benchmark::State& st) {
   Fixture& f = Fixture::get();
   const int threads = int(st.range(0));
-  RegNetX400MF net(f.w, "backbone_rgb.", 192, 256);
-  RegNetX400MF::Work work;
-  net.plan(work);
-  std::vector<float> scratch(net.scratch_floats() + 1, 0.f);
-  std::array<Tensor, 5> c;
-  std::array<CHW, 5> v;
-  for (int l = 1; l <= 5; ++l) {
-    c[l - 1].resize({1, net.channels(l), net.height(l), net.width(l)});
-    c[l - 1].fill(0.f);
-    v[l - 1] = as_chw(c[l - 1]);
-  }
-  for (int i = 0; i < 20; ++i) net.run(as_chw(f.rgb), v, work, scratch.data(), threads);  // warm-up
+  TrunkRun trunk(f.w);
+  for (int i = 0; i < 20; ++i) trunk.run(as_chw(f.rgb), threads);  // warm-up
   // Per-run median and minimum, as tools/bench/ort/bench_ort.js reports them for ONNX Runtime.
   std::vector<double> ms;
   ms.reserve(1 << 16);
   for (auto _ : st) {
     const auto t0 = std::chrono::steady_clock::now();
-    net.run(as_chw(f.rgb), v, work, scratch.data(), threads);
+    trunk.run(as_chw(f.rgb), threads);
     ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
   }
   std::sort(ms.begin(), ms.end());
   st.counters["median_ms"] = ms[ms.size() / 2];
   st.counters["min_ms"] = ms.front();
-  st.counters["GFLOPs"] = benchmark::Counter(net.gflop() * 1e9, benchmark::Counter::kIsIterationInvariantRate);
+  st.counters["GFLOPs"] = benchmark::Counter(trunk.net.gflop() * 1e9, benchmark::Counter::kIsIterationInvariantRate);
 }
 BENCHMARK(BM_RegNetTrunk)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);
+
+// The trunk per stage (stem, stage1 .. stage4): mean ms per run, the numbers to set beside
+// tools/bench/ort/profile_ort.js.
+void BM_RegNetStages(benchmark::State& st) {
+  Fixture& f = Fixture::get();
+  const int threads = int(st.range(0));
+  TrunkRun trunk(f.w);
+  for (int i = 0; i < 20; ++i) trunk.run(as_chw(f.rgb), threads);  // warm-up
+  std::vector<StageTime> times;
+  times.reserve(8);
+  std::map<std::string, double> ms;
+  for (auto _ : st) {
+    times.clear();
+    trunk.run(as_chw(f.rgb), threads, &times);
+    for (const StageTime& t : times) ms[t.name] += t.ms;
+  }
+  for (auto& [name, v] : ms) st.counters[name + "_ms"] = v / double(st.iterations());
+}
+BENCHMARK(BM_RegNetStages)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);
 
 // The parts that are not convolutions: CenterNet decoding and the fused upsample + argmax labels.
 void BM_PoseDecode(benchmark::State& st) {
