@@ -70,6 +70,14 @@ void scalar_columns(const float* packed, const float* bias, int oc0, int oc1, in
   }
 }
 
+// The weights of one output-channel block (in_c x 8 floats), requested while the block before
+// computes. On small maps (RegNet's last stage: one column tile) every weight is read once, from
+// memory, and the hardware prefetcher stops at each 4 KiB page; later column tiles find the
+// weights in cache, so only the first tile of a call asks.
+void prefetch_block(const float* w, int in_c) {
+  for (int i = 0; i < in_c * kOcb; i += 16) __builtin_prefetch(w + i, 0, 3);
+}
+
 // Columns [c0, c1) and output-channel blocks [ob0, ob1).
 void run_block(const float* packed, const float* bias, int out_c, int in_c, const float* x,
                int64_t ldx, float* out, int64_t ldo, int64_t c0, int64_t c1, int ob0, int ob1,
@@ -87,7 +95,10 @@ void run_block(const float* packed, const float* bias, int out_c, int in_c, cons
   // while every block of weights passes over them.
   int64_t c = c0;
   for (; c + kCols <= c1; c += kCols)
-    for (int ob = ob0; ob < ob1; ++ob) block(ob, c, full_tiles<kV>);
+    for (int ob = ob0; ob < ob1; ++ob) {
+      if (c == c0 && ob + 1 < ob1) prefetch_block(packed + size_t(ob + 1) * in_c * kOcb, in_c);
+      block(ob, c, full_tiles<kV>);
+    }
   for (; c + kP <= c1; c += kP)
     for (int ob = ob0; ob < ob1; ++ob) block(ob, c, full_tiles<1>);
   if (c < c1) {
