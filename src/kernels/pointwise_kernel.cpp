@@ -78,6 +78,15 @@ void prefetch_block(const float* w, int in_c) {
   for (int i = 0; i < in_c * kOcb; i += 16) __builtin_prefetch(w + i, 0, 3);
 }
 
+// The output rows [o0, o1) of the column tile at out, requested for writing ahead of their
+// stores: on large maps (RegNet's first stages) every tile writes one short run into each of
+// out_c planes last touched a frame ago, more streams than the hardware prefetcher follows.
+constexpr int kOutPrefetchTiles = 2;
+void prefetch_out_tile(float* out, int64_t ldo, int o0, int o1) {
+  for (int o = o0; o < o1; ++o)
+    for (int j = 0; j < kCols; j += 16) __builtin_prefetch(out + o * ldo + j, 1, 3);
+}
+
 // Columns [c0, c1) and output-channel blocks [ob0, ob1).
 void run_block(const float* packed, const float* bias, int out_c, int in_c, const float* x,
                int64_t ldx, float* out, int64_t ldo, int64_t c0, int64_t c1, int ob0, int ob1,
@@ -94,11 +103,14 @@ void run_block(const float* packed, const float* bias, int out_c, int in_c, cons
   // Column tiles outermost, output-channel blocks inside: a tile's input rows stay in L1
   // while every block of weights passes over them.
   int64_t c = c0;
-  for (; c + kCols <= c1; c += kCols)
+  for (; c + kCols <= c1; c += kCols) {
+    if (c + (kOutPrefetchTiles + 1) * kCols <= c1)
+      prefetch_out_tile(out + c + kOutPrefetchTiles * kCols, ldo, ob0 * kOcb, std::min(out_c, ob1 * kOcb));
     for (int ob = ob0; ob < ob1; ++ob) {
       if (c == c0 && ob + 1 < ob1) prefetch_block(packed + size_t(ob + 1) * in_c * kOcb, in_c);
       block(ob, c, full_tiles<kV>);
     }
+  }
   for (; c + kP <= c1; c += kP)
     for (int ob = ob0; ob < ob1; ++ob) block(ob, c, full_tiles<1>);
   if (c < c1) {
