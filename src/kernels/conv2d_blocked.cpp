@@ -152,6 +152,15 @@ void fill_phase_row(float* dst, const float* row, int W, int pad, int s, int px,
   }
 }
 
+// Planes up to this many floats are cleared whole before the row copies.
+constexpr int64_t kSmallPlaneFloats = 1024;
+
+// p[0 .. n) = 0, n a multiple of 16 (plane sizes are).
+void zero_packets(float* p, int64_t n) {
+  const Packet z = Eigen::internal::pset1<Packet>(0.f);
+  for (int64_t i = 0; i < n; i += kP) Eigen::internal::pstoreu(p + i, z);
+}
+
 // Zero padding: clear the channel's planes in one go, then copy each input row once into its
 // phase rows (no per-row padding logic).
 void build_planes_zero_pad(const Conv2d::Spec& s, const Geometry& g, ConstCHW in, float* scratch,
@@ -162,7 +171,11 @@ void build_planes_zero_pad(const Conv2d::Spec& s, const Geometry& g, ConstCHW in
   for (int px = 0; px < S; ++px) phase_row_interior(W, pad, S, px, g.Wq, &lo[px], &hi[px]);
   for (int c = c0; c < c1; ++c) {
     float* ch = scratch + int64_t(c) * ch_floats;
-    if (S == 1) {
+    if (S == 1 && ch_floats <= kSmallPlaneFloats) {
+      // Small planes (RegNet's 24x32 .. 6x8): packet stores over the whole plane cost less than
+      // the memset calls and pad loops below; the row copies then overwrite the interior.
+      zero_packets(ch, ch_floats);
+    } else if (S == 1) {
       // Zero only what the row copies below leave: the pad rows, the pad columns, the slack.
       const int64_t top = int64_t(pad) * g.Wq, body_end = int64_t(pad + H) * g.Wq;
       std::memset(ch, 0, sizeof(float) * size_t(top));
