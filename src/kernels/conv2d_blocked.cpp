@@ -413,6 +413,30 @@ __attribute__((noinline)) void channel_tile(const float* base, int64_t Wp, int64
     for (int c = 0; c < kCols8; ++c) pstoreu(tile + (r * kCols8 + c) * kP, kern::act_packet(act, acc[r][c]));
 }
 
+// The tile's pixel-major packets (rows x kCols8 pixels, kP channels each) into kP output planes
+// (op: the first channel's first pixel): kP pixels at a time through a kP x kP packet transpose,
+// so each channel's run of pixels is stored whole instead of one scalar at a time. Channel tiles
+// always write kCols8 columns (they need out_w >= kCols8; the last block overlaps the one before).
+void scatter_channel_tile(const float* tile, int rows, float* op, int64_t plane, int ow) {
+  using namespace Eigen::internal;
+  constexpr int seg = kP < kCols8 ? kP : kCols8;  // pixels of one output row per store
+  const int npix = rows * kCols8;
+  for (int p0 = 0; p0 < npix; p0 += kP) {
+    PacketBlock<Packet, kP> blk;
+    for (int i = 0; i < kP; ++i) blk.packet[i] = pload<Packet>(tile + int64_t(std::min(p0 + i, npix - 1)) * kP);
+    ptranspose(blk);  // blk.packet[o]: channel o at pixels p0 .. p0 + kP
+    const int n = std::min(kP, npix - p0);
+    for (int o = 0; o < kP; ++o) {
+      alignas(64) float buf[kP];
+      pstore(buf, blk.packet[o]);
+      for (int i = 0; i < n; i += seg) {
+        const int p = p0 + i;
+        std::memcpy(op + o * plane + int64_t(p / kCols8) * ow + p % kCols8, buf + i, sizeof(float) * seg);
+      }
+    }
+  }
+}
+
 // Broadcasts need no contiguous vectors, so channel tiles read plain padded planes (no
 // stride-phase split: the copy is a row memcpy even for stride 2) with the stride in the
 // addressing.
@@ -466,12 +490,8 @@ void channel_tile_conv(const Conv2d::Spec& s, const float* packed, const float* 
         case 4: channel_tile<3, 1>(base, g.Wq, g.plane, tap_off, chunk, cin_g, taps, w, bp, s.act, tile); break;
         default: channel_tile<3, 2>(base, g.Wq, g.plane, tap_off, chunk, cin_g, taps, w, bp, s.act, tile); break;
       }
-      const int cols = std::min(kCols8, ow - ox0);
-      for (int o = 0; o < kP; ++o) {
-        float* op = out.channel(grp * cout_g + ob * kP + o) + int64_t(oy0) * ow + ox0;
-        for (int r = 0; r < rows; ++r)
-          for (int c = 0; c < cols; ++c) op[r * ow + c] = tile[(r * kCols8 + c) * kP + o];
-      }
+      scatter_channel_tile(tile, rows, out.channel(grp * cout_g + ob * kP) + int64_t(oy0) * ow + ox0,
+                           out.plane(), ow);
     }
   });
 }
