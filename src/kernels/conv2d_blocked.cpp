@@ -152,6 +152,15 @@ void fill_phase_row(float* dst, const float* row, int W, int pad, int s, int px,
   }
 }
 
+// Planes up to this many floats are cleared whole before the row copies.
+constexpr int64_t kSmallPlaneFloats = 1024;
+
+// p[0 .. n) = 0, n a multiple of 16 (plane sizes are).
+void zero_packets(float* p, int64_t n) {
+  const Packet z = Eigen::internal::pset1<Packet>(0.f);
+  for (int64_t i = 0; i < n; i += kP) Eigen::internal::pstoreu(p + i, z);
+}
+
 // Zero padding: clear the channel's planes in one go, then copy each input row once into its
 // phase rows (no per-row padding logic).
 void build_planes_zero_pad(const Conv2d::Spec& s, const Geometry& g, ConstCHW in, float* scratch,
@@ -162,7 +171,11 @@ void build_planes_zero_pad(const Conv2d::Spec& s, const Geometry& g, ConstCHW in
   for (int px = 0; px < S; ++px) phase_row_interior(W, pad, S, px, g.Wq, &lo[px], &hi[px]);
   for (int c = c0; c < c1; ++c) {
     float* ch = scratch + int64_t(c) * ch_floats;
-    if (S == 1) {
+    if (S == 1 && ch_floats <= kSmallPlaneFloats) {
+      // Small planes (RegNet's 24x32 .. 6x8): packet stores over the whole plane cost less than
+      // the memset calls and pad loops below; the row copies then overwrite the interior.
+      zero_packets(ch, ch_floats);
+    } else if (S == 1) {
       // Zero only what the row copies below leave: the pad rows, the pad columns, the slack.
       const int64_t top = int64_t(pad) * g.Wq, body_end = int64_t(pad + H) * g.Wq;
       std::memset(ch, 0, sizeof(float) * size_t(top));
@@ -412,6 +425,30 @@ __attribute__((noinline)) void channel_tile(const float* base, int64_t Wp, int64
     for (int c = 0; c < kCols8; ++c) pstoreu(tile + (r * kCols8 + c) * kP, kern::act_packet(act, acc[r][c]));
 }
 
+// The tile's pixel-major packets (rows x kCols8 pixels, kP channels each) into kP output planes
+// (op: the first channel's first pixel): kP pixels at a time through a kP x kP packet transpose,
+// so each channel's run of pixels is stored whole instead of one scalar at a time. Channel tiles
+// always write kCols8 columns (they need out_w >= kCols8; the last block overlaps the one before).
+void scatter_channel_tile(const float* tile, int rows, float* op, int64_t plane, int ow) {
+  using namespace Eigen::internal;
+  constexpr int seg = kP < kCols8 ? kP : kCols8;  // pixels of one output row per store
+  const int npix = rows * kCols8;
+  for (int p0 = 0; p0 < npix; p0 += kP) {
+    PacketBlock<Packet, kP> blk;
+    for (int i = 0; i < kP; ++i) blk.packet[i] = pload<Packet>(tile + int64_t(std::min(p0 + i, npix - 1)) * kP);
+    ptranspose(blk);  // blk.packet[o]: channel o at pixels p0 .. p0 + kP
+    const int n = std::min(kP, npix - p0);
+    for (int o = 0; o < kP; ++o) {
+      alignas(64) float buf[kP];
+      pstore(buf, blk.packet[o]);
+      for (int i = 0; i < n; i += seg) {
+        const int p = p0 + i;
+        std::memcpy(op + o * plane + int64_t(p / kCols8) * ow + p % kCols8, buf + i, sizeof(float) * seg);
+      }
+    }
+  }
+}
+
 // Broadcasts need no contiguous vectors, so channel tiles read plain padded planes (no
 // stride-phase split: the copy is a row memcpy even for stride 2) with the stride in the
 // addressing.
@@ -465,12 +502,8 @@ void channel_tile_conv(const Conv2d::Spec& s, const float* packed, const float* 
         case 4: channel_tile<3, 1>(base, g.Wq, g.plane, tap_off, chunk, cin_g, taps, w, bp, s.act, tile); break;
         default: channel_tile<3, 2>(base, g.Wq, g.plane, tap_off, chunk, cin_g, taps, w, bp, s.act, tile); break;
       }
-      const int cols = std::min(kCols8, ow - ox0);
-      for (int o = 0; o < kP; ++o) {
-        float* op = out.channel(grp * cout_g + ob * kP + o) + int64_t(oy0) * ow + ox0;
-        for (int r = 0; r < rows; ++r)
-          for (int c = 0; c < cols; ++c) op[r * ow + c] = tile[(r * kCols8 + c) * kP + o];
-      }
+      scatter_channel_tile(tile, rows, out.channel(grp * cout_g + ob * kP) + int64_t(oy0) * ow + ox0,
+                           out.plane(), ow);
     }
   });
 }
