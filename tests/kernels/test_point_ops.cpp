@@ -180,6 +180,23 @@ TEST(BallQuery, CraftedSets) {
   EXPECT_EQ(ball_grid(one, 3, c, 0.2f, 8, 1), ball_ref(one, 3, c, 0.2f, 8));
 }
 
+// A depth-image-like surface in raster order (the SA1 input): balls hold more hits than
+// nsample, so the first nsample in index order come from a few image rows of many cells.
+TEST(BallQuery, SurfaceInRasterOrder) {
+  std::vector<float> pts;
+  for (int v = 0; v < 96; ++v)
+    for (int u = 0; u < 128; ++u) {
+      const float d = 1.f + 2.f * float(v) / 96 + 0.2f * std::sin(u / 9.f);
+      pts.insert(pts.end(), {(u - 64) * d / 100.f, d, (48 - v) * d / 100.f});
+    }
+  std::vector<float> ctr;
+  for (int j = 0; j < 400; ++j)
+    for (int k = 0; k < 3; ++k) ctr.push_back(pts[size_t(j * 29) * 3 + k] + 0.01f * float(k + 1));
+  for (float r : {0.1f, 0.2f, 0.4f})
+    for (int ns : {8, 64})
+      EXPECT_EQ(ball_grid(pts, 3, ctr, r, ns, 2), ball_ref(pts, 3, ctr, r, ns)) << "r=" << r << " ns=" << ns;
+}
+
 TEST(BallQuery, HugeExtentStillExact) {
   auto pts = random_points(4000, 21, -1.f, 1.f);
   pts[0] = 1e7f;  // one far point forces coarser cells
