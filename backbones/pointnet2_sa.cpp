@@ -16,6 +16,10 @@ namespace {
 
 constexpr int kBlockRows = 512;  // rows (centre x slot) per cache block of layers 2-3
 constexpr int kFpsGridMinPoints = 512;
+// Up to this many input features, layer 1's feature part is computed per grouped row from the
+// raw features (a few multiply-adds) instead of gathered from a per-point table (sa1: a 5 MB
+// table read at scattered rows costs more than recomputing).
+constexpr int kOnTheFlyMaxFeatures = 8;
 
 double now_ms() {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now().time_since_epoch()).count();
@@ -48,7 +52,14 @@ SetAbstraction::SetAbstraction(const WeightsFile& w, const std::string& prefix, 
     for (int k = 0; k < spec.in_features; ++k) wf[size_t(o) * spec.in_features + k] = wt[size_t(o) * in1 + 3 + k];
     b1_[o] = b[o];
   }
-  if (spec.in_features > 0) l1f_ = PointLinear(spec.in_features, spec.c1, wf, {}, false);
+  table_ = spec.in_features > kOnTheFlyMaxFeatures;
+  if (table_) {
+    l1f_ = PointLinear(spec.in_features, spec.c1, wf, {}, false);
+  } else if (spec.in_features > 0) {
+    w1f_.assign(size_t(spec.in_features) * c1_pad_, 0.f);  // kf x c1_pad, as grouped_layer1 reads it
+    for (int o = 0; o < spec.c1; ++o)
+      for (int k = 0; k < spec.in_features; ++k) w1f_[size_t(k) * c1_pad_ + o] = wf[size_t(o) * spec.in_features + k];
+  }
   l2_ = load_point_linear(w, m + "1.conv", Bias::No, m + "1.bn.bn", spec.c1, spec.c2, true);
   l3_ = load_point_linear(w, m + "2.conv", Bias::No, m + "2.bn.bn", spec.c2, spec.c3, true);
   // Whole centres per block; nsample is a multiple of 8 for the fused pooling.
@@ -61,7 +72,9 @@ void SetAbstraction::plan(Work& wk, int max_threads) const { plan_points(wk, spe
 
 double SetAbstraction::gflop(int n) const {
   const int64_t rows = int64_t(spec_.npoint) * spec_.nsample;
-  return (l2_.flops(rows) + l3_.flops(rows) + (spec_.in_features > 0 ? l1f_.flops(n) : 0.0)) * 1e-9;
+  // Layer 1's feature part counted once per point on either path (the nominal model FLOPs).
+  const double l1f = 2.0 * double(n) * spec_.in_features * spec_.c1;
+  return (l2_.flops(rows) + l3_.flops(rows) + l1f) * 1e-9;
 }
 
 void SetAbstraction::plan_points(Work& wk, int max_points, int max_threads) const {
@@ -73,7 +86,7 @@ void SetAbstraction::plan_points(Work& wk, int max_points, int max_threads) cons
   wk.new_xyz.resize({s.npoint, 3});
   wk.new_xyz.fill(0.f);
   wk.ball.assign(size_t(s.npoint) * s.nsample, 0);
-  wk.pf.resize({std::max(max_points, 1), c1_pad_});
+  wk.pf.resize({uses_table() ? std::max(max_points, 1) : 1, c1_pad_});
   wk.pf.fill(0.f);
   wk.pooled.resize({s.npoint, l3_.out_padded()});
   wk.pooled.fill(0.f);
@@ -89,26 +102,23 @@ void SetAbstraction::plan_points(Work& wk, int max_points, int max_threads) cons
   wk.grid.reserve(max_points, s.nsample, wk.threads);
 }
 
-void SetAbstraction::gather_rows(const float* xyz, int xs, const float* centre, const int32_t* ids,
-                                 int nrows, const float* pf, float* H1) const {
-  const int ld1 = c1_pad_;
-  const float r = spec_.radius;
-  const bool has_f = spec_.in_features > 0;
-  const float cx = centre[0], cy = centre[1], cz = centre[2];
-  for (int q = 0; q < nrows; ++q) {
-    const int32_t p = ids[q];
-    if (has_f && q + 4 < nrows)  // pf rows are scattered over a table larger than L2
-      pointops::prefetch(pf + int64_t(ids[q + 4]) * ld1, ld1);
-    const float* px = xyz + int64_t(p) * xs;
-    // (x - c) / r as a division, as the reference's normalize_xyz.
-    const float gx = (px[0] - cx) / r, gy = (px[1] - cy) / r, gz = (px[2] - cz) / r;
-    xyz_linear_relu(gx, gy, gz, w1x_.data(), has_f ? pf + int64_t(p) * ld1 : nullptr, b1_.data(),
-                    H1 + int64_t(q) * ld1, ld1);
+void SetAbstraction::gather_rows(const float* xyz, int xs, const float* feat, int64_t ldf, const float* centre,
+                                 const int32_t* ids, int nrows, const float* pf, float* H1) const {
+  GroupSource src;
+  src.xyz = xyz, src.xs = xs;
+  Layer1Weights w;
+  w.w = w1x_.data(), w.b = b1_.data(), w.n = c1_pad_;
+  if (uses_table()) {
+    src.pf = pf, src.ldpf = c1_pad_;
+  } else if (spec_.in_features > 0) {
+    src.feat = feat, src.ldf = ldf;
+    w.wf = w1f_.data(), w.kf = spec_.in_features;
   }
+  grouped_layer1(src, w, centre, spec_.radius, ids, nrows, H1, c1_pad_);
 }
 
-void SetAbstraction::process_block(const float* xyz, int xs, int blk, Work& wk, int tid,
-                                   double* ms) const {
+void SetAbstraction::process_block(const float* xyz, int xs, const float* feat, int64_t ldf, int blk,
+                                   Work& wk, int tid, double* ms) const {
   const SASpec& s = spec_;
   const int64_t ld1 = c1_pad_, ld2 = l2_.out_padded(), ld3 = l3_.out_padded();
   const int rows_max = block_centres_ * s.nsample;
@@ -127,7 +137,7 @@ void SetAbstraction::process_block(const float* xyz, int xs, int blk, Work& wk, 
     int cnt = 1;  // distinct hits: the slots after them repeat slot 0
     while (cnt < s.nsample && ids[cnt] != ids[0]) ++cnt;
     const int nrows = std::min(s.nsample, pointops::round_up(cnt, PointLinear::kRows));
-    gather_rows(xyz, xs, wk.new_xyz.data() + j * 3, ids, nrows, wk.pf.data(), H1 + int64_t(rows) * ld1);
+    gather_rows(xyz, xs, feat, ldf, wk.new_xyz.data() + j * 3, ids, nrows, wk.pf.data(), H1 + int64_t(rows) * ld1);
     for (int t = 0; t < nrows / 8; ++t) owner[rows / 8 + t] = j - j0;
     rows += nrows;
   }
@@ -154,7 +164,7 @@ void SetAbstraction::prepare(const float* xyz, int xs, int n, const float* feat,
   const double t0 = now_ms();
   wk.grid.build(xyz, xs, n, spec_.radius);
   const double t1 = now_ms();
-  if (spec_.in_features > 0) l1f_.run(feat, ldf, n, wk.pf.data(), c1_pad_);
+  if (uses_table()) l1f_.run(feat, ldf, n, wk.pf.data(), c1_pad_);
   ms[1] += t1 - t0, ms[3] += now_ms() - t1;
 }
 
@@ -186,7 +196,7 @@ void SetAbstraction::run(const float* xyz, int xs, int n, const float* feat, int
     sample(xyz, xs, n, wk, nullptr);
     ms[0][0] += now_ms() - t0;
     prepare(xyz, xs, n, feat, ldf, wk, ms[0].data());
-    for (int b = 0; b < nblocks; ++b) process_block(xyz, xs, b, wk, 0, ms[0].data());
+    for (int b = 0; b < nblocks; ++b) process_block(xyz, xs, feat, ldf, b, wk, 0, ms[0].data());
   } else {
     // Thread 0 runs FPS and publishes centres; thread 1 bins the points and computes the
     // per-point part of layer 1; then every thread takes blocks of centres as FPS releases
@@ -211,7 +221,7 @@ void SetAbstraction::run(const float* xyz, int xs, int n, const float* feat, int
         const int b = next.fetch_add(1, std::memory_order_relaxed);
         if (b >= nblocks) break;
         wait_for(ready, std::min(s.npoint, (b + 1) * block_centres_));
-        process_block(xyz, xs, b, wk, tid, my);
+        process_block(xyz, xs, feat, ldf, b, wk, tid, my);
       }
     });
   }

@@ -2,9 +2,10 @@
 // pooling): FPS -> ball query -> [(xyz[idx] - centre) / r || features[idx]] -> shared MLP
 // (3 ConvBNReLU layers) -> max over nsample.
 //
-// Layer 1 is split by linearity: W1 [g; f] = W1x g + W1f f. W1f f is computed once per input
-// point (pf, N x c1) instead of once per (centre, slot), so grouping becomes a row gather of pf
-// plus the 3-term xyz part; layers 2 and 3 run per block of centres in cache with the max-pool
+// Layer 1 is split by linearity: W1 [g; f] = W1x g + W1f f. With many input features W1f f is
+// computed once per input point (pf, N x c1) instead of once per (centre, slot), so grouping
+// becomes a row gather of pf plus the 3-term xyz part; with a few (sa1's colour and height) it is
+// recomputed per row from the raw features, the same bits without the scattered table reads; layers 2 and 3 run per block of centres in cache with the max-pool
 // fused into layer 3. Same sums as the reference in a different order (float rounding only).
 // Slots past a centre's hit count repeat its first hit (ball query), so only the distinct rows,
 // rounded up to a tile of 8 with further repeats, go through the MLP: the max is unchanged.
@@ -48,7 +49,7 @@ class SetAbstraction {
     std::vector<int32_t> inds;  // npoint
     Tensor new_xyz;             // npoint x 3
     std::vector<int32_t> ball;  // npoint x nsample
-    Tensor pf;                  // max_points x c1_pad
+    Tensor pf;                  // max_points x c1_pad (1 x c1_pad without the table)
     Tensor pooled;              // npoint x c3_pad (the output features, point-major)
     Tensor h1, h2;              // per thread: block_rows x c1_pad, block_rows x c2_pad
     std::vector<int32_t> owner; // per thread: block_rows / 8 tile -> centre (in the block)
@@ -92,13 +93,18 @@ class SetAbstraction {
                double* ms) const;
   // Ball query, grouping, layers 2-3 and pooling of block `blk` of centres (FPS done for it);
   // ms[1..3] += ball query, grouping, mlp.
-  void process_block(const float* xyz, int xs, int blk, Work& work, int tid, double* ms) const;
-  void gather_rows(const float* xyz, int xs, const float* centre, const int32_t* ids, int nrows,
-                   const float* pf, float* H1) const;
+  void process_block(const float* xyz, int xs, const float* feat, int64_t ldf, int blk, Work& work,
+                     int tid, double* ms) const;
+  void gather_rows(const float* xyz, int xs, const float* feat, int64_t ldf, const float* centre,
+                   const int32_t* ids, int nrows, const float* pf, float* H1) const;
+  // Layer 1's feature part from the per-point table pf (else per row from the raw features).
+  bool uses_table() const { return table_; }
   SASpec spec_;
   std::string prefix_;
   std::string tnames_[5];  // wall, fps, ball_query, group, mlp (built once)
-  PointLinear l1f_;              // in_features -> c1, no bias, no activation
+  PointLinear l1f_;              // in_features -> c1, no bias, no activation (the table's)
+  std::vector<float> w1f_;       // in_features x c1_pad (the feature part per row, few features)
+  bool table_ = false;
   std::vector<float> w1x_;       // 3 x c1_pad (xyz part of layer 1, transposed)
   std::vector<float> b1_;        // c1_pad
   int c1_pad_ = 0;

@@ -1,25 +1,52 @@
 #include "src/kernels/xyz_linear_relu.h"
 
+#include <algorithm>
+
 #include "src/kernels/point_common.h"
 
 namespace mmism {
+namespace {
+
+using pointops::Packet;
+constexpr int kP = pointops::kPacket;
+
+// One packet of columns c: the xyz part, then + f (when given), + b, ReLU.
+inline Packet layer1_packet(const Packet& vx, const Packet& vy, const Packet& vz, const float* W, int n, int c,
+                            const Packet* f, const float* b) {
+  using namespace Eigen::internal;
+  Packet v = padd(padd(pmul(vx, ploadu<Packet>(W + c)), pmul(vy, ploadu<Packet>(W + n + c))),
+                  pmul(vz, ploadu<Packet>(W + 2 * n + c)));
+  if (f) v = padd(*f, v);
+  v = padd(v, ploadu<Packet>(b + c));
+  return pmax(pset1<Packet>(0.f), v);  // NaN -> 0 (pmax(a, b) is b when either is NaN), as below
+}
+
+// Row h, columns [c0, c0 + NP packets): the feature part from the row's kf raw features x, NP
+// independent multiply-add chains (from 0, k in order, as PointLinear), then layer1_packet.
+template <int NP>
+inline void row_with_features(const Packet& vx, const Packet& vy, const Packet& vz, const Layer1Weights& w, int c0,
+                              const float* x, float* h) {
+  using namespace Eigen::internal;
+  const int n = w.n;
+  Packet acc[NP];
+  for (int j = 0; j < NP; ++j) acc[j] = pset1<Packet>(0.f);
+  for (int k = 0; k < w.kf; ++k) {
+    const Packet xk = pset1<Packet>(x[k]);
+    const float* wk = w.wf + int64_t(k) * n + c0;
+    for (int j = 0; j < NP; ++j) acc[j] = pmadd(xk, ploadu<Packet>(wk + j * kP), acc[j]);
+  }
+  for (int j = 0; j < NP; ++j) pstoreu(h + c0 + j * kP, layer1_packet(vx, vy, vz, w.w, n, c0 + j * kP, &acc[j], w.b));
+}
+
+}  // namespace
 
 void xyz_linear_relu(float gx, float gy, float gz, const float* W, const float* f, const float* b, float* h,
                      int n) {
   using namespace Eigen::internal;
-  using pointops::Packet;
-  constexpr int kP = pointops::kPacket;
-  const float* W0 = W;
-  const float* W1 = W + n;
-  const float* W2 = W + 2 * n;
   const Packet vx = pset1<Packet>(gx), vy = pset1<Packet>(gy), vz = pset1<Packet>(gz);
-  const Packet zero = pset1<Packet>(0.f);
   for (int c = 0; c < n; c += kP) {
-    Packet v = padd(padd(pmul(vx, ploadu<Packet>(W0 + c)), pmul(vy, ploadu<Packet>(W1 + c))),
-                    pmul(vz, ploadu<Packet>(W2 + c)));
-    if (f) v = padd(ploadu<Packet>(f + c), v);
-    v = padd(v, ploadu<Packet>(b + c));
-    pstoreu(h + c, pmax(zero, v));  // NaN -> 0 (pmax(a, b) is b when either is NaN), as below
+    const Packet fv = f ? ploadu<Packet>(f + c) : Packet();
+    pstoreu(h + c, layer1_packet(vx, vy, vz, W, n, c, f ? &fv : nullptr, b));
   }
 }
 
@@ -30,6 +57,49 @@ void xyz_linear_relu_naive(float gx, float gy, float gz, const float* W, const f
     if (f) v = f[c] + v;
     v = v + b[c];
     h[c] = v > 0.f ? v : 0.f;
+  }
+}
+
+void grouped_layer1(const GroupSource& src, const Layer1Weights& w, const float* centre, float r,
+                    const int32_t* ids, int nrows, float* H, int64_t ldh) {
+  using namespace Eigen::internal;
+  const int n = w.n;
+  const Packet cx = pset1<Packet>(centre[0]), cy = pset1<Packet>(centre[1]), cz = pset1<Packet>(centre[2]);
+  const Packet vr = pset1<Packet>(r);
+  alignas(64) float px[kP], py[kP], pz[kP];
+  for (int q0 = 0; q0 < nrows; q0 += kP) {
+    // The relative positions of a packet of rows at once (IEEE division on every packet ISA:
+    // x86 and aarch64), then the rows one by one.
+    const int nq = std::min(kP, nrows - q0);
+    for (int l = 0; l < kP; ++l) {
+      const float* p = src.xyz + int64_t(ids[q0 + std::min(l, nq - 1)]) * src.xs;
+      px[l] = p[0], py[l] = p[1], pz[l] = p[2];
+    }
+    pstore(px, pdiv(psub(pload<Packet>(px), cx), vr));
+    pstore(py, pdiv(psub(pload<Packet>(py), cy), vr));
+    pstore(pz, pdiv(psub(pload<Packet>(pz), cz), vr));
+    for (int l = 0; l < nq; ++l) {
+      const int q = q0 + l;
+      const int64_t p = ids[q];
+      const Packet vx = pset1<Packet>(px[l]), vy = pset1<Packet>(py[l]), vz = pset1<Packet>(pz[l]);
+      float* h = H + int64_t(q) * ldh;
+      if (src.pf) {
+        if (q + 4 < nrows)  // pf rows are scattered over a table larger than L2
+          pointops::prefetch(src.pf + int64_t(ids[q + 4]) * src.ldpf, n);
+        const float* f = src.pf + p * src.ldpf;
+        for (int c = 0; c < n; c += kP) {
+          const Packet fv = ploadu<Packet>(f + c);
+          pstoreu(h + c, layer1_packet(vx, vy, vz, w.w, n, c, &fv, w.b));
+        }
+      } else if (w.kf > 0) {
+        const float* x = src.feat + p * src.ldf;
+        int c = 0;
+        for (; c + 4 * kP <= n; c += 4 * kP) row_with_features<4>(vx, vy, vz, w, c, x, h);
+        for (; c < n; c += kP) row_with_features<1>(vx, vy, vz, w, c, x, h);
+      } else {
+        for (int c = 0; c < n; c += kP) pstoreu(h + c, layer1_packet(vx, vy, vz, w.w, n, c, nullptr, w.b));
+      }
+    }
   }
 }
 
