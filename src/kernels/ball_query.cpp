@@ -133,10 +133,7 @@ void BallQueryGrid::query_one(float cx, float cy, float cz, int nsample, int32_t
   }
   const Packet vcx = pset1<Packet>(cx), vcy = pset1<Packet>(cy), vcz = pset1<Packet>(cz);
   const Packet vr2 = pset1<Packet>(r2_);
-  // Lane l of a hit mask is worth 2^l: the masked sum is the hit bits (exact, < 2^16).
-  alignas(64) float lane_bit[kP];
-  for (int l = 0; l < kP; ++l) lane_bit[l] = float(1u << l);
-  const Packet vbit = pload<Packet>(lane_bit);
+  const Packet vbit = pointops::lane_bits();
   int id_lo = INT_MAX, id_hi = -1;
   for (int iz = lo[2]; iz <= hi[2]; ++iz) {
     const double gz = gap(cc[2], lo_[2] + iz * h_, h_);

@@ -73,6 +73,15 @@ inline Packet lane_indices(int base) {
 }
 constexpr int kMaxPacketIndex = 1 << 24;
 
+// 2^l on lane l: predux(pand(mask, lane_bits())) is the bit mask of a comparison's true lanes
+// (a sum of distinct powers of two below 2^16, exact in float).
+inline Packet lane_bits() {
+  using namespace Eigen::internal;
+  alignas(64) float b[kPacket];
+  for (int l = 0; l < kPacket; ++l) b[l] = float(1u << l);
+  return pload<Packet>(b);
+}
+
 // Reduces per-lane running maxima (value, float index) to the overall maximum and the lowest
 // index among the lanes that hold it.
 inline void first_max(const Packet& value, const Packet& index, float* max_value, int* max_index) {

@@ -55,22 +55,29 @@ void three_nn_rows(const float* unknown, int us, int j0, int j1, int m, const fl
   const int mp = round_up(m, kLanes);
   const float* base = pointops::align64(scratch);
   const float *X = base, *Y = X + mp, *Z = Y + mp;
+  using namespace Eigen::internal;
+  using pointops::Packet;
+  constexpr int kP = pointops::kPacket;
+  const Packet vbit = pointops::lane_bits();
   for (int j = j0; j < j1; ++j) {
     const float* u = unknown + int64_t(j) * us;
     const float ux = u[0], uy = u[1], uz = u[2];
     Top3 t;
     t.init();
-    using namespace Eigen::internal;
-    using pointops::Packet;
-    constexpr int kP = pointops::kPacket;
     const Packet vx = pset1<Packet>(ux), vy = pset1<Packet>(uy), vz = pset1<Packet>(uz);
     alignas(64) float d[kP];
     for (int k = 0; k < mp; k += kP) {
       const Packet s = pointops::sq_norm_p(psub(vx, pload<Packet>(X + k)), psub(vy, pload<Packet>(Y + k)),
                                            psub(vz, pload<Packet>(Z + k)));
-      if (!predux_any(pcmp_lt(s, pset1<Packet>(t.d[2])))) continue;
+      // Only the lanes below the current third distance can enter (push rejects the others
+      // anyway), in ascending lane order = ascending indices.
+      uint32_t mask = uint32_t(predux(pand(pcmp_lt(s, pset1<Packet>(t.d[2])), vbit)));
+      if (!mask) continue;
       pstore(d, s);
-      for (int l = 0; l < kP; ++l) t.push(d[l], k + l);  // ascending lanes = ascending indices
+      for (; mask; mask &= mask - 1) {
+        const int l = __builtin_ctz(mask);
+        t.push(d[l], k + l);
+      }
     }
     for (int q = 0; q < 3; ++q) {
       idx[j * 3 + q] = t.i[q];
