@@ -17,8 +17,8 @@ namespace {
 constexpr int kBlockRows = 512;  // rows (centre x slot) per cache block of layers 2-3
 constexpr int kFpsGridMinPoints = 512;
 // Up to this many input features, layer 1's feature part is computed per grouped row from the
-// raw features (a few multiply-adds) instead of gathered from a per-point table (sa1: a 5 MB
-// table read at scattered rows costs more than recomputing).
+// raw features (l1f_ on the centre's gathered rows: a few multiply-adds) instead of gathered from
+// a per-point table (sa1: a 5 MB table read at scattered rows costs more than recomputing).
 constexpr int kOnTheFlyMaxFeatures = 8;
 
 double now_ms() {
@@ -53,13 +53,7 @@ SetAbstraction::SetAbstraction(const WeightsFile& w, const std::string& prefix, 
     b1_[o] = b[o];
   }
   table_ = spec.in_features > kOnTheFlyMaxFeatures;
-  if (table_) {
-    l1f_ = PointLinear(spec.in_features, spec.c1, wf, {}, false);
-  } else if (spec.in_features > 0) {
-    w1f_.assign(size_t(spec.in_features) * c1_pad_, 0.f);  // kf x c1_pad, as grouped_layer1 reads it
-    for (int o = 0; o < spec.c1; ++o)
-      for (int k = 0; k < spec.in_features; ++k) w1f_[size_t(k) * c1_pad_ + o] = wf[size_t(o) * spec.in_features + k];
-  }
+  if (spec.in_features > 0) l1f_ = PointLinear(spec.in_features, spec.c1, wf, {}, false);
   l2_ = load_point_linear(w, m + "1.conv", Bias::No, m + "1.bn.bn", spec.c1, spec.c2, true);
   l3_ = load_point_linear(w, m + "2.conv", Bias::No, m + "2.bn.bn", spec.c2, spec.c3, true);
   // Whole centres per block; nsample is a multiple of 8 for the fused pooling.
@@ -88,6 +82,11 @@ void SetAbstraction::plan_points(Work& wk, int max_points, int max_threads) cons
   wk.ball.assign(size_t(s.npoint) * s.nsample, 0);
   wk.pf.resize({uses_table() ? std::max(max_points, 1) : 1, c1_pad_});
   wk.pf.fill(0.f);
+  const bool per_row = !uses_table() && s.in_features > 0;
+  wk.row_feat.resize({per_row ? wk.threads * s.nsample * s.in_features : 1});
+  wk.row_feat.fill(0.f);
+  wk.row_part.resize({per_row ? wk.threads * s.nsample * c1_pad_ : 1});
+  wk.row_part.fill(0.f);
   wk.pooled.resize({s.npoint, l3_.out_padded()});
   wk.pooled.fill(0.f);
   const int rows = block_centres_ * s.nsample;
@@ -103,16 +102,22 @@ void SetAbstraction::plan_points(Work& wk, int max_points, int max_threads) cons
 }
 
 void SetAbstraction::gather_rows(const float* xyz, int xs, const float* feat, int64_t ldf, const float* centre,
-                                 const int32_t* ids, int nrows, const float* pf, float* H1) const {
+                                 const int32_t* ids, int nrows, Work& wk, int tid, float* H1) const {
   GroupSource src;
   src.xyz = xyz, src.xs = xs;
   Layer1Weights w;
   w.w = w1x_.data(), w.b = b1_.data(), w.n = c1_pad_;
   if (uses_table()) {
-    src.pf = pf, src.ldpf = c1_pad_;
+    src.pf = wk.pf.data(), src.ldpf = c1_pad_;
   } else if (spec_.in_features > 0) {
-    src.feat = feat, src.ldf = ldf;
-    w.wf = w1f_.data(), w.kf = spec_.in_features;
+    // The rows' raw features, then l1f_ over them: row q of the result is what the per-point
+    // table would hold for ids[q] (the same kernel on the same values).
+    const int kf = spec_.in_features;
+    float* raw = wk.row_feat.data() + int64_t(tid) * spec_.nsample * kf;
+    float* part = wk.row_part.data() + int64_t(tid) * spec_.nsample * c1_pad_;
+    for (int q = 0; q < nrows; ++q) std::copy_n(feat + int64_t(ids[q]) * ldf, kf, raw + int64_t(q) * kf);
+    l1f_.run(raw, kf, nrows, part, c1_pad_);
+    src.pf = part, src.ldpf = c1_pad_, src.by_row = true;
   }
   grouped_layer1(src, w, centre, spec_.radius, ids, nrows, H1, c1_pad_);
 }
@@ -137,7 +142,7 @@ void SetAbstraction::process_block(const float* xyz, int xs, const float* feat, 
     int cnt = 1;  // distinct hits: the slots after them repeat slot 0
     while (cnt < s.nsample && ids[cnt] != ids[0]) ++cnt;
     const int nrows = std::min(s.nsample, pointops::round_up(cnt, PointLinear::kRows));
-    gather_rows(xyz, xs, feat, ldf, wk.new_xyz.data() + j * 3, ids, nrows, wk.pf.data(), H1 + int64_t(rows) * ld1);
+    gather_rows(xyz, xs, feat, ldf, wk.new_xyz.data() + j * 3, ids, nrows, wk, tid, H1 + int64_t(rows) * ld1);
     for (int t = 0; t < nrows / 8; ++t) owner[rows / 8 + t] = j - j0;
     rows += nrows;
   }

@@ -50,6 +50,8 @@ class SetAbstraction {
     Tensor new_xyz;             // npoint x 3
     std::vector<int32_t> ball;  // npoint x nsample
     Tensor pf;                  // max_points x c1_pad (1 x c1_pad without the table)
+    Tensor row_feat, row_part;  // without the table, per thread: nsample x in_features raw
+                                // features of a centre's rows, nsample x c1_pad their part
     Tensor pooled;              // npoint x c3_pad (the output features, point-major)
     Tensor h1, h2;              // per thread: block_rows x c1_pad, block_rows x c2_pad
     std::vector<int32_t> owner; // per thread: block_rows / 8 tile -> centre (in the block)
@@ -96,14 +98,13 @@ class SetAbstraction {
   void process_block(const float* xyz, int xs, const float* feat, int64_t ldf, int blk, Work& work,
                      int tid, double* ms) const;
   void gather_rows(const float* xyz, int xs, const float* feat, int64_t ldf, const float* centre,
-                   const int32_t* ids, int nrows, const float* pf, float* H1) const;
+                   const int32_t* ids, int nrows, Work& work, int tid, float* H1) const;
   // Layer 1's feature part from the per-point table pf (else per row from the raw features).
   bool uses_table() const { return table_; }
   SASpec spec_;
   std::string prefix_;
   std::string tnames_[5];  // wall, fps, ball_query, group, mlp (built once)
-  PointLinear l1f_;              // in_features -> c1, no bias, no activation (the table's)
-  std::vector<float> w1f_;       // in_features x c1_pad (the feature part per row, few features)
+  PointLinear l1f_;              // in_features -> c1, no bias, no activation (the feature part)
   bool table_ = false;
   std::vector<float> w1x_;       // 3 x c1_pad (xyz part of layer 1, transposed)
   std::vector<float> b1_;        // c1_pad

@@ -21,23 +21,6 @@ inline Packet layer1_packet(const Packet& vx, const Packet& vy, const Packet& vz
   return pmax(pset1<Packet>(0.f), v);  // NaN -> 0 (pmax(a, b) is b when either is NaN), as below
 }
 
-// Row h, columns [c0, c0 + NP packets): the feature part from the row's kf raw features x, NP
-// independent multiply-add chains (from 0, k in order, as PointLinear), then layer1_packet.
-template <int NP>
-inline void row_with_features(const Packet& vx, const Packet& vy, const Packet& vz, const Layer1Weights& w, int c0,
-                              const float* x, float* h) {
-  using namespace Eigen::internal;
-  const int n = w.n;
-  Packet acc[NP];
-  for (int j = 0; j < NP; ++j) acc[j] = pset1<Packet>(0.f);
-  for (int k = 0; k < w.kf; ++k) {
-    const Packet xk = pset1<Packet>(x[k]);
-    const float* wk = w.wf + int64_t(k) * n + c0;
-    for (int j = 0; j < NP; ++j) acc[j] = pmadd(xk, ploadu<Packet>(wk + j * kP), acc[j]);
-  }
-  for (int j = 0; j < NP; ++j) pstoreu(h + c0 + j * kP, layer1_packet(vx, vy, vz, w.w, n, c0 + j * kP, &acc[j], w.b));
-}
-
 }  // namespace
 
 void xyz_linear_relu(float gx, float gy, float gz, const float* W, const float* f, const float* b, float* h,
@@ -84,18 +67,13 @@ void grouped_layer1(const GroupSource& src, const Layer1Weights& w, const float*
       const Packet vx = pset1<Packet>(px[l]), vy = pset1<Packet>(py[l]), vz = pset1<Packet>(pz[l]);
       float* h = H + int64_t(q) * ldh;
       if (src.pf) {
-        if (q + 4 < nrows)  // pf rows are scattered over a table larger than L2
+        if (!src.by_row && q + 4 < nrows)  // pf rows are scattered over a table larger than L2
           pointops::prefetch(src.pf + int64_t(ids[q + 4]) * src.ldpf, n);
-        const float* f = src.pf + p * src.ldpf;
+        const float* f = src.pf + (src.by_row ? q : p) * src.ldpf;
         for (int c = 0; c < n; c += kP) {
           const Packet fv = ploadu<Packet>(f + c);
           pstoreu(h + c, layer1_packet(vx, vy, vz, w.w, n, c, &fv, w.b));
         }
-      } else if (w.kf > 0) {
-        const float* x = src.feat + p * src.ldf;
-        int c = 0;
-        for (; c + 4 * kP <= n; c += 4 * kP) row_with_features<4>(vx, vy, vz, w, c, x, h);
-        for (; c < n; c += kP) row_with_features<1>(vx, vy, vz, w, c, x, h);
       } else {
         for (int c = 0; c < n; c += kP) pstoreu(h + c, layer1_packet(vx, vy, vz, w.w, n, c, nullptr, w.b));
       }

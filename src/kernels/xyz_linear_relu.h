@@ -15,32 +15,26 @@ void xyz_linear_relu(float gx, float gy, float gz, const float* W, const float* 
 void xyz_linear_relu_naive(float gx, float gy, float gz, const float* W, const float* f, const float* b,
                            float* h, int n);
 
-// Layer 1's weights for grouped_layer1: W (3 x n) and b as above; with kf > 0, Wf (kf x n,
-// row k the weights of raw feature k) for the feature part computed on the fly.
+// Layer 1's weights for grouped_layer1: W (3 x n) and b as above.
 struct Layer1Weights {
   const float* w = nullptr;
   const float* b = nullptr;
-  const float* wf = nullptr;
-  int kf = 0;
   int n = 0;  // a multiple of 16
 };
 
-// Where a grouped row's point comes from: coordinates xyz + p*xs, and its feature part either
-// read from a per-point table (pf + p*ldpf) or computed from its raw features (feat + p*ldf,
-// Layer1Weights::kf of them); neither for xyz-only layers.
+// Where a grouped row's point comes from: coordinates xyz + p*xs, and its feature part (null for
+// xyz-only layers) from a table: row p of a per-point table, or with `by_row` row q of a table
+// made for these rows.
 struct GroupSource {
   const float* xyz = nullptr;
   int xs = 3;
   const float* pf = nullptr;
   int64_t ldpf = 0;
-  const float* feat = nullptr;
-  int64_t ldf = 0;
+  bool by_row = false;
 };
 
 // Rows q < nrows of one centre c: point p = ids[q], g = (xyz[p] - c) / r (a division, as the
-// reference's normalize_xyz) and H row q = xyz_linear_relu(g, W, f_p, b). A feature part computed
-// on the fly is the multiply-add chain of PointLinear (from 0, k in order, fused where the ISA
-// has FMA), so it equals the table PointLinear would have made bit for bit.
+// reference's normalize_xyz) and H row q = xyz_linear_relu(g, W, f, b).
 void grouped_layer1(const GroupSource& src, const Layer1Weights& w, const float* centre, float r,
                     const int32_t* ids, int nrows, float* H, int64_t ldh);
 

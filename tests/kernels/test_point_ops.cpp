@@ -290,44 +290,36 @@ TEST(XyzLinearRelu, EqualsOracleBitForBit) {
 }
 
 // A centre's grouped rows: g = (p - c) / r, then xyz_linear_relu with the feature part read
-// from PointLinear's per-point table or recomputed per row from the raw features; both equal
-// the table-then-oracle composition bit for bit (the SA layers' two paths give the same bits).
-TEST(GroupedLayer1, TableAndOnTheFlyEqualTheOracle) {
+// from a per-point table or from a table of these rows; both equal the oracle bit for bit.
+TEST(GroupedLayer1, EqualsOracleFromEitherTable) {
   std::mt19937 g(12);
   std::normal_distribution<float> nd(0.f, 1.f);
-  const int npts = 200, n = 64, xs = 7;
-  for (int kf : {0, 1, 4}) {
-    std::vector<float> pts(size_t(npts) * xs), wx(size_t(3) * n), wf(size_t(kf) * n), b(n);
-    for (auto* v : {&pts, &wx, &wf, &b})
-      for (auto& x : *v) x = nd(g);
-    std::vector<float> wfo(size_t(n) * kf);  // out x in, for PointLinear
-    for (int o = 0; o < n; ++o)
-      for (int k = 0; k < kf; ++k) wfo[size_t(o) * kf + k] = wf[size_t(k) * n + o];
-    std::vector<float> pf(size_t(npts) * n, 0.f);
-    if (kf > 0) PointLinear(kf, n, wfo, {}, false).run(pts.data() + 3, xs, npts, pf.data(), n);
-    std::vector<int32_t> ids;
-    for (int q = 0; q < 37; ++q) ids.push_back((q * 53) % npts);
-    const float c[3] = {0.3f, -0.2f, 0.1f}, r = 0.4f;
+  const int npts = 200, n = 64, xs = 5;
+  std::vector<float> pts(size_t(npts) * xs), wx(size_t(3) * n), pf(size_t(npts) * n), b(n);
+  for (auto* v : {&pts, &wx, &pf, &b})
+    for (auto& x : *v) x = nd(g);
+  std::vector<int32_t> ids;
+  for (int q = 0; q < 37; ++q) ids.push_back((q * 53) % npts);
+  std::vector<float> rows(ids.size() * n);  // the per-row table: pf's rows in row order
+  for (size_t q = 0; q < ids.size(); ++q) std::copy_n(pf.data() + size_t(ids[q]) * n, n, rows.data() + q * n);
+  const float c[3] = {0.3f, -0.2f, 0.1f}, r = 0.4f;
+  Layer1Weights w;
+  w.w = wx.data(), w.b = b.data(), w.n = n;
+  for (int with_f = 0; with_f < 2; ++with_f) {
     std::vector<float> ref(ids.size() * n);
     for (size_t q = 0; q < ids.size(); ++q) {
       const float* p = pts.data() + size_t(ids[q]) * xs;
       xyz_linear_relu_naive((p[0] - c[0]) / r, (p[1] - c[1]) / r, (p[2] - c[2]) / r, wx.data(),
-                            kf > 0 ? pf.data() + size_t(ids[q]) * n : nullptr, b.data(), ref.data() + q * n, n);
+                            with_f ? pf.data() + size_t(ids[q]) * n : nullptr, b.data(), ref.data() + q * n, n);
     }
-    Layer1Weights w;
-    w.w = wx.data(), w.b = b.data(), w.n = n;
-    GroupSource table, raw;
-    table.xyz = raw.xyz = pts.data(), table.xs = raw.xs = xs;
-    std::vector<float> h1(ids.size() * n, NAN), h2(ids.size() * n, NAN);
-    if (kf > 0) {
-      table.pf = pf.data(), table.ldpf = n;
-      grouped_layer1(table, w, c, r, ids.data(), int(ids.size()), h1.data(), n);
-      EXPECT_EQ(h1, ref) << "table, kf " << kf;
-      raw.feat = pts.data() + 3, raw.ldf = xs;
-      w.wf = wf.data(), w.kf = kf;
+    for (int by_row = 0; by_row < 1 + with_f; ++by_row) {
+      GroupSource src;
+      src.xyz = pts.data(), src.xs = xs;
+      if (with_f) src.pf = by_row ? rows.data() : pf.data(), src.ldpf = n, src.by_row = by_row;
+      std::vector<float> h(ids.size() * n, NAN);
+      grouped_layer1(src, w, c, r, ids.data(), int(ids.size()), h.data(), n);
+      EXPECT_EQ(h, ref) << "features " << with_f << " by_row " << by_row;
     }
-    grouped_layer1(raw, w, c, r, ids.data(), int(ids.size()), h2.data(), n);
-    EXPECT_EQ(h2, ref) << "raw features, kf " << kf;
   }
 }
 
