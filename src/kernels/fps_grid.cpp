@@ -13,7 +13,14 @@ namespace {
 
 using pointops::fps_skipped;
 
-constexpr int kCellsPerAxis = 20;  // <= 8000 dense cells; ~30-60 points per non-empty cell
+constexpr int kMaxCellsPerAxis = 20;  // <= 9261 dense cells (the planned grid)
+
+// Cells per axis for `active` points: about 10 points per dense cell. Finer grids cost more per
+// sample (every cell's box test and the argmax over cells), coarser ones more point updates;
+// measured on the SA inputs (docs/performance.md): 20000 points best at 12-13, 2048 at 6, 512 at 4.
+int cells_per_axis(int active) {
+  return std::min(kMaxCellsPerAxis, std::max(4, int(std::lround(std::cbrt(active / 10.0)))));
+}
 constexpr float kInf = std::numeric_limits<float>::infinity();
 
 }  // namespace
@@ -23,7 +30,7 @@ void FpsGrid::reserve(int max_points) {
   for (auto* v : {&x_, &y_, &z_, &t_}) v->assign(n, 0.f);
   id_.assign(n, 0);
   cell_of_.assign(n, 0);
-  const size_t dense = size_t(kCellsPerAxis + 1) * (kCellsPerAxis + 1) * (kCellsPerAxis + 1);
+  const size_t dense = size_t(kMaxCellsPerAxis + 1) * (kMaxCellsPerAxis + 1) * (kMaxCellsPerAxis + 1);
   grid_.assign(dense + 1, 0);
   const size_t c = std::min(dense, n) + 16;
   start_.assign(c + 1, 0);
@@ -50,9 +57,10 @@ void FpsGrid::build(const float* xyz, int stride, int n) {
   ncell_ = 0;
   if (active == 0) return;
   const double ext = std::max({hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]});
-  const double inv_h = ext > 0 ? kCellsPerAxis / ext : 0.0;
+  const int per_axis = cells_per_axis(active);
+  const double inv_h = ext > 0 ? per_axis / ext : 0.0;
   int dims[3];
-  for (int k = 0; k < 3; ++k) dims[k] = std::min(kCellsPerAxis, int((hi[k] - lo[k]) * inv_h)) + 1;
+  for (int k = 0; k < 3; ++k) dims[k] = std::min(per_axis, int((hi[k] - lo[k]) * inv_h)) + 1;
   const int dense = dims[0] * dims[1] * dims[2];
   std::fill(grid_.begin(), grid_.begin() + dense + 1, 0);
   for (int i = 0; i < n; ++i) {
