@@ -16,6 +16,9 @@ namespace {
 
 constexpr int kBlockRows = 512;  // rows (centre x slot) per cache block of layers 2-3
 constexpr int kFpsGridMinPoints = 512;
+// Rows per chunk of the per-point table (a multiple of 8: chunked, PointLinear computes the
+// same bits as in one call).
+constexpr int kTableChunk = 256;
 // Up to this many input features, layer 1's feature part is computed per grouped row from the
 // raw features (l1f_ on the centre's gathered rows: a few multiply-adds) instead of gathered from
 // a per-point table (sa1: a 5 MB table read at scattered rows costs more than recomputing).
@@ -164,13 +167,16 @@ void SetAbstraction::sample(const float* xyz, int xs, int n, Work& wk, std::atom
                                   block_centres_);
 }
 
-void SetAbstraction::prepare(const float* xyz, int xs, int n, const float* feat, int64_t ldf,
-                             Work& wk, double* ms) const {
+void SetAbstraction::build_grid(const float* xyz, int xs, int n, Work& wk, double* ms) const {
   const double t0 = now_ms();
   wk.grid.build(xyz, xs, n, spec_.radius);
-  const double t1 = now_ms();
-  if (uses_table()) l1f_.run(feat, ldf, n, wk.pf.data(), c1_pad_);
-  ms[1] += t1 - t0, ms[3] += now_ms() - t1;
+  ms[1] += now_ms() - t0;
+}
+
+void SetAbstraction::table_rows(const float* feat, int64_t ldf, int r0, int r1, Work& wk, double* ms) const {
+  const double t0 = now_ms();
+  if (uses_table() && r1 > r0) l1f_.run(feat + r0 * ldf, ldf, r1 - r0, wk.pf.data() + int64_t(r0) * c1_pad_, c1_pad_);
+  ms[3] += now_ms() - t0;
 }
 
 namespace {
@@ -200,28 +206,33 @@ void SetAbstraction::run(const float* xyz, int xs, int n, const float* feat, int
     const double t0 = now_ms();
     sample(xyz, xs, n, wk, nullptr);
     ms[0][0] += now_ms() - t0;
-    prepare(xyz, xs, n, feat, ldf, wk, ms[0].data());
+    build_grid(xyz, xs, n, wk, ms[0].data());
+    table_rows(feat, ldf, 0, n, wk, ms[0].data());
     for (int b = 0; b < nblocks; ++b) process_block(xyz, xs, feat, ldf, b, wk, 0, ms[0].data());
   } else {
-    // Thread 0 runs FPS and publishes centres; thread 1 bins the points and computes the
-    // per-point part of layer 1; then every thread takes blocks of centres as FPS releases
-    // them. FPS is sequential, so this hides it behind the MLP instead of splitting it.
-    std::atomic<int> ready{0}, prepared{0}, next{0};
+    // Thread 0 runs FPS and publishes centres; thread 1 bins the points; the per-point part of
+    // layer 1 goes in chunks to whichever is free first (FPS or the grid is the longer one,
+    // depending on the layer); then every thread takes blocks of centres as FPS releases them.
+    // FPS is sequential, so this hides it behind the MLP instead of splitting it.
+    std::atomic<int> ready{0}, grid_built{0}, chunk{0}, chunks_done{0}, next{0};
+    const int nchunks = uses_table() ? (n + kTableChunk - 1) / kTableChunk : 0;
     kern::parallel(threads, [&](int tid, int team) {
       double* my = ms[tid].data();
       if (tid == 0) {
         const double t0 = now_ms();
         sample(xyz, xs, n, wk, &ready);
         my[0] += now_ms() - t0;
-        if (team == 1) {  // the runtime gave no second thread
-          prepare(xyz, xs, n, feat, ldf, wk, my);
-          prepared.store(1, std::memory_order_release);
-        }
-      } else if (tid == 1) {
-        prepare(xyz, xs, n, feat, ldf, wk, my);
-        prepared.store(1, std::memory_order_release);
       }
-      wait_for(prepared, 1);
+      if (tid == 1 || team == 1) {  // team 1: the runtime gave no second thread
+        build_grid(xyz, xs, n, wk, my);
+        grid_built.store(1, std::memory_order_release);
+      }
+      for (int c; (c = chunk.fetch_add(1, std::memory_order_relaxed)) < nchunks;) {
+        table_rows(feat, ldf, c * kTableChunk, std::min(n, (c + 1) * kTableChunk), wk, my);
+        chunks_done.fetch_add(1, std::memory_order_release);
+      }
+      wait_for(grid_built, 1);
+      wait_for(chunks_done, nchunks);
       for (;;) {
         const int b = next.fetch_add(1, std::memory_order_relaxed);
         if (b >= nblocks) break;

@@ -10,8 +10,8 @@
 // Slots past a centre's hit count repeat its first hit (ball query), so only the distinct rows,
 // rounded up to a tile of 8 with further repeats, go through the MLP: the max is unchanged.
 // Threads: FPS is sequential, so instead of splitting it thread 0 runs it (FpsGrid) and
-// publishes centres while thread 1 bins the points for the ball query and computes pf; then
-// every thread takes blocks of centres as soon as FPS has released them.
+// publishes centres while thread 1 bins the points for the ball query and both compute pf in
+// chunks; then every thread takes blocks of centres as soon as FPS has released them.
 #pragma once
 #include <array>
 #include <atomic>
@@ -90,9 +90,10 @@ class SetAbstraction {
   void plan_points(Work& work, int max_points, int max_threads) const;
   // FPS (FpsGrid, or the plain scan for small sets) into work.inds, publishing to `ready`.
   void sample(const float* xyz, int xs, int n, Work& work, std::atomic<int>* ready) const;
-  // Grid over the input points and the per-point part of layer 1 (ms[1] += grid, ms[3] += pf).
-  void prepare(const float* xyz, int xs, int n, const float* feat, int64_t ldf, Work& work,
-               double* ms) const;
+  // The ball query's grid over the input points (ms[1] += its time).
+  void build_grid(const float* xyz, int xs, int n, Work& work, double* ms) const;
+  // Rows [r0, r1) of the per-point table pf, when the layer uses one (ms[3] += its time).
+  void table_rows(const float* feat, int64_t ldf, int r0, int r1, Work& work, double* ms) const;
   // Ball query, grouping, layers 2-3 and pooling of block `blk` of centres (FPS done for it);
   // ms[1..3] += ball query, grouping, mlp.
   void process_block(const float* xyz, int xs, const float* feat, int64_t ldf, int blk, Work& work,
