@@ -16,6 +16,13 @@ namespace {
 
 constexpr int kBlockRows = 512;  // rows (centre x slot) per cache block of layers 2-3
 constexpr int kFpsGridMinPoints = 512;
+// Rows per chunk of the per-point table (a multiple of 8: chunked, PointLinear computes the
+// same bits as in one call).
+constexpr int kTableChunk = 256;
+// Up to this many input features, layer 1's feature part is computed per grouped row from the
+// raw features (l1f_ on the centre's gathered rows: a few multiply-adds) instead of gathered from
+// a per-point table (sa1: a 5 MB table read at scattered rows costs more than recomputing).
+constexpr int kOnTheFlyMaxFeatures = 8;
 
 double now_ms() {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now().time_since_epoch()).count();
@@ -48,6 +55,7 @@ SetAbstraction::SetAbstraction(const WeightsFile& w, const std::string& prefix, 
     for (int k = 0; k < spec.in_features; ++k) wf[size_t(o) * spec.in_features + k] = wt[size_t(o) * in1 + 3 + k];
     b1_[o] = b[o];
   }
+  table_ = spec.in_features > kOnTheFlyMaxFeatures;
   if (spec.in_features > 0) l1f_ = PointLinear(spec.in_features, spec.c1, wf, {}, false);
   l2_ = load_point_linear(w, m + "1.conv", Bias::No, m + "1.bn.bn", spec.c1, spec.c2, true);
   l3_ = load_point_linear(w, m + "2.conv", Bias::No, m + "2.bn.bn", spec.c2, spec.c3, true);
@@ -61,7 +69,9 @@ void SetAbstraction::plan(Work& wk, int max_threads) const { plan_points(wk, spe
 
 double SetAbstraction::gflop(int n) const {
   const int64_t rows = int64_t(spec_.npoint) * spec_.nsample;
-  return (l2_.flops(rows) + l3_.flops(rows) + (spec_.in_features > 0 ? l1f_.flops(n) : 0.0)) * 1e-9;
+  // Layer 1's feature part counted once per point on either path (the nominal model FLOPs).
+  const double l1f = 2.0 * double(n) * spec_.in_features * spec_.c1;
+  return (l2_.flops(rows) + l3_.flops(rows) + l1f) * 1e-9;
 }
 
 void SetAbstraction::plan_points(Work& wk, int max_points, int max_threads) const {
@@ -73,8 +83,13 @@ void SetAbstraction::plan_points(Work& wk, int max_points, int max_threads) cons
   wk.new_xyz.resize({s.npoint, 3});
   wk.new_xyz.fill(0.f);
   wk.ball.assign(size_t(s.npoint) * s.nsample, 0);
-  wk.pf.resize({std::max(max_points, 1), c1_pad_});
+  wk.pf.resize({uses_table() ? std::max(max_points, 1) : 1, c1_pad_});
   wk.pf.fill(0.f);
+  const bool per_row = !uses_table() && s.in_features > 0;
+  wk.row_feat.resize({per_row ? wk.threads * s.nsample * s.in_features : 1});
+  wk.row_feat.fill(0.f);
+  wk.row_part.resize({per_row ? wk.threads * s.nsample * c1_pad_ : 1});
+  wk.row_part.fill(0.f);
   wk.pooled.resize({s.npoint, l3_.out_padded()});
   wk.pooled.fill(0.f);
   const int rows = block_centres_ * s.nsample;
@@ -89,26 +104,29 @@ void SetAbstraction::plan_points(Work& wk, int max_points, int max_threads) cons
   wk.grid.reserve(max_points, s.nsample, wk.threads);
 }
 
-void SetAbstraction::gather_rows(const float* xyz, int xs, const float* centre, const int32_t* ids,
-                                 int nrows, const float* pf, float* H1) const {
-  const int ld1 = c1_pad_;
-  const float r = spec_.radius;
-  const bool has_f = spec_.in_features > 0;
-  const float cx = centre[0], cy = centre[1], cz = centre[2];
-  for (int q = 0; q < nrows; ++q) {
-    const int32_t p = ids[q];
-    if (has_f && q + 4 < nrows)  // pf rows are scattered over a table larger than L2
-      pointops::prefetch(pf + int64_t(ids[q + 4]) * ld1, ld1);
-    const float* px = xyz + int64_t(p) * xs;
-    // (x - c) / r as a division, as the reference's normalize_xyz.
-    const float gx = (px[0] - cx) / r, gy = (px[1] - cy) / r, gz = (px[2] - cz) / r;
-    xyz_linear_relu(gx, gy, gz, w1x_.data(), has_f ? pf + int64_t(p) * ld1 : nullptr, b1_.data(),
-                    H1 + int64_t(q) * ld1, ld1);
+void SetAbstraction::gather_rows(const float* xyz, int xs, const float* feat, int64_t ldf, const float* centre,
+                                 const int32_t* ids, int nrows, Work& wk, int tid, float* H1) const {
+  GroupSource src;
+  src.xyz = xyz, src.xs = xs;
+  Layer1Weights w;
+  w.w = w1x_.data(), w.b = b1_.data(), w.n = c1_pad_;
+  if (uses_table()) {
+    src.pf = wk.pf.data(), src.ldpf = c1_pad_;
+  } else if (spec_.in_features > 0) {
+    // The rows' raw features, then l1f_ over them: row q of the result is what the per-point
+    // table would hold for ids[q] (the same kernel on the same values).
+    const int kf = spec_.in_features;
+    float* raw = wk.row_feat.data() + int64_t(tid) * spec_.nsample * kf;
+    float* part = wk.row_part.data() + int64_t(tid) * spec_.nsample * c1_pad_;
+    for (int q = 0; q < nrows; ++q) std::copy_n(feat + int64_t(ids[q]) * ldf, kf, raw + int64_t(q) * kf);
+    l1f_.run(raw, kf, nrows, part, c1_pad_);
+    src.pf = part, src.ldpf = c1_pad_, src.by_row = true;
   }
+  grouped_layer1(src, w, centre, spec_.radius, ids, nrows, H1, c1_pad_);
 }
 
-void SetAbstraction::process_block(const float* xyz, int xs, int blk, Work& wk, int tid,
-                                   double* ms) const {
+void SetAbstraction::process_block(const float* xyz, int xs, const float* feat, int64_t ldf, int blk,
+                                   Work& wk, int tid, double* ms) const {
   const SASpec& s = spec_;
   const int64_t ld1 = c1_pad_, ld2 = l2_.out_padded(), ld3 = l3_.out_padded();
   const int rows_max = block_centres_ * s.nsample;
@@ -127,7 +145,7 @@ void SetAbstraction::process_block(const float* xyz, int xs, int blk, Work& wk, 
     int cnt = 1;  // distinct hits: the slots after them repeat slot 0
     while (cnt < s.nsample && ids[cnt] != ids[0]) ++cnt;
     const int nrows = std::min(s.nsample, pointops::round_up(cnt, PointLinear::kRows));
-    gather_rows(xyz, xs, wk.new_xyz.data() + j * 3, ids, nrows, wk.pf.data(), H1 + int64_t(rows) * ld1);
+    gather_rows(xyz, xs, feat, ldf, wk.new_xyz.data() + j * 3, ids, nrows, wk, tid, H1 + int64_t(rows) * ld1);
     for (int t = 0; t < nrows / 8; ++t) owner[rows / 8 + t] = j - j0;
     rows += nrows;
   }
@@ -149,13 +167,16 @@ void SetAbstraction::sample(const float* xyz, int xs, int n, Work& wk, std::atom
                                   block_centres_);
 }
 
-void SetAbstraction::prepare(const float* xyz, int xs, int n, const float* feat, int64_t ldf,
-                             Work& wk, double* ms) const {
+void SetAbstraction::build_grid(const float* xyz, int xs, int n, Work& wk, double* ms) const {
   const double t0 = now_ms();
   wk.grid.build(xyz, xs, n, spec_.radius);
-  const double t1 = now_ms();
-  if (spec_.in_features > 0) l1f_.run(feat, ldf, n, wk.pf.data(), c1_pad_);
-  ms[1] += t1 - t0, ms[3] += now_ms() - t1;
+  ms[1] += now_ms() - t0;
+}
+
+void SetAbstraction::table_rows(const float* feat, int64_t ldf, int r0, int r1, Work& wk, double* ms) const {
+  const double t0 = now_ms();
+  if (uses_table() && r1 > r0) l1f_.run(feat + r0 * ldf, ldf, r1 - r0, wk.pf.data() + int64_t(r0) * c1_pad_, c1_pad_);
+  ms[3] += now_ms() - t0;
 }
 
 namespace {
@@ -185,33 +206,38 @@ void SetAbstraction::run(const float* xyz, int xs, int n, const float* feat, int
     const double t0 = now_ms();
     sample(xyz, xs, n, wk, nullptr);
     ms[0][0] += now_ms() - t0;
-    prepare(xyz, xs, n, feat, ldf, wk, ms[0].data());
-    for (int b = 0; b < nblocks; ++b) process_block(xyz, xs, b, wk, 0, ms[0].data());
+    build_grid(xyz, xs, n, wk, ms[0].data());
+    table_rows(feat, ldf, 0, n, wk, ms[0].data());
+    for (int b = 0; b < nblocks; ++b) process_block(xyz, xs, feat, ldf, b, wk, 0, ms[0].data());
   } else {
-    // Thread 0 runs FPS and publishes centres; thread 1 bins the points and computes the
-    // per-point part of layer 1; then every thread takes blocks of centres as FPS releases
-    // them. FPS is sequential, so this hides it behind the MLP instead of splitting it.
-    std::atomic<int> ready{0}, prepared{0}, next{0};
+    // Thread 0 runs FPS and publishes centres; thread 1 bins the points; the per-point part of
+    // layer 1 goes in chunks to whichever is free first (FPS or the grid is the longer one,
+    // depending on the layer); then every thread takes blocks of centres as FPS releases them.
+    // FPS is sequential, so this hides it behind the MLP instead of splitting it.
+    std::atomic<int> ready{0}, grid_built{0}, chunk{0}, chunks_done{0}, next{0};
+    const int nchunks = uses_table() ? (n + kTableChunk - 1) / kTableChunk : 0;
     kern::parallel(threads, [&](int tid, int team) {
       double* my = ms[tid].data();
       if (tid == 0) {
         const double t0 = now_ms();
         sample(xyz, xs, n, wk, &ready);
         my[0] += now_ms() - t0;
-        if (team == 1) {  // the runtime gave no second thread
-          prepare(xyz, xs, n, feat, ldf, wk, my);
-          prepared.store(1, std::memory_order_release);
-        }
-      } else if (tid == 1) {
-        prepare(xyz, xs, n, feat, ldf, wk, my);
-        prepared.store(1, std::memory_order_release);
       }
-      wait_for(prepared, 1);
+      if (tid == 1 || team == 1) {  // team 1: the runtime gave no second thread
+        build_grid(xyz, xs, n, wk, my);
+        grid_built.store(1, std::memory_order_release);
+      }
+      for (int c; (c = chunk.fetch_add(1, std::memory_order_relaxed)) < nchunks;) {
+        table_rows(feat, ldf, c * kTableChunk, std::min(n, (c + 1) * kTableChunk), wk, my);
+        chunks_done.fetch_add(1, std::memory_order_release);
+      }
+      wait_for(grid_built, 1);
+      wait_for(chunks_done, nchunks);
       for (;;) {
         const int b = next.fetch_add(1, std::memory_order_relaxed);
         if (b >= nblocks) break;
         wait_for(ready, std::min(s.npoint, (b + 1) * block_centres_));
-        process_block(xyz, xs, b, wk, tid, my);
+        process_block(xyz, xs, feat, ldf, b, wk, tid, my);
       }
     });
   }

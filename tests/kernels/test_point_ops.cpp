@@ -180,6 +180,23 @@ TEST(BallQuery, CraftedSets) {
   EXPECT_EQ(ball_grid(one, 3, c, 0.2f, 8, 1), ball_ref(one, 3, c, 0.2f, 8));
 }
 
+// A depth-image-like surface in raster order (the SA1 input): balls hold more hits than
+// nsample, so the first nsample in index order come from a few image rows of many cells.
+TEST(BallQuery, SurfaceInRasterOrder) {
+  std::vector<float> pts;
+  for (int v = 0; v < 96; ++v)
+    for (int u = 0; u < 128; ++u) {
+      const float d = 1.f + 2.f * float(v) / 96 + 0.2f * std::sin(u / 9.f);
+      pts.insert(pts.end(), {(u - 64) * d / 100.f, d, (48 - v) * d / 100.f});
+    }
+  std::vector<float> ctr;
+  for (int j = 0; j < 400; ++j)
+    for (int k = 0; k < 3; ++k) ctr.push_back(pts[size_t(j * 29) * 3 + k] + 0.01f * float(k + 1));
+  for (float r : {0.1f, 0.2f, 0.4f})
+    for (int ns : {8, 64})
+      EXPECT_EQ(ball_grid(pts, 3, ctr, r, ns, 2), ball_ref(pts, 3, ctr, r, ns)) << "r=" << r << " ns=" << ns;
+}
+
 TEST(BallQuery, HugeExtentStillExact) {
   auto pts = random_points(4000, 21, -1.f, 1.f);
   pts[0] = 1e7f;  // one far point forces coarser cells
@@ -268,6 +285,40 @@ TEST(XyzLinearRelu, EqualsOracleBitForBit) {
         xyz_linear_relu_naive(gx, gy, gz, w.data(), fp, b.data(), ref.data(), n);
         for (int c = 0; c < n; ++c) ASSERT_EQ(h[c], ref[c]) << n << " " << c;
       }
+    }
+  }
+}
+
+// A centre's grouped rows: g = (p - c) / r, then xyz_linear_relu with the feature part read
+// from a per-point table or from a table of these rows; both equal the oracle bit for bit.
+TEST(GroupedLayer1, EqualsOracleFromEitherTable) {
+  std::mt19937 g(12);
+  std::normal_distribution<float> nd(0.f, 1.f);
+  const int npts = 200, n = 64, xs = 5;
+  std::vector<float> pts(size_t(npts) * xs), wx(size_t(3) * n), pf(size_t(npts) * n), b(n);
+  for (auto* v : {&pts, &wx, &pf, &b})
+    for (auto& x : *v) x = nd(g);
+  std::vector<int32_t> ids;
+  for (int q = 0; q < 37; ++q) ids.push_back((q * 53) % npts);
+  std::vector<float> rows(ids.size() * n);  // the per-row table: pf's rows in row order
+  for (size_t q = 0; q < ids.size(); ++q) std::copy_n(pf.data() + size_t(ids[q]) * n, n, rows.data() + q * n);
+  const float c[3] = {0.3f, -0.2f, 0.1f}, r = 0.4f;
+  Layer1Weights w;
+  w.w = wx.data(), w.b = b.data(), w.n = n;
+  for (int with_f = 0; with_f < 2; ++with_f) {
+    std::vector<float> ref(ids.size() * n);
+    for (size_t q = 0; q < ids.size(); ++q) {
+      const float* p = pts.data() + size_t(ids[q]) * xs;
+      xyz_linear_relu_naive((p[0] - c[0]) / r, (p[1] - c[1]) / r, (p[2] - c[2]) / r, wx.data(),
+                            with_f ? pf.data() + size_t(ids[q]) * n : nullptr, b.data(), ref.data() + q * n, n);
+    }
+    for (int by_row = 0; by_row < 1 + with_f; ++by_row) {
+      GroupSource src;
+      src.xyz = pts.data(), src.xs = xs;
+      if (with_f) src.pf = by_row ? rows.data() : pf.data(), src.ldpf = n, src.by_row = by_row;
+      std::vector<float> h(ids.size() * n, NAN);
+      grouped_layer1(src, w, c, r, ids.data(), int(ids.size()), h.data(), n);
+      EXPECT_EQ(h, ref) << "features " << with_f << " by_row " << by_row;
     }
   }
 }
