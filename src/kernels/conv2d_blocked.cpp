@@ -15,6 +15,7 @@
 
 #include "src/kernels/act_packet.h"
 #include "src/kernels/conv2d_impl.h"
+#include "src/kernels/row_tiles.h"
 #include "src/kernels/tile_fma.h"
 #include "src/runtime/parallel.h"
 
@@ -736,34 +737,9 @@ constexpr int kDwV = kP >= 16 ? 4 : 2;
 template <int R>
 void dw_rows(const float* const* lines, int nlines, const int (*tap)[kDwRows], int kw, int dil,
              const float* w, float b, int ow, float* const* dst) {
-  auto tile = [&](auto packets, const int* xs, float* const* d) {
+  kern::for_each_row_tile<R, kDwV, kP>(ow, dst, [&](auto packets, const int* xs, float* const* d) {
     dw_rows_tile<R, decltype(packets)::value>(lines, nlines, tap, kw, dil, w, b, xs, d);
-  };
-  using One = std::integral_constant<int, 1>;
-  int xs[4];
-  if (ow < kP) {  // one packet into tmp (the lines' slack covers the reads)
-    alignas(64) float tmp[R][kP];
-    float* t[R];
-    for (int r = 0; r < R; ++r) t[r] = tmp[r];
-    xs[0] = 0;
-    tile(One{}, xs, t);
-    for (int r = 0; r < R; ++r) std::memcpy(dst[r], tmp[r], sizeof(float) * size_t(ow));
-    return;
-  }
-  int x = 0;
-  for (; ow - x > kDwV * kP; x += kDwV * kP) {
-    for (int v = 0; v < kDwV; ++v) xs[v] = x + v * kP;
-    tile(std::integral_constant<int, kDwV>{}, xs, dst);
-  }
-  const int n = (ow - x + kP - 1) / kP;  // 1 .. kDwV
-  for (int v = 0; v < n - 1; ++v) xs[v] = x + v * kP;
-  xs[n - 1] = ow - kP;
-  switch (n) {
-    case 1: tile(One{}, xs, dst); break;
-    case 2: tile(std::integral_constant<int, 2>{}, xs, dst); break;
-    case 3: tile(std::integral_constant<int, 3>{}, xs, dst); break;
-    default: tile(std::integral_constant<int, kDwV>{}, xs, dst); break;
-  }
+  });
 }
 
 // Padded input rows live in a small ring on the stack (one copy per input row, in L1), so the

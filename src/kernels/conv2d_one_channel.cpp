@@ -11,6 +11,7 @@
 
 #include "src/kernels/act_packet.h"
 #include "src/kernels/conv2d_impl.h"
+#include "src/kernels/row_tiles.h"
 #include "src/runtime/parallel.h"
 
 namespace mmism {
@@ -92,34 +93,9 @@ __attribute__((noinline)) void rows_tile(const float* ring, int64_t ch_stride, c
 template <int R>
 void rows_block(const float* ring, int64_t ch_stride, const int64_t* slot, const Conv2d::Spec& s,
                 const float* w, float b, int ow, float* const* dst) {
-  auto tile = [&](auto packets, const int* xs, float* const* d) {
+  kern::for_each_row_tile<R, kV, kP>(ow, dst, [&](auto packets, const int* xs, float* const* d) {
     rows_tile<R, decltype(packets)::value>(ring, ch_stride, slot, s.in_c, w, b, s.act, xs, d);
-  };
-  using One = std::integral_constant<int, 1>;
-  int xs[kV];
-  if (ow < kP) {
-    alignas(64) float tmp[R][kP];
-    float* t[R];
-    for (int r = 0; r < R; ++r) t[r] = tmp[r];
-    xs[0] = 0;
-    tile(One{}, xs, t);
-    for (int r = 0; r < R; ++r) std::memcpy(dst[r], tmp[r], sizeof(float) * size_t(ow));
-    return;
-  }
-  int x = 0;
-  for (; ow - x > kV * kP; x += kV * kP) {
-    for (int v = 0; v < kV; ++v) xs[v] = x + v * kP;
-    tile(std::integral_constant<int, kV>{}, xs, dst);
-  }
-  const int n = (ow - x + kP - 1) / kP;  // 1 .. kV
-  for (int v = 0; v < n - 1; ++v) xs[v] = x + v * kP;
-  xs[n - 1] = ow - kP;
-  switch (n) {
-    case 1: tile(One{}, xs, dst); break;
-    case 2: tile(std::integral_constant<int, 2>{}, xs, dst); break;
-    case 3: tile(std::integral_constant<int, 3>{}, xs, dst); break;
-    default: tile(std::integral_constant<int, kV>{}, xs, dst); break;
-  }
+  });
 }
 
 }  // namespace
