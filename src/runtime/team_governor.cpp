@@ -42,11 +42,12 @@ void TeamGovernor::record(int team, double ms) {
   // A probe of the other team.
   since_probe_ = 0;
   if (filled_ > 0 && ms < kSwitchRatio * current_estimate()) {
+    const bool decisive = ms < kDecisiveRatio * current_estimate();
     other_ms_ = current_estimate();
     current_ = team;
     window_[0] = ms;  // the probe is the new team's first frame
     pos_ = filled_ = 1;
-    interval_ = kFirstProbe;
+    interval_ = decisive ? 2 * kFirstProbe : kFirstProbe;
   } else {
     other_ms_ = ms;
     interval_ = interval_ < kFirstProbe ? kFirstProbe : std::min(2 * interval_, kMaxProbe);

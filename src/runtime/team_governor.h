@@ -12,7 +12,10 @@
 // (kSwitchRatio) switches teams. Probes back off (kFirstProbe .. kMaxProbe frames apart) while
 // they keep confirming the choice (a new stream probes after kFirstLook frames, then kFirstProbe
 // .. kMaxProbe apart), and come early when the team in use slows down past the last probe of
-// the other one. Outputs do not depend on the thread count (the kernels split work
+// the other one. A decisive switch (kDecisiveRatio: a second stream on the other core makes a
+// two-thread frame about twice as slow) waits twice kFirstProbe before its first re-check: a
+// probe of the bigger team beside a competitor is the slowest frame of the stream and slows the
+// competitor's frames too, so early re-checks of a clear result are what made the p90 tail. Outputs do not depend on the thread count (the kernels split work
 // without changing any sum's order), so switching changes only timing.
 #pragma once
 #include <array>
@@ -25,6 +28,7 @@ class TeamGovernor {
   static constexpr int kFirstProbe = 16;   // frames between probes after a switch
   static constexpr int kMaxProbe = 64;     // ... at most, while probes confirm the choice
   static constexpr double kSwitchRatio = 0.85;  // a probe this much faster switches teams
+  static constexpr double kDecisiveRatio = 0.7;  // ... and this much faster re-checks later
   static constexpr int kWindow = 3;        // frames of the team in use behind its estimate
 
   // Starts over for a stream that asks for `team` threads (also when the work per frame

@@ -101,5 +101,27 @@ TEST(TeamGovernor, ASlowProbeDoesNotSwitchAndNoisyFramesDoNotFlap) {
   EXPECT_LE(switches, 2 * (300 / 32 + 2));
 }
 
+// One-thread frames between the switch (its probe frame) and the first re-check at two threads.
+int first_recheck_after_switch(double contended_two_thread_ms) {
+  TeamGovernor g;
+  g.reset(2);
+  int t = 0, switched = -1;
+  for (int i = 0; i < 200; ++i) {
+    t = g.next();
+    if (switched >= 0 && t == 2) return i - switched - 1;
+    g.record(t, t == 1 ? 98.0 : contended_two_thread_ms);
+    if (switched < 0 && t == 1) switched = i;
+  }
+  return -1;
+}
+
+TEST(TeamGovernor, ADecisiveSwitchRechecksLater) {
+  // Beside a second stream a two-thread frame is about twice as slow as one thread (98 vs 200 ms):
+  // the switch is clear, so its first re-check (the stream's slowest frame) waits 2 x kFirstProbe.
+  EXPECT_EQ(first_recheck_after_switch(200), 2 * TeamGovernor::kFirstProbe);
+  // A marginal switch (98 vs 125 ms) is re-checked after kFirstProbe.
+  EXPECT_EQ(first_recheck_after_switch(125), TeamGovernor::kFirstProbe);
+}
+
 }  // namespace
 }  // namespace mmism

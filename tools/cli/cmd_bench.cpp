@@ -102,6 +102,7 @@ struct RunStats {
   int threads = 0;
   int frames_fewer = 0;  // frames the governor ran on fewer threads (not in `stage`)
   std::vector<double> frame_ms;
+  std::vector<int> frame_threads;  // the team each timed frame ran on
   std::vector<std::string> order;
   std::map<std::string, std::pair<double, double>> stage;  // sum ms, gflop per frame
 };
@@ -120,6 +121,7 @@ RunStats time_frames(const Model& model, const Frame& frame, Tasks tasks, int th
     Result r = model.run(frame, tasks, *state);
     if (it < warmup) continue;
     st.frame_ms.push_back(r.timings.back().ms);  // "total"
+    st.frame_threads.push_back(r.threads);
     if (r.threads != threads) {
       ++st.frames_fewer;
       continue;
@@ -257,7 +259,8 @@ int cmd_bench(const BenchOptions& o, std::ostream& out, std::ostream& err) {
     json run = {{"threads", st.threads}, {"frame_ms_mean", ft.mean}, {"frame_ms_median", ft.median},
                 {"frame_ms_min", ft.best}, {"frame_ms_p90", ft.p90}, {"gflop", gflop},
                 {"gflops", ft.mean > 0 ? gflop / ft.mean * 1e3 : 0}, {"stages", stages},
-                {"frames_on_fewer_threads", st.frames_fewer}};
+                {"frames_on_fewer_threads", st.frames_fewer}, {"frame_ms", st.frame_ms},
+                {"frame_threads", st.frame_threads}};
     if (i < contended.size()) {
       const FrameTimes ct = frame_times(contended[i].frame_ms);
       std::snprintf(line, sizeof line,
@@ -268,7 +271,8 @@ int cmd_bench(const BenchOptions& o, std::ostream& out, std::ostream& err) {
       out << line;
       run["contended"] = {{"competitor", o.contend}, {"frame_ms_mean", ct.mean}, {"frame_ms_median", ct.median},
                           {"frame_ms_min", ct.best}, {"frame_ms_p90", ct.p90},
-                          {"frames_on_fewer_threads", contended[i].frames_fewer}};
+                          {"frames_on_fewer_threads", contended[i].frames_fewer},
+                          {"frame_ms", contended[i].frame_ms}, {"frame_threads", contended[i].frame_threads}};
     }
     runs.push_back(run);
   }
