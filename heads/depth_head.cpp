@@ -29,24 +29,33 @@ Conv2d::Spec spec(int in_c, int out_c, int k, int pad, PadMode mode, Act act) {
 constexpr int kTapBegin[2][2] = {{0, 1}, {0, 2}};  // [a][r] first kernel row
 constexpr int kTapEnd[2][2] = {{1, 3}, {2, 3}};    // [a][r] one past the last
 
-// src (c x h x w) -> dst (c x (h+2) x (w+2)) with a 1-pixel edge-replicated border.
-void pad_replicate(ConstCHW src, CHW dst) {
-  const int h = src.h, w = src.w, W = w + 2;
-  for (int c = 0; c < src.c; ++c) {
-    const float* s = src.channel(c);
-    float* d = dst.channel(c);
-    for (int u = 0; u < h + 2; ++u) {
-      const float* row = s + int64_t(std::min(std::max(u - 1, 0), h - 1)) * w;
-      float* o = d + int64_t(u) * W;
-      o[0] = row[0];
-      std::copy(row, row + w, o + 1);
-      o[w + 1] = row[w - 1];
+// src (c x h x w) -> dst (c x (h+2) x (w+2)) with a 1-pixel edge-replicated border, split in
+// contiguous row ranges across the team. Rows, not channels: upconv{i}_0 splits its output by
+// rows too, so each thread copies mostly rows its own core has just written (on one thread,
+// half the map comes from the other core: at 2 threads the copy took 4x its 1-thread time).
+void pad_replicate(ConstCHW src, CHW dst, int threads) {
+  const int h = src.h, w = src.w, W = w + 2, rows = h + 2;
+  const int nt = dst.numel() >= kern::kParallelMinElems ? std::min(threads, rows) : 1;
+  kern::parallel(nt, [&](int t, int n) {
+    const int u0 = rows * t / n, u1 = rows * (t + 1) / n;
+    for (int c = 0; c < src.c; ++c) {
+      const float* s = src.channel(c);
+      float* d = dst.channel(c);
+      for (int u = u0; u < u1; ++u) {
+        const float* row = s + int64_t(std::min(std::max(u - 1, 0), h - 1)) * w;
+        float* o = d + int64_t(u) * W;
+        o[0] = row[0];
+        std::copy(row, row + w, o + 1);
+        o[w + 1] = row[w - 1];
+      }
     }
-  }
+  });
 }
 
 // dst[ab] (c x (h+1) x (w+1), four of them back to back) = window at offset (a, b) of src padded
-// by one edge-replicated pixel: dst[ab][u][v] = src[clamp(u+a-1)][clamp(v+b-1)].
+// by one edge-replicated pixel: dst[ab][u][v] = src[clamp(u+a-1)][clamp(v+b-1)]. On the calling
+// thread: these maps are small (at most 24x32), and splitting their short rows across threads
+// measured slower at 2 threads (0.06 -> 0.1 ms at 24x32 and 12x16).
 void phase_windows(ConstCHW src, float* dst) {
   const int h = src.h, w = src.w, W = w + 1;
   const int64_t win = int64_t(src.c) * (h + 1) * W;
@@ -252,11 +261,11 @@ void DepthHead::run(const std::array<ConstCHW, kLevels>& e, Work& work, CHW disp
       interleave_split_elu(work.q.data(), x1, L.d, L.skip_c > 0, threads);
     } else if (L.fused) {
       CHW pad{work.pad.data(), L.d, L.h + 2, L.w + 2};
-      pad_replicate(x0, pad);
+      pad_replicate(x0, pad, threads);
       L.phase_fused.run(pad, x1, scratch, threads);
     } else {
       CHW pad{work.pad.data(), L.d, L.h + 2, L.w + 2};
-      pad_replicate(x0, pad);
+      pad_replicate(x0, pad, threads);
       CHW q{work.q.data(), 4 * L.d, L.h + 1, L.w + 1};
       L.phase.run(pad, q, scratch, threads);
       if (L.skip_c > 0) L.skip.run(e[i - 1], x1, scratch, threads);
