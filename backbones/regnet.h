@@ -6,7 +6,8 @@
 // changes), add, ReLU. With a projection, f.c and proj are one 1x1 conv over the stacked input
 // [f.b output ‖ strided block input] (weights [Wc | Wp], bias bc + bp, ReLU fused), so the add
 // costs nothing; identity blocks add the residual and the ReLU in f.c's epilogue
-// (Conv2d::run_residual), in registers.
+// (Conv2d::run_residual), in registers. On the large maps (stages 1-2) a block runs by bands
+// of rows instead, layer after layer per band while the band is in cache (bottleneck_rows).
 #pragma once
 #include <array>
 #include <cstddef>
@@ -56,6 +57,7 @@ class RegNetX400MF {
     int c_in = 0, c_out = 0, w_b = 0, stride = 1;
     int in_h = 0, in_w = 0, out_h = 0, out_w = 0;
     bool proj = false;
+    bool by_rows = false;  // computed by bottleneck_rows() (src/kernels/bottleneck_rows.h)
     Conv2d a, b, c;  // c = f.c, or [f.c | proj] on the stacked input when proj
   };
   void run_block(const Block& blk, ConstCHW x, CHW out, Work& work, float* scratch,

@@ -36,6 +36,10 @@ class Conv2d {
          const BatchNormParams* bn = nullptr);
 
   const Spec& spec() const { return spec_; }
+  // The packed weight (conv_impl's layout for this spec) and the folded bias, for kernels that
+  // run a layer piece by piece (src/kernels/bottleneck_rows.h).
+  const float* packed_weight() const { return weight_.data(); }
+  const float* folded_bias() const { return bias_.data(); }
   int out_h(int in_h) const;
   int out_w(int in_w) const;
   size_t scratch_floats(int in_h, int in_w) const;

@@ -467,14 +467,38 @@ Geometry padded_geometry(const Conv2d::Spec& s, int H, int W) {
   return g;
 }
 
+// One channel tile: output channels [ob * kP, + kP) of group grp at output rows [oy0, oy0 + rows)
+// (rows <= kMaxRows) and columns [ox0, ox0 + kCols8), from zero-padded planes (`planes`: the
+// first input channel's padded row and column 0 of output row 0; rows of wp floats, channels
+// ch_stride apart), scattered into out (output channel 0, planes of out_plane floats, rows of ow).
+void channel_tile_at(const Conv2d::Spec& s, const float* packed, const float* bias, const float* planes,
+                     int64_t wp, int64_t ch_stride, const int64_t* tap_off, int chunk, int grp, int ob,
+                     int oy0, int rows, int ox0, float* out, int64_t out_plane, int ow, float* tile) {
+  const int cin_g = s.in_c / s.groups, cout_g = s.out_c / s.groups, nob = cout_g / kP;
+  const int taps = s.kh * s.kw, S = s.stride;
+  const float* base = planes + int64_t(grp) * cin_g * ch_stride + int64_t(oy0) * S * wp + int64_t(ox0) * S;
+  const float* w = packed + (int64_t(grp) * nob + ob) * int64_t(cin_g) * taps * kP;
+  const float* bp = bias + grp * cout_g + ob * kP;
+  const int variant = (rows - 1) * 2 + (S == 2);
+  switch (variant) {
+    case 0: channel_tile<1, 1>(base, wp, ch_stride, tap_off, chunk, cin_g, taps, w, bp, s.act, tile); break;
+    case 1: channel_tile<1, 2>(base, wp, ch_stride, tap_off, chunk, cin_g, taps, w, bp, s.act, tile); break;
+    case 2: channel_tile<2, 1>(base, wp, ch_stride, tap_off, chunk, cin_g, taps, w, bp, s.act, tile); break;
+    case 3: channel_tile<2, 2>(base, wp, ch_stride, tap_off, chunk, cin_g, taps, w, bp, s.act, tile); break;
+    case 4: channel_tile<3, 1>(base, wp, ch_stride, tap_off, chunk, cin_g, taps, w, bp, s.act, tile); break;
+    default: channel_tile<3, 2>(base, wp, ch_stride, tap_off, chunk, cin_g, taps, w, bp, s.act, tile); break;
+  }
+  scatter_channel_tile(tile, rows, out + (grp * cout_g + ob * kP) * out_plane + int64_t(oy0) * ow + ox0,
+                       out_plane, ow);
+}
+
 void channel_tile_conv(const Conv2d::Spec& s, const float* packed, const float* bias, ConstCHW in,
                        CHW out, float* scratch, int threads) {
   const Geometry g = padded_geometry(s, in.h, in.w);
-  const int G = s.groups, cin_g = s.in_c / G, cout_g = s.out_c / G, nob = cout_g / kP;
-  const int oh = out.h, ow = out.w, taps = g.taps, S = s.stride;
+  const int G = s.groups, nob = s.out_c / G / kP;
+  const int oh = out.h, ow = out.w;
   const int row_blocks = (oh + kMaxRows - 1) / kMaxRows, col_blocks = (ow + kCols8 - 1) / kCols8;
   const int64_t items = int64_t(G) * nob * row_blocks * col_blocks;
-  const int64_t wblock = int64_t(cin_g) * taps * kP;
   const bool par = threads > 1 && items > 1;
   kern::parallel(par ? threads : 1, [&](int t, int nt) {
     build_planes_share(s, g, in, scratch, t, nt);
@@ -491,20 +515,8 @@ void channel_tile_conv(const Conv2d::Spec& s, const float* packed, const float* 
       const int oy0 = rb * kMaxRows, rows = std::min(kMaxRows, oh - oy0);
       // The last column block ends at ow, overlapping the previous one (same values).
       const int ox0 = std::max(0, std::min(cb * kCols8, ow - kCols8));
-      const float* base = scratch + int64_t(grp) * cin_g * g.plane + int64_t(oy0) * S * g.Wq + int64_t(ox0) * S;
-      const float* w = packed + (int64_t(grp) * nob + ob) * wblock;
-      const float* bp = bias + grp * cout_g + ob * kP;
-      const int variant = (rows - 1) * 2 + (S == 2);
-      switch (variant) {
-        case 0: channel_tile<1, 1>(base, g.Wq, g.plane, tap_off, chunk, cin_g, taps, w, bp, s.act, tile); break;
-        case 1: channel_tile<1, 2>(base, g.Wq, g.plane, tap_off, chunk, cin_g, taps, w, bp, s.act, tile); break;
-        case 2: channel_tile<2, 1>(base, g.Wq, g.plane, tap_off, chunk, cin_g, taps, w, bp, s.act, tile); break;
-        case 3: channel_tile<2, 2>(base, g.Wq, g.plane, tap_off, chunk, cin_g, taps, w, bp, s.act, tile); break;
-        case 4: channel_tile<3, 1>(base, g.Wq, g.plane, tap_off, chunk, cin_g, taps, w, bp, s.act, tile); break;
-        default: channel_tile<3, 2>(base, g.Wq, g.plane, tap_off, chunk, cin_g, taps, w, bp, s.act, tile); break;
-      }
-      scatter_channel_tile(tile, rows, out.channel(grp * cout_g + ob * kP) + int64_t(oy0) * ow + ox0,
-                           out.plane(), ow);
+      channel_tile_at(s, packed, bias, scratch, g.Wq, g.plane, tap_off, chunk, grp, ob, oy0, rows, ox0,
+                      out.data, out.plane(), ow, tile);
     }
   });
 }
@@ -518,6 +530,26 @@ bool channel_tile_preferred(const Conv2d::Spec& s, int out_h, int out_w) {
   // pixel tiles win on large stride-1 maps with short reductions (K = 144 or 576 at 48x64+).
   const int k = (s.in_c / s.groups) * s.kh * s.kw;
   return s.stride == 2 || int64_t(out_h) * out_w <= kChannelTileMaxPixels || k >= kChannelTileMinK;
+}
+
+void channel_tile_rows(const Conv2d::Spec& s, const float* packed, const float* bias, const float* planes,
+                       int64_t wp, int64_t ch_stride, float* out, int64_t out_plane, int rows, int ow) {
+  Geometry g = padded_geometry(s, 1, 1);
+  g.Wq = int(wp);
+  g.plane = ch_stride;
+  int64_t tap_off[kMaxTapOffsets];
+  const int chunk = tap_chunk(s);
+  tap_offsets(s, g, chunk, tap_off);
+  alignas(64) float tile[kMaxRows * kCols8 * kP];
+  const int nob = s.out_c / s.groups / kP, col_blocks = (ow + kCols8 - 1) / kCols8;
+  packed += pixel_tile_floats(s);
+  for (int grp = 0; grp < s.groups; ++grp)
+    for (int oy0 = 0; oy0 < rows; oy0 += kMaxRows)
+      for (int cb = 0; cb < col_blocks; ++cb)
+        for (int ob = 0; ob < nob; ++ob)
+          channel_tile_at(s, packed, bias, planes, wp, ch_stride, tap_off, chunk, grp, ob, oy0,
+                          std::min(kMaxRows, rows - oy0), std::max(0, std::min(cb * kCols8, ow - kCols8)),
+                          out, out_plane, ow, tile);
 }
 
 namespace {

@@ -52,6 +52,13 @@ size_t blocked_scratch_floats(const Conv2d::Spec& s, int in_h, int in_w, int out
 // ChannelTiles falls back to PixelTiles when unsupported (or out_w < 8).
 void blocked_conv(const Conv2d::Spec& s, const float* packed_weight, const float* bias, ConstCHW in,
                   CHW out, float* scratch, int threads, BlockedScheme scheme = BlockedScheme::Auto);
+// Channel tiles on the calling thread over `rows` output rows (out: output channel 0, planes of
+// out_plane floats, rows of ow >= 8) from zero-padded planes the caller built: `planes` is the
+// first input channel's padded row out_row * stride, rows of wp floats, channels ch_stride
+// apart. Bit for bit the rows blocked_conv computes with BlockedScheme::ChannelTiles.
+void channel_tile_rows(const Conv2d::Spec& s, const float* packed_weight, const float* bias,
+                       const float* planes, int64_t wp, int64_t ch_stride, float* out, int64_t out_plane,
+                       int rows, int ow);
 // The 2x2 phase conv of a nearest-x2 upsample followed by a 3x3 conv (src/kernels/phase_conv.h)
 // on pixel tiles, each tile written straight into the interleaved output: output channel
 // 4 * o + 2 * a + b at (u, v) goes to out[o][2u - a][2v - b] (where that lies inside out) as

@@ -144,8 +144,10 @@ void pack(const float* w, int out_c, int in_c, float* packed) {
 }
 
 void run_columns(const float* packed, const float* bias, int out_c, int in_c, const float* x,
-                 int64_t ldx, float* out, int64_t ldo, int64_t c0, int64_t c1, Act act) {
-  run_block(packed, bias, out_c, in_c, x, ldx, out, ldo, c0, c1, 0, (out_c + kOcb - 1) / kOcb, act);
+                 int64_t ldx, float* out, int64_t ldo, int64_t c0, int64_t c1, Act act,
+                 const float* residual, int64_t ldr) {
+  run_block(packed, bias, out_c, in_c, x, ldx, out, ldo, c0, c1, 0, (out_c + kOcb - 1) / kOcb, act,
+            Residual{residual, ldr});
 }
 
 void run(const float* packed, const float* bias, int out_c, int in_c, const float* x, int64_t ldx,

@@ -17,9 +17,11 @@ constexpr int kOcb = 8;  // output channels per register tile
 void pack(const float* w, int out_c, int in_c, float* packed);
 size_t packed_floats(int out_c, int in_c);
 
-// Columns [c0, c1) of out (out_c x ldo) = act(W x + bias), single-threaded.
+// Columns [c0, c1) of out (out_c x ldo) = act(W x + bias [+ residual]), single-threaded (the
+// residual as in run(); its column c0 at residual[c0]).
 void run_columns(const float* packed, const float* bias, int out_c, int in_c, const float* x,
-                 int64_t ldx, float* out, int64_t ldo, int64_t c0, int64_t c1, Act act);
+                 int64_t ldx, float* out, int64_t ldo, int64_t c0, int64_t c1, Act act,
+                 const float* residual = nullptr, int64_t ldr = 0);
 
 // Whole product over n columns, split over threads by column ranges. With a residual
 // (out_c x ldr, same columns): out = act(W x + bias + residual), added in registers before the

@@ -1,0 +1,152 @@
+// A bottleneck block by bands of output rows, see bottleneck_rows.h.
+#include "src/kernels/bottleneck_rows.h"
+
+#include <algorithm>
+#include <cstring>
+#include <stdexcept>
+#include <string>
+
+#include "src/kernels/act_packet.h"
+#include "src/kernels/conv2d_impl.h"
+#include "src/kernels/pointwise_kernel.h"
+#include "src/runtime/parallel.h"
+
+namespace mmism {
+namespace {
+
+constexpr int kBandRows = 3;  // output rows per band: one row block of the channel tiles
+
+int64_t round16(int64_t n) { return (n + 15) / 16 * 16; }
+
+// One thread's buffers: f.a's output as zero-padded rows (f.b's planes), the f.a rows it computes
+// before they are copied in, and the band's input to f.c.
+struct Bands {
+  int S = 1, H = 0, W = 0, oh = 0, ow = 0;
+  int wb = 0, cin = 0, kc = 0;  // f.a output channels, block input channels, f.c input channels
+  int rows_in = 0;              // padded input rows a whole band reads
+  int keep = 0;                 // of them, the first rows of the next band
+  int wp = 0;                   // padded row width
+  int64_t band_plane = 0, a_plane = 0, c_plane = 0;
+
+  Bands(const BottleneckConvs& blk, int in_h, int in_w) {
+    const Conv2d::Spec& b = blk.b->spec();
+    S = b.stride;
+    H = in_h;
+    W = in_w;
+    oh = blk.b->out_h(in_h);
+    ow = blk.b->out_w(in_w);
+    wb = b.in_c;
+    cin = blk.a->spec().in_c;
+    kc = blk.c->spec().in_c;
+    rows_in = (kBandRows - 1) * S + 3;
+    keep = 3 - S;
+    wp = W + 2;
+    band_plane = round16(int64_t(rows_in) * wp);
+    a_plane = round16(int64_t(rows_in) * W);
+    c_plane = round16(int64_t(kBandRows) * ow);
+  }
+  size_t floats() const { return size_t(wb) * (band_plane + a_plane) + size_t(kc) * c_plane; }
+};
+
+bool pointwise_1x1(const Conv2d::Spec& s) {
+  return conv_impl::choose_path(s) == conv_impl::Path::Pointwise && s.groups == 1;
+}
+
+// Bands [b0, b1) of the output on this thread, in order: each whole band's last `keep` padded
+// rows are the next one's first, so f.a computes every row once (but at the range's start).
+void run_bands(const BottleneckConvs& blk, const Bands& L, ConstCHW x, CHW out, float* buf, int b0, int b1) {
+  const Conv2d &a = *blk.a, &b = *blk.b, &c = *blk.c;
+  float* planes = buf;
+  float* a_rows = planes + L.wb * L.band_plane;
+  float* stacked = a_rows + L.wb * L.a_plane;
+  // The pad columns stay zero: the rows below only ever write columns [1, W + 1).
+  std::memset(planes, 0, sizeof(float) * size_t(L.wb * L.band_plane));
+  for (int band = b0; band < b1; ++band) {
+    const int oy0 = band * kBandRows, rows = std::min(kBandRows, L.oh - oy0);
+    const int p0 = oy0 * L.S, n_in = (rows - 1) * L.S + 3;  // padded rows [p0, p0 + n_in)
+    int j0 = 0;
+    if (band > b0) {
+      for (int ch = 0; ch < L.wb; ++ch) {
+        float* pc = planes + ch * L.band_plane;
+        std::memcpy(pc, pc + int64_t(L.rows_in - L.keep) * L.wp, sizeof(float) * size_t(L.keep) * L.wp);
+      }
+      j0 = L.keep;
+    }
+    // Padded row p0 + j is input row p0 + j - 1; those outside the image are zero.
+    const int ya = std::max(0, p0 + j0 - 1), yb = std::min(L.H, p0 + n_in - 1);
+    for (int j = j0; j < n_in; ++j) {
+      const int y = p0 + j - 1;
+      if (y >= 0 && y < L.H) continue;
+      for (int ch = 0; ch < L.wb; ++ch)
+        std::memset(planes + ch * L.band_plane + int64_t(j) * L.wp + 1, 0, sizeof(float) * size_t(L.W));
+    }
+    if (yb > ya) {
+      pointwise::run_columns(a.packed_weight(), a.folded_bias(), L.wb, L.cin, x.data + int64_t(ya) * L.W,
+                             x.plane(), a_rows, L.a_plane, 0, int64_t(yb - ya) * L.W, a.spec().act);
+      for (int ch = 0; ch < L.wb; ++ch)
+        for (int y = ya; y < yb; ++y)
+          kern::copy_floats(planes + ch * L.band_plane + int64_t(y + 1 - p0) * L.wp + 1,
+                            a_rows + ch * L.a_plane + int64_t(y - ya) * L.W, L.W);
+    }
+    conv_impl::channel_tile_rows(b.spec(), b.packed_weight(), b.folded_bias(), planes, L.wp, L.band_plane,
+                                 stacked, L.c_plane, rows, L.ow);
+    if (blk.proj) {  // the strided block input under f.b's output, as subsample() makes it
+      for (int ch = 0; ch < L.cin; ++ch)
+        for (int r = 0; r < rows; ++r) {
+          const float* src = x.channel(ch) + int64_t(oy0 + r) * L.S * L.W;
+          float* dst = stacked + (L.wb + ch) * L.c_plane + r * L.ow;
+          if (L.S == 2) {  // constant stride: vectorises
+            for (int j = 0; j < L.ow; ++j) dst[j] = src[2 * j];
+          } else {
+            for (int j = 0; j < L.ow; ++j) dst[j] = src[j];
+          }
+        }
+    }
+    const int64_t o0 = int64_t(oy0) * L.ow;
+    pointwise::run_columns(c.packed_weight(), c.folded_bias(), c.spec().out_c, L.kc, stacked, L.c_plane,
+                           out.data + o0, out.plane(), 0, int64_t(rows) * L.ow, c.spec().act,
+                           blk.proj ? nullptr : x.data + o0, x.plane());
+  }
+}
+
+}  // namespace
+
+bool bottleneck_rows_supports(const BottleneckConvs& blk, int in_h, int in_w) {
+  if (!blk.a || !blk.b || !blk.c || in_h < 1 || in_w < kern::kPacket) return false;
+  const Conv2d::Spec &a = blk.a->spec(), &b = blk.b->spec(), &c = blk.c->spec();
+  const int oh = blk.b->out_h(in_h), ow = blk.b->out_w(in_w);
+  const bool shapes = b.in_c == a.out_c && b.out_c == a.out_c &&
+                      c.in_c == b.out_c + (blk.proj ? a.in_c : 0) &&
+                      (blk.proj || (b.stride == 1 && c.out_c == a.in_c));
+  return shapes && pointwise_1x1(a) && pointwise_1x1(c) && b.kh == 3 && b.kw == 3 && b.pad == 1 &&
+         b.dilation == 1 && b.pad_mode == PadMode::Zero && (b.stride == 1 || b.stride == 2) &&
+         oh >= 1 && ow >= kern::kPacket && conv_impl::choose_path(b) == conv_impl::Path::Blocked &&
+         conv_impl::channel_tile_preferred(b, oh, ow);
+}
+
+size_t bottleneck_rows_thread_floats(const BottleneckConvs& blk, int in_h, int in_w) {
+  return Bands(blk, in_h, in_w).floats();
+}
+
+void bottleneck_rows(const BottleneckConvs& blk, ConstCHW x, CHW out, float* scratch,
+                     size_t scratch_floats, int threads) {
+  if (!bottleneck_rows_supports(blk, x.h, x.w))
+    throw std::invalid_argument("bottleneck_rows: block not supported on a " + std::to_string(x.h) + "x" +
+                                std::to_string(x.w) + " input");
+  const Bands L(blk, x.h, x.w);
+  const int out_c = blk.c->spec().out_c;
+  if (x.c != L.cin || out.c != out_c || out.h != L.oh || out.w != L.ow || !x.data || !out.data)
+    throw std::invalid_argument("bottleneck_rows: input " + std::to_string(x.c) + "x" + std::to_string(x.h) +
+                                "x" + std::to_string(x.w) + " or output " + std::to_string(out.c) + "x" +
+                                std::to_string(out.h) + "x" + std::to_string(out.w) + " does not fit the block");
+  const size_t per = L.floats();
+  if (!scratch || scratch_floats < per) throw std::invalid_argument("bottleneck_rows: scratch too small");
+  const int bands = (L.oh + kBandRows - 1) / kBandRows;
+  const int nt = int(std::min<int64_t>({int64_t(kern::team(threads)), bands, int64_t(scratch_floats / per)}));
+  kern::parallel(nt, [&](int t, int n) {
+    run_bands(blk, L, x, out, scratch + per * size_t(t), int(int64_t(bands) * t / n),
+              int(int64_t(bands) * (t + 1) / n));
+  });
+}
+
+}  // namespace mmism

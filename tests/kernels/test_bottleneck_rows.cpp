@@ -1,0 +1,135 @@
+// The bottleneck block by bands of rows (src/kernels/bottleneck_rows.h, what RegNet's stages 1-2
+// run) against its oracle, the same block layer by layer through Conv2d (f.a, f.b, then the
+// projection's subsample + f.c, or f.c with the residual): bit for bit, at 1 to 3 threads, with
+// scratch for fewer threads than asked, and the plain direct conv chain within float rounding.
+#include <gtest/gtest.h>
+
+#include <cstring>
+#include <limits>
+#include <random>
+#include <stdexcept>
+#include <vector>
+
+#include "src/kernels/bottleneck_rows.h"
+#include "src/kernels/conv2d_impl.h"
+#include "src/kernels/subsample.h"
+#include "tests/kernels/golden_util.h"
+
+namespace mmism {
+namespace {
+using kernel_test::close_to;
+
+struct Case {
+  int c_in, w, h, wd, stride;  // block input channels, block width, input size, f.b stride
+};
+
+std::vector<float> randn(size_t n, std::mt19937& rng, float sd) {
+  std::normal_distribution<float> d(0.f, sd);
+  std::vector<float> v(n);
+  for (float& x : v) x = d(rng);
+  return v;
+}
+
+// The layer-by-layer block with the given runner for each conv (Conv2d::run or direct_conv).
+struct Block {
+  Conv2d::Spec sa, sb, sc;
+  std::vector<float> wa, ba, wb, bb, wc, bc;
+  Conv2d a, b, c;
+  bool proj;
+  Block(const Case& k, std::mt19937& rng) : proj(k.stride != 1 || k.c_in != k.w) {
+    sa = conv_spec(k.c_in, k.w, 1, Act::ReLU);
+    sb = conv_spec(k.w, k.w, 3, Act::ReLU, k.stride, k.w / 16);
+    const int kc = k.w + (proj ? k.c_in : 0);
+    sc = conv_spec(kc, proj ? k.w : k.c_in, 1, Act::ReLU);
+    wa = randn(size_t(k.w) * k.c_in, rng, 0.3f), ba = randn(k.w, rng, 0.2f);
+    wb = randn(size_t(k.w) * 16 * 9, rng, 0.15f), bb = randn(k.w, rng, 0.2f);
+    wc = randn(size_t(sc.out_c) * kc, rng, 0.2f), bc = randn(sc.out_c, rng, 0.2f);
+    a = Conv2d(sa, wa, ba);
+    b = Conv2d(sb, wb, bb);
+    c = Conv2d(sc, wc, bc);
+  }
+  BottleneckConvs convs() const { return BottleneckConvs{&a, &b, &c, proj}; }
+  // direct: the plain direct conv for every layer (the oracle of the fast paths).
+  void layers(ConstCHW x, CHW out, bool direct, int threads) const {
+    const int oh = b.out_h(x.h), ow = b.out_w(x.w);
+    std::vector<float> fa(size_t(sa.out_c) * x.h * x.w), st(size_t(sc.in_c) * oh * ow);
+    std::vector<float> scratch(std::max({a.scratch_floats(x.h, x.w), b.scratch_floats(x.h, x.w),
+                                         c.scratch_floats(oh, ow)}) + 1);
+    const CHW av{fa.data(), sa.out_c, x.h, x.w}, fb{st.data(), sb.out_c, oh, ow};
+    if (direct) {
+      conv_impl::direct_conv(sa, wa.data(), ba.data(), x, av, 1);
+      conv_impl::direct_conv(sb, wb.data(), bb.data(), av, fb, 1);
+    } else {
+      a.run(x, av, scratch.data(), threads);
+      b.run(av, fb, scratch.data(), threads);
+    }
+    if (proj) {
+      subsample(x, sb.stride, CHW{st.data() + fb.numel(), sa.in_c, oh, ow}, 1);
+      const CHW stacked{st.data(), sc.in_c, oh, ow};
+      if (direct)
+        conv_impl::direct_conv(sc, wc.data(), bc.data(), stacked, out, 1);
+      else
+        c.run(stacked, out, scratch.data(), threads);
+    } else if (direct) {
+      Conv2d::Spec lin = sc;
+      lin.act = Act::None;
+      conv_impl::direct_conv(lin, wc.data(), bc.data(), fb, out, 1);
+      for (int64_t i = 0; i < out.numel(); ++i) out.data[i] = std::max(0.f, out.data[i] + x.data[i]);
+    } else {
+      c.run_residual(fb, x, out, threads);
+    }
+  }
+};
+
+TEST(KernelsBottleneckRows, MatchesLayerByLayer) {
+  // RegNet's stage 1 and 2 blocks at their sizes and smaller, odd heights (a short last band,
+  // an input row past the image for stride 2), widths that leave ragged column tiles.
+  const Case cases[] = {{32, 32, 96, 128, 2}, {32, 64, 48, 64, 2}, {64, 64, 24, 32, 1},
+                        {16, 32, 13, 40, 2},  {32, 32, 7, 24, 1},  {48, 32, 10, 32, 2}};
+  std::mt19937 rng(5);
+  for (const Case& k : cases) {
+    SCOPED_TRACE(std::to_string(k.c_in) + "->" + std::to_string(k.w) + " @" + std::to_string(k.h) + "x" +
+                 std::to_string(k.wd) + " s" + std::to_string(k.stride));
+    const Block blk(k, rng);
+    ASSERT_TRUE(bottleneck_rows_supports(blk.convs(), k.h, k.wd));
+    const std::vector<float> x = randn(size_t(k.c_in) * k.h * k.wd, rng, 1.f);
+    const ConstCHW xv(x.data(), k.c_in, k.h, k.wd);
+    const int oh = blk.b.out_h(k.h), ow = blk.b.out_w(k.wd);
+    const size_t n = size_t(blk.sc.out_c) * oh * ow;
+    std::vector<float> want(n), plain(n);
+    blk.layers(xv, CHW{want.data(), blk.sc.out_c, oh, ow}, false, 1);
+    blk.layers(xv, CHW{plain.data(), blk.sc.out_c, oh, ow}, true, 1);
+    EXPECT_TRUE(close_to(plain.data(), want.data(), int64_t(n)));
+    const size_t per = bottleneck_rows_thread_floats(blk.convs(), k.h, k.wd);
+    for (int threads : {1, 2, 3}) {
+      for (size_t fit : {size_t(1), size_t(3)}) {  // scratch for one thread, or for three
+        SCOPED_TRACE("threads " + std::to_string(threads) + ", scratch for " + std::to_string(fit));
+        std::vector<float> scratch(per * fit, std::numeric_limits<float>::quiet_NaN());
+        std::vector<float> out(n, std::numeric_limits<float>::quiet_NaN());  // every value written
+        bottleneck_rows(blk.convs(), xv, CHW{out.data(), blk.sc.out_c, oh, ow}, scratch.data(), scratch.size(),
+                        threads);
+        EXPECT_EQ(std::memcmp(out.data(), want.data(), sizeof(float) * n), 0);
+      }
+    }
+  }
+}
+
+TEST(KernelsBottleneckRows, RejectsWhatItDoesNotCompute) {
+  std::mt19937 rng(6);
+  const Block blk(Case{32, 32, 24, 32, 2}, rng);
+  std::vector<float> x(32 * 24 * 32), out(32 * 12 * 16), scratch(1);
+  const ConstCHW xv(x.data(), 32, 24, 32);
+  // Too little scratch, and an output of the wrong shape: errors, nothing written.
+  EXPECT_THROW(bottleneck_rows(blk.convs(), xv, CHW{out.data(), 32, 12, 16}, scratch.data(), 1, 1),
+               std::invalid_argument);
+  std::vector<float> big(bottleneck_rows_thread_floats(blk.convs(), 24, 32));
+  EXPECT_THROW(bottleneck_rows(blk.convs(), xv, CHW{out.data(), 32, 11, 16}, big.data(), big.size(), 1),
+               std::invalid_argument);
+  // A 5x5 f.b is not a bottleneck of this form.
+  Conv2d::Spec s5 = conv_spec(32, 32, 5, Act::ReLU, 2, 2);
+  const Conv2d b5(s5, std::vector<float>(32 * 16 * 25, 0.f), {});
+  EXPECT_FALSE(bottleneck_rows_supports(BottleneckConvs{&blk.a, &b5, &blk.c, true}, 24, 32));
+}
+
+}  // namespace
+}  // namespace mmism
