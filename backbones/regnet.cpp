@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <stdexcept>
 
-#include "src/kernels/bottleneck_rows.h"
+#include "src/kernels/bottleneck.h"
 #include "src/kernels/subsample.h"
 #include "src/layers/load_layers.h"
 #include "src/runtime/check_chw.h"
@@ -17,9 +17,9 @@ constexpr int kStemWidth = 32;
 constexpr int kWidths[4] = {32, 64, 160, 400};
 constexpr int kDepths[4] = {1, 2, 7, 12};
 constexpr int kGroupWidth = 16;
-// Blocks whose output has at least this many rows run by bands of rows: on the smaller maps
-// (stages 3-4) everything is in L2 already, and the bands' split over threads would recompute
-// too many of f.a's rows.
+// Blocks whose output has at least this many rows run by bands of rows, the others by groups:
+// on the smaller maps (stages 3-4) everything is in L2 already, and the bands' split over
+// threads would recompute too many of f.a's rows.
 constexpr int kMinBandRows = 24;
 // The scratch holds the band buffers of this many threads (bottleneck_rows uses no more).
 constexpr int kBandThreads = 8;
@@ -89,8 +89,10 @@ RegNetX400MF::RegNetX400MF(const WeightsFile& w, const std::string& prefix, int 
         stacked_floats_ = std::max(stacked_floats_, size_t(b.w_b) * b.out_h * b.out_w);
       }
       const BottleneckConvs convs = convs_of(b.a, b.b, b.c, b.proj);
-      b.by_rows = b.out_h >= kMinBandRows && bottleneck_rows_supports(convs, h, wd);
+      b.one_kernel = bottleneck_supports(convs, h, wd);
+      b.by_rows = b.one_kernel && b.out_h >= kMinBandRows;
       if (b.by_rows) scratch_ = std::max(scratch_, kBandThreads * bottleneck_rows_thread_floats(convs, h, wd));
+      if (b.one_kernel && !b.by_rows) scratch_ = std::max(scratch_, bottleneck_groups_floats(convs, h, wd));
       track(b.a, h, wd);
       track(b.b, h, wd);
       track(b.c, b.out_h, b.out_w);
@@ -119,8 +121,12 @@ void RegNetX400MF::plan(Work& work) const {
 
 void RegNetX400MF::run_block(const Block& blk, ConstCHW x, CHW out, Work& work, float* scratch,
                              int threads) const {
-  if (blk.by_rows) {
-    bottleneck_rows(convs_of(blk.a, blk.b, blk.c, blk.proj), x, out, scratch, scratch_, threads);
+  if (blk.one_kernel) {
+    const BottleneckConvs convs = convs_of(blk.a, blk.b, blk.c, blk.proj);
+    if (blk.by_rows)
+      bottleneck_rows(convs, x, out, scratch, scratch_, threads);
+    else
+      bottleneck_groups(convs, x, out, scratch, scratch_, threads);
     return;
   }
   CHW a{work.a.data(), blk.w_b, blk.in_h, blk.in_w};

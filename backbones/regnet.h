@@ -7,7 +7,9 @@
 // [f.b output ‖ strided block input] (weights [Wc | Wp], bias bc + bp, ReLU fused), so the add
 // costs nothing; identity blocks add the residual and the ReLU in f.c's epilogue
 // (Conv2d::run_residual), in registers. On the large maps (stages 1-2) a block runs by bands
-// of rows instead, layer after layer per band while the band is in cache (bottleneck_rows).
+// of rows instead, layer after layer per band while the band is in cache, and on the small maps
+// (stages 3-4) split over f.b's groups, one team and one barrier per block
+// (src/kernels/bottleneck.h).
 #pragma once
 #include <array>
 #include <cstddef>
@@ -57,7 +59,8 @@ class RegNetX400MF {
     int c_in = 0, c_out = 0, w_b = 0, stride = 1;
     int in_h = 0, in_w = 0, out_h = 0, out_w = 0;
     bool proj = false;
-    bool by_rows = false;  // computed by bottleneck_rows() (src/kernels/bottleneck_rows.h)
+    bool one_kernel = false;  // computed by one of src/kernels/bottleneck.h's kernels:
+    bool by_rows = false;     // bottleneck_rows() (large maps), else bottleneck_groups()
     Conv2d a, b, c;  // c = f.c, or [f.c | proj] on the stacked input when proj
   };
   void run_block(const Block& blk, ConstCHW x, CHW out, Work& work, float* scratch,

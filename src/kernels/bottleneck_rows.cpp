@@ -1,10 +1,9 @@
-// A bottleneck block by bands of output rows, see bottleneck_rows.h.
-#include "src/kernels/bottleneck_rows.h"
+// A bottleneck block by bands of output rows, see bottleneck.h.
+#include "src/kernels/bottleneck.h"
 
 #include <algorithm>
 #include <cstring>
 #include <stdexcept>
-#include <string>
 
 #include "src/kernels/act_packet.h"
 #include "src/kernels/conv2d_impl.h"
@@ -48,10 +47,6 @@ struct Bands {
   size_t floats() const { return size_t(wb) * (band_plane + a_plane) + size_t(kc) * c_plane; }
 };
 
-bool pointwise_1x1(const Conv2d::Spec& s) {
-  return conv_impl::choose_path(s) == conv_impl::Path::Pointwise && s.groups == 1;
-}
-
 // Bands [b0, b1) of the output on this thread, in order: each whole band's last `keep` padded
 // rows are the next one's first, so f.a computes every row once (but at the range's start).
 void run_bands(const BottleneckConvs& blk, const Bands& L, ConstCHW x, CHW out, float* buf, int b0, int b1) {
@@ -89,7 +84,7 @@ void run_bands(const BottleneckConvs& blk, const Bands& L, ConstCHW x, CHW out, 
                             a_rows + ch * L.a_plane + int64_t(y - ya) * L.W, L.W);
     }
     conv_impl::channel_tile_rows(b.spec(), b.packed_weight(), b.folded_bias(), planes, L.wp, L.band_plane,
-                                 stacked, L.c_plane, rows, L.ow);
+                                 stacked, L.c_plane, rows, L.ow, 0, b.spec().groups);
     if (blk.proj) {  // the strided block input under f.b's output, as subsample() makes it
       for (int ch = 0; ch < L.cin; ++ch)
         for (int r = 0; r < rows; ++r) {
@@ -111,34 +106,16 @@ void run_bands(const BottleneckConvs& blk, const Bands& L, ConstCHW x, CHW out, 
 
 }  // namespace
 
-bool bottleneck_rows_supports(const BottleneckConvs& blk, int in_h, int in_w) {
-  if (!blk.a || !blk.b || !blk.c || in_h < 1 || in_w < kern::kPacket) return false;
-  const Conv2d::Spec &a = blk.a->spec(), &b = blk.b->spec(), &c = blk.c->spec();
-  const int oh = blk.b->out_h(in_h), ow = blk.b->out_w(in_w);
-  const bool shapes = b.in_c == a.out_c && b.out_c == a.out_c &&
-                      c.in_c == b.out_c + (blk.proj ? a.in_c : 0) &&
-                      (blk.proj || (b.stride == 1 && c.out_c == a.in_c));
-  return shapes && pointwise_1x1(a) && pointwise_1x1(c) && b.kh == 3 && b.kw == 3 && b.pad == 1 &&
-         b.dilation == 1 && b.pad_mode == PadMode::Zero && (b.stride == 1 || b.stride == 2) &&
-         oh >= 1 && ow >= kern::kPacket && conv_impl::choose_path(b) == conv_impl::Path::Blocked &&
-         conv_impl::channel_tile_preferred(b, oh, ow);
-}
-
 size_t bottleneck_rows_thread_floats(const BottleneckConvs& blk, int in_h, int in_w) {
   return Bands(blk, in_h, in_w).floats();
 }
 
 void bottleneck_rows(const BottleneckConvs& blk, ConstCHW x, CHW out, float* scratch,
                      size_t scratch_floats, int threads) {
-  if (!bottleneck_rows_supports(blk, x.h, x.w))
-    throw std::invalid_argument("bottleneck_rows: block not supported on a " + std::to_string(x.h) + "x" +
-                                std::to_string(x.w) + " input");
+  bottleneck_check(blk, x, out, "bottleneck_rows");
   const Bands L(blk, x.h, x.w);
-  const int out_c = blk.c->spec().out_c;
-  if (x.c != L.cin || out.c != out_c || out.h != L.oh || out.w != L.ow || !x.data || !out.data)
-    throw std::invalid_argument("bottleneck_rows: input " + std::to_string(x.c) + "x" + std::to_string(x.h) +
-                                "x" + std::to_string(x.w) + " or output " + std::to_string(out.c) + "x" +
-                                std::to_string(out.h) + "x" + std::to_string(out.w) + " does not fit the block");
+  if (L.W < kern::kPacket || L.ow < kern::kPacket)
+    throw std::invalid_argument("bottleneck_rows: rows narrower than a packet");
   const size_t per = L.floats();
   if (!scratch || scratch_floats < per) throw std::invalid_argument("bottleneck_rows: scratch too small");
   const int bands = (L.oh + kBandRows - 1) / kBandRows;

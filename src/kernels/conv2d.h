@@ -37,7 +37,7 @@ class Conv2d {
 
   const Spec& spec() const { return spec_; }
   // The packed weight (conv_impl's layout for this spec) and the folded bias, for kernels that
-  // run a layer piece by piece (src/kernels/bottleneck_rows.h).
+  // run a layer piece by piece (src/kernels/bottleneck.h).
   const float* packed_weight() const { return weight_.data(); }
   const float* folded_bias() const { return bias_.data(); }
   int out_h(int in_h) const;

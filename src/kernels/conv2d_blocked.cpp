@@ -305,6 +305,18 @@ size_t pixel_tile_floats(const Conv2d::Spec& s) {
 
 }  // namespace
 
+const float* pixel_tile_weights(const Conv2d::Spec& s, const float* packed, int grp, int ob, int64_t* wstep) {
+  const int nob = oc_blocks(s);
+  const int64_t wblock = int64_t(s.in_c / s.groups) * s.kh * s.kw * kOcb;
+  if (shared_layout(s)) {  // ob-th 8-channel part of a packet block of the channel-tile layout
+    constexpr int per = kP >= kOcb ? kP / kOcb : 1;  // shared implies kP % kOcb == 0
+    *wstep = kP;
+    return packed + (int64_t(grp) * (nob / per) + ob / per) * wblock * per + (ob % per) * kOcb;
+  }
+  *wstep = kOcb;
+  return packed + (int64_t(grp) * nob + ob) * wblock;
+}
+
 std::vector<float> pack_blocked_weight(const Conv2d::Spec& s, const std::vector<float>& w) {
   // The pixel-tile layout (unless shared), then the channel-tile layout (when supported).
   const size_t a = pixel_tile_floats(s);
@@ -333,10 +345,7 @@ void pixel_tile_conv(const Conv2d::Spec& s, const Geometry& g, const float* pack
   const int G = s.groups, cin_g = s.in_c / G, cout_g = s.out_c / G, nob = oc_blocks(s);
   const int taps = g.taps;
   const int64_t items = int64_t(G) * nob * g.n_tiles;
-  const int64_t wblock = int64_t(cin_g) * taps * kOcb;
   const int64_t ch_stride = int64_t(g.s) * g.s * g.plane;
-  const bool shared = shared_layout(s);
-  const int64_t wstep = shared ? kP : kOcb;
   const bool par = threads > 1 && items > 1;
   kern::parallel(par ? threads : 1, [&](int t, int nt) {
     build_planes_share(s, g, in, scratch, t, nt);
@@ -352,13 +361,8 @@ void pixel_tile_conv(const Conv2d::Spec& s, const Geometry& g, const float* pack
       const int grp = int(it / (int64_t(g.n_tiles) * nob));
       const int p0 = tile_i * g.tile;
       const float* planes = scratch + int64_t(grp) * cin_g * ch_stride + p0;
-      const float* w;
-      if (shared) {  // ob-th 8-channel half of a packet block of the channel-tile layout
-        constexpr int per = kP >= kOcb ? kP / kOcb : 1;  // shared implies kP % kOcb == 0
-        w = packed + (int64_t(grp) * (nob / per) + ob / per) * wblock * per + (ob % per) * kOcb;
-      } else {
-        w = packed + (int64_t(grp) * nob + ob) * wblock;
-      }
+      int64_t wstep;
+      const float* w = pixel_tile_weights(s, packed, grp, ob, &wstep);
       float bias8[kOcb];
       for (int o = 0; o < kOcb; ++o) {
         const int oc_g = ob * kOcb + o;
@@ -533,7 +537,8 @@ bool channel_tile_preferred(const Conv2d::Spec& s, int out_h, int out_w) {
 }
 
 void channel_tile_rows(const Conv2d::Spec& s, const float* packed, const float* bias, const float* planes,
-                       int64_t wp, int64_t ch_stride, float* out, int64_t out_plane, int rows, int ow) {
+                       int64_t wp, int64_t ch_stride, float* out, int64_t out_plane, int rows, int ow,
+                       int g0, int g1) {
   Geometry g = padded_geometry(s, 1, 1);
   g.Wq = int(wp);
   g.plane = ch_stride;
@@ -543,7 +548,7 @@ void channel_tile_rows(const Conv2d::Spec& s, const float* packed, const float* 
   alignas(64) float tile[kMaxRows * kCols8 * kP];
   const int nob = s.out_c / s.groups / kP, col_blocks = (ow + kCols8 - 1) / kCols8;
   packed += pixel_tile_floats(s);
-  for (int grp = 0; grp < s.groups; ++grp)
+  for (int grp = g0; grp < g1; ++grp)
     for (int oy0 = 0; oy0 < rows; oy0 += kMaxRows)
       for (int cb = 0; cb < col_blocks; ++cb)
         for (int ob = 0; ob < nob; ++ob)
@@ -615,6 +620,13 @@ void blocked_conv(const Conv2d::Spec& s, const float* packed, const float* bias,
     const int64_t fit = int64_t(blocked_scratch_floats(s, in.h, in.w, out.h, out.w) / one_channel_rows_floats(s, in.w));
     if (fit >= 1) {
       one_channel_rows_conv(s, packed, bias, in, out, scratch, int(std::min<int64_t>(threads, fit)));
+      return;
+    }
+  }
+  if (scheme == BlockedScheme::Auto && stem_rows_supports(s, out.w)) {
+    const int64_t fit = int64_t(blocked_scratch_floats(s, in.h, in.w, out.h, out.w) / stem_rows_floats(s, out.w));
+    if (fit >= 1) {
+      stem_rows_conv(s, packed, bias, in, out, scratch, int(std::min<int64_t>(threads, fit)));
       return;
     }
   }

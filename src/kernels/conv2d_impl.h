@@ -52,13 +52,14 @@ size_t blocked_scratch_floats(const Conv2d::Spec& s, int in_h, int in_w, int out
 // ChannelTiles falls back to PixelTiles when unsupported (or out_w < 8).
 void blocked_conv(const Conv2d::Spec& s, const float* packed_weight, const float* bias, ConstCHW in,
                   CHW out, float* scratch, int threads, BlockedScheme scheme = BlockedScheme::Auto);
-// Channel tiles on the calling thread over `rows` output rows (out: output channel 0, planes of
-// out_plane floats, rows of ow >= 8) from zero-padded planes the caller built: `planes` is the
-// first input channel's padded row out_row * stride, rows of wp floats, channels ch_stride
-// apart. Bit for bit the rows blocked_conv computes with BlockedScheme::ChannelTiles.
+// Channel tiles on the calling thread over `rows` output rows of groups [g0, g1) (out: output
+// channel 0, planes of out_plane floats, rows of ow >= 8) from zero-padded planes the caller
+// built: `planes` is the first input channel's padded row out_row * stride, rows of wp floats,
+// channels ch_stride apart. Bit for bit the rows blocked_conv computes with
+// BlockedScheme::ChannelTiles.
 void channel_tile_rows(const Conv2d::Spec& s, const float* packed_weight, const float* bias,
                        const float* planes, int64_t wp, int64_t ch_stride, float* out, int64_t out_plane,
-                       int rows, int ow);
+                       int rows, int ow, int g0, int g1);
 // The 2x2 phase conv of a nearest-x2 upsample followed by a 3x3 conv (src/kernels/phase_conv.h)
 // on pixel tiles, each tile written straight into the interleaved output: output channel
 // 4 * o + 2 * a + b at (u, v) goes to out[o][2u - a][2v - b] (where that lies inside out) as
@@ -73,6 +74,18 @@ bool one_channel_rows_supports(const Conv2d::Spec& s);
 size_t one_channel_rows_floats(const Conv2d::Spec& s, int in_w);
 void one_channel_rows_conv(const Conv2d::Spec& s, const float* packed_weight, const float* bias, ConstCHW in,
                            CHW out, float* scratch, int threads);
+// The pixel tiles' weights of 8-channel block ob of group grp in pack_blocked_weight()'s layout:
+// 8 weights per (ci, tap) step, *wstep floats apart.
+const float* pixel_tile_weights(const Conv2d::Spec& s, const float* packed_weight, int grp, int ob,
+                                int64_t* wstep);
+// The stem conv (conv2d_stem.cpp): groups 1, at most 4 input channels, 3x3, stride 2, zero pad
+// 1, out_c % 8 == 0 and out_w >= one packet; by output rows from per-thread rings of 3 padded
+// input rows split into even and odd columns, stem_rows_floats() of scratch per thread. Bit for
+// bit the blocked path's tiles.
+bool stem_rows_supports(const Conv2d::Spec& s, int out_w);
+size_t stem_rows_floats(const Conv2d::Spec& s, int out_w);
+void stem_rows_conv(const Conv2d::Spec& s, const float* packed_weight, const float* bias, ConstCHW in,
+                    CHW out, float* scratch, int threads);
 // Depthwise on the same padded planes (torch weight layout [c][kh][kw]); needs
 // blocked_supports(s) and blocked_scratch_floats() of scratch.
 void depthwise_conv(const Conv2d::Spec& s, const float* weight, const float* bias, ConstCHW in,

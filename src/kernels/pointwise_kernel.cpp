@@ -150,6 +150,13 @@ void run_columns(const float* packed, const float* bias, int out_c, int in_c, co
             Residual{residual, ldr});
 }
 
+void run_channels(const float* packed, const float* bias, int out_c, int in_c, const float* x, int64_t ldx,
+                  float* out, int64_t ldo, int64_t n, int oc0, int oc1, Act act, const float* residual,
+                  int64_t ldr) {
+  run_block(packed, bias, out_c, in_c, x, ldx, out, ldo, 0, n, oc0 / kOcb, (oc1 + kOcb - 1) / kOcb, act,
+            Residual{residual, ldr});
+}
+
 void run(const float* packed, const float* bias, int out_c, int in_c, const float* x, int64_t ldx,
          float* out, int64_t ldo, int64_t n, Act act, int threads, const float* residual,
          int64_t ldr) {

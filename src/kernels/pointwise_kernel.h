@@ -23,6 +23,12 @@ void run_columns(const float* packed, const float* bias, int out_c, int in_c, co
                  int64_t ldx, float* out, int64_t ldo, int64_t c0, int64_t c1, Act act,
                  const float* residual = nullptr, int64_t ldr = 0);
 
+// Output channels [oc0, oc1) (oc0 a multiple of kOcb) of all n columns: run_columns() for one
+// thread's share of the channels.
+void run_channels(const float* packed, const float* bias, int out_c, int in_c, const float* x, int64_t ldx,
+                  float* out, int64_t ldo, int64_t n, int oc0, int oc1, Act act,
+                  const float* residual = nullptr, int64_t ldr = 0);
+
 // Whole product over n columns, split over threads by column ranges. With a residual
 // (out_c x ldr, same columns): out = act(W x + bias + residual), added in registers before the
 // activation (ResNet-style blocks: no separate add pass).

@@ -14,9 +14,12 @@ mmism_add_gtest(NAME kernels_phase_conv SOURCES test_phase_conv.cpp LIBS mmism_k
 # The one-channel conv by row blocks against the flat one-channel tiles (bit for bit) and the
 # plain direct conv.
 mmism_add_gtest(NAME kernels_one_channel SOURCES test_one_channel.cpp LIBS mmism_kernels)
-# The bottleneck block by bands of rows against the same block layer by layer (bit for bit)
+# The bottleneck block by bands of rows and by groups against the same block layer by layer (bit for bit)
 # and the plain direct convs.
-mmism_add_gtest(NAME kernels_bottleneck_rows SOURCES test_bottleneck_rows.cpp LIBS mmism_kernels)
+mmism_add_gtest(NAME kernels_bottleneck SOURCES test_bottleneck.cpp LIBS mmism_kernels)
+# The stem conv by output rows against the blocked path's tiles (bit for bit) and the plain
+# direct conv.
+mmism_add_gtest(NAME kernels_stem SOURCES test_stem.cpp LIBS mmism_kernels)
 # Interposes malloc: its own binary, no goldens needed.
 mmism_add_gtest(NAME kernels_no_alloc SOURCES test_no_alloc.cpp ${CMAKE_SOURCE_DIR}/tests/common/alloc_counter.cpp LIBS mmism_kernels)
 # The ISA level (src/kernels/isa.h); in a dispatching build also run with MMISM_ISA=avx2 and
@@ -25,7 +28,7 @@ mmism_add_gtest(NAME kernels_no_alloc SOURCES test_no_alloc.cpp ${CMAKE_SOURCE_D
 mmism_add_gtest(NAME kernels_isa SOURCES test_isa.cpp LIBS mmism_kernels)
 if(MMISM_ISA_DISPATCH)
   foreach(isa avx2 sse)
-    foreach(t isa conv2d elementwise sampling topk gemm point_ops fusion phase_conv one_channel bottleneck_rows)
+    foreach(t isa conv2d elementwise sampling topk gemm point_ops fusion phase_conv one_channel bottleneck stem)
       add_test(NAME kernels_${t}_at_${isa} COMMAND kernels_${t})
       set_tests_properties(kernels_${t}_at_${isa} PROPERTIES ENVIRONMENT MMISM_ISA=${isa})
       if(t MATCHES "^(conv2d|elementwise|sampling|topk)$")

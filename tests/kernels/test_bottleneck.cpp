@@ -1,7 +1,8 @@
-// The bottleneck block by bands of rows (src/kernels/bottleneck_rows.h, what RegNet's stages 1-2
-// run) against its oracle, the same block layer by layer through Conv2d (f.a, f.b, then the
-// projection's subsample + f.c, or f.c with the residual): bit for bit, at 1 to 3 threads, with
-// scratch for fewer threads than asked, and the plain direct conv chain within float rounding.
+// The bottleneck block as one kernel (src/kernels/bottleneck.h: by bands of rows, what RegNet's
+// stages 1-2 run, and by groups, stages 3-4) against its oracle, the same block layer by layer
+// through Conv2d (f.a, f.b, then the projection's subsample + f.c, or f.c with the residual):
+// bit for bit, at 1 to 3 threads (the bands also with scratch for fewer threads than asked),
+// and the plain direct conv chain within float rounding.
 #include <gtest/gtest.h>
 
 #include <cstring>
@@ -10,7 +11,7 @@
 #include <stdexcept>
 #include <vector>
 
-#include "src/kernels/bottleneck_rows.h"
+#include "src/kernels/bottleneck.h"
 #include "src/kernels/conv2d_impl.h"
 #include "src/kernels/subsample.h"
 #include "tests/kernels/golden_util.h"
@@ -81,17 +82,19 @@ struct Block {
   }
 };
 
-TEST(KernelsBottleneckRows, MatchesLayerByLayer) {
-  // RegNet's stage 1 and 2 blocks at their sizes and smaller, odd heights (a short last band,
-  // an input row past the image for stride 2), widths that leave ragged column tiles.
-  const Case cases[] = {{32, 32, 96, 128, 2}, {32, 64, 48, 64, 2}, {64, 64, 24, 32, 1},
-                        {16, 32, 13, 40, 2},  {32, 32, 7, 24, 1},  {48, 32, 10, 32, 2}};
+TEST(KernelsBottleneck, MatchesLayerByLayer) {
+  // RegNet's blocks at their sizes (stages 1-4) and smaller, odd heights (a short last band,
+  // an input row past the image for stride 2), widths that leave ragged column tiles, group
+  // counts the threads do not divide.
+  const Case cases[] = {{32, 32, 96, 128, 2}, {32, 64, 48, 64, 2}, {64, 64, 24, 32, 1},  {64, 160, 24, 32, 2},
+                        {160, 160, 12, 16, 1}, {160, 400, 12, 16, 2}, {400, 400, 6, 8, 1}, {16, 32, 13, 40, 2},
+                        {32, 32, 7, 24, 1},    {48, 32, 10, 32, 2},   {48, 80, 5, 16, 2}};
   std::mt19937 rng(5);
   for (const Case& k : cases) {
     SCOPED_TRACE(std::to_string(k.c_in) + "->" + std::to_string(k.w) + " @" + std::to_string(k.h) + "x" +
                  std::to_string(k.wd) + " s" + std::to_string(k.stride));
     const Block blk(k, rng);
-    ASSERT_TRUE(bottleneck_rows_supports(blk.convs(), k.h, k.wd));
+    ASSERT_TRUE(bottleneck_supports(blk.convs(), k.h, k.wd));
     const std::vector<float> x = randn(size_t(k.c_in) * k.h * k.wd, rng, 1.f);
     const ConstCHW xv(x.data(), k.c_in, k.h, k.wd);
     const int oh = blk.b.out_h(k.h), ow = blk.b.out_w(k.wd);
@@ -102,19 +105,26 @@ TEST(KernelsBottleneckRows, MatchesLayerByLayer) {
     EXPECT_TRUE(close_to(plain.data(), want.data(), int64_t(n)));
     const size_t per = bottleneck_rows_thread_floats(blk.convs(), k.h, k.wd);
     for (int threads : {1, 2, 3}) {
+      const int oc = blk.sc.out_c;
       for (size_t fit : {size_t(1), size_t(3)}) {  // scratch for one thread, or for three
-        SCOPED_TRACE("threads " + std::to_string(threads) + ", scratch for " + std::to_string(fit));
+        if (ow < 16 || k.wd < 16) break;  // bands need a packet of columns
+        SCOPED_TRACE("rows, threads " + std::to_string(threads) + ", scratch for " + std::to_string(fit));
         std::vector<float> scratch(per * fit, std::numeric_limits<float>::quiet_NaN());
         std::vector<float> out(n, std::numeric_limits<float>::quiet_NaN());  // every value written
-        bottleneck_rows(blk.convs(), xv, CHW{out.data(), blk.sc.out_c, oh, ow}, scratch.data(), scratch.size(),
-                        threads);
+        bottleneck_rows(blk.convs(), xv, CHW{out.data(), oc, oh, ow}, scratch.data(), scratch.size(), threads);
         EXPECT_EQ(std::memcmp(out.data(), want.data(), sizeof(float) * n), 0);
       }
+      SCOPED_TRACE("groups, threads " + std::to_string(threads));
+      std::vector<float> scratch(bottleneck_groups_floats(blk.convs(), k.h, k.wd),
+                                 std::numeric_limits<float>::quiet_NaN());
+      std::vector<float> out(n, std::numeric_limits<float>::quiet_NaN());
+      bottleneck_groups(blk.convs(), xv, CHW{out.data(), oc, oh, ow}, scratch.data(), scratch.size(), threads);
+      EXPECT_EQ(std::memcmp(out.data(), want.data(), sizeof(float) * n), 0);
     }
   }
 }
 
-TEST(KernelsBottleneckRows, RejectsWhatItDoesNotCompute) {
+TEST(KernelsBottleneck, RejectsWhatItDoesNotCompute) {
   std::mt19937 rng(6);
   const Block blk(Case{32, 32, 24, 32, 2}, rng);
   std::vector<float> x(32 * 24 * 32), out(32 * 12 * 16), scratch(1);
@@ -125,10 +135,12 @@ TEST(KernelsBottleneckRows, RejectsWhatItDoesNotCompute) {
   std::vector<float> big(bottleneck_rows_thread_floats(blk.convs(), 24, 32));
   EXPECT_THROW(bottleneck_rows(blk.convs(), xv, CHW{out.data(), 32, 11, 16}, big.data(), big.size(), 1),
                std::invalid_argument);
+  EXPECT_THROW(bottleneck_groups(blk.convs(), xv, CHW{out.data(), 32, 12, 16}, scratch.data(), 1, 2),
+               std::invalid_argument);
   // A 5x5 f.b is not a bottleneck of this form.
   Conv2d::Spec s5 = conv_spec(32, 32, 5, Act::ReLU, 2, 2);
   const Conv2d b5(s5, std::vector<float>(32 * 16 * 25, 0.f), {});
-  EXPECT_FALSE(bottleneck_rows_supports(BottleneckConvs{&blk.a, &b5, &blk.c, true}, 24, 32));
+  EXPECT_FALSE(bottleneck_supports(BottleneckConvs{&blk.a, &b5, &blk.c, true}, 24, 32));
 }
 
 }  // namespace

@@ -1,0 +1,108 @@
+// A bottleneck block split over f.b's groups, see bottleneck.h.
+#include <algorithm>
+#include <cstring>
+#include <stdexcept>
+
+#include "src/kernels/act_packet.h"
+#include "src/kernels/bottleneck.h"
+#include "src/kernels/conv2d_impl.h"
+#include "src/kernels/pointwise_kernel.h"
+#include "src/runtime/parallel.h"
+
+namespace mmism {
+namespace {
+
+int64_t round16(int64_t n) { return (n + 15) / 16 * 16; }
+
+// The team's buffers: f.a's output, the same as f.b's zero-padded planes, and f.c's input.
+struct Groups {
+  int H = 0, W = 0, oh = 0, ow = 0;
+  int wb = 0, cin = 0, kc = 0;  // f.a output channels, block input channels, f.c input channels
+  int groups = 1, cg = 0;       // f.b's groups and channels per group
+  int wp = 0;                   // padded row width
+  int64_t a_plane = 0, pad_plane = 0, c_plane = 0;
+
+  Groups(const BottleneckConvs& blk, int in_h, int in_w) {
+    const Conv2d::Spec& b = blk.b->spec();
+    H = in_h;
+    W = in_w;
+    oh = blk.b->out_h(in_h);
+    ow = blk.b->out_w(in_w);
+    wb = b.in_c;
+    cin = blk.a->spec().in_c;
+    kc = blk.c->spec().in_c;
+    groups = b.groups;
+    cg = b.in_c / b.groups;
+    wp = W + 2;
+    a_plane = round16(int64_t(H) * W);
+    pad_plane = round16(int64_t(H + 2) * wp);
+    c_plane = round16(int64_t(oh) * ow);
+  }
+  size_t floats() const { return size_t(wb) * (a_plane + pad_plane) + size_t(kc) * c_plane; }
+};
+
+// Thread t of nt: f.a's channels of groups [g0, g1), their padded planes, f.b on those groups,
+// and its share of the strided block input under f.b's output.
+void groups_share(const BottleneckConvs& blk, const Groups& L, ConstCHW x, float* fa, float* planes,
+                  float* stacked, int t, int nt) {
+  const Conv2d &a = *blk.a, &b = *blk.b;
+  const int g0 = L.groups * t / nt, g1 = L.groups * (t + 1) / nt, c0 = g0 * L.cg, c1 = g1 * L.cg;
+  if (c1 > c0) {
+    pointwise::run_channels(a.packed_weight(), a.folded_bias(), L.wb, L.cin, x.data, x.plane(), fa, L.a_plane,
+                            int64_t(L.H) * L.W, c0, c1, a.spec().act);
+    for (int ch = c0; ch < c1; ++ch) {
+      float* pc = planes + ch * L.pad_plane;
+      std::memset(pc, 0, sizeof(float) * size_t(L.pad_plane));
+      for (int y = 0; y < L.H; ++y)
+        kern::copy_floats(pc + int64_t(y + 1) * L.wp + 1, fa + ch * L.a_plane + int64_t(y) * L.W, L.W);
+    }
+    conv_impl::channel_tile_rows(b.spec(), b.packed_weight(), b.folded_bias(), planes, L.wp, L.pad_plane,
+                                 stacked, L.c_plane, L.oh, L.ow, g0, g1);
+  }
+  if (!blk.proj) return;
+  const int S = b.spec().stride;
+  for (int ch = L.cin * t / nt; ch < L.cin * (t + 1) / nt; ++ch)
+    for (int i = 0; i < L.oh; ++i) {  // as subsample() makes it
+      const float* src = x.channel(ch) + int64_t(i) * S * L.W;
+      float* dst = stacked + (L.wb + ch) * L.c_plane + int64_t(i) * L.ow;
+      if (S == 2) {  // constant stride: vectorises
+        for (int j = 0; j < L.ow; ++j) dst[j] = src[2 * j];
+      } else {
+        for (int j = 0; j < L.ow; ++j) dst[j] = src[j];
+      }
+    }
+}
+
+}  // namespace
+
+size_t bottleneck_groups_floats(const BottleneckConvs& blk, int in_h, int in_w) {
+  return Groups(blk, in_h, in_w).floats();
+}
+
+void bottleneck_groups(const BottleneckConvs& blk, ConstCHW x, CHW out, float* scratch,
+                       size_t scratch_floats, int threads) {
+  bottleneck_check(blk, x, out, "bottleneck_groups");
+  const Groups L(blk, x.h, x.w);
+  if (!scratch || scratch_floats < L.floats()) throw std::invalid_argument("bottleneck_groups: scratch too small");
+  float* fa = scratch;
+  float* planes = fa + L.wb * L.a_plane;
+  float* stacked = planes + L.wb * L.pad_plane;
+  const Conv2d& c = *blk.c;
+  const int out_c = c.spec().out_c, nob = (out_c + pointwise::kOcb - 1) / pointwise::kOcb;
+  // f.a's share must start on a register tile of output channels.
+  const bool split = L.cg % pointwise::kOcb == 0;
+  const double flops = blk.a->flops(x.h, x.w) + blk.b->flops(x.h, x.w) + c.flops(out.h, out.w);
+  const int nt = split && flops >= kern::kParallelMinFlops ? std::min({kern::team(threads), L.groups, nob}) : 1;
+  kern::parallel(nt, [&](int t, int n) {
+    groups_share(blk, L, x, fa, planes, stacked, t, n);
+    kern::barrier();  // f.c reads every group's output
+    const int ob0 = nob * t / n, ob1 = nob * (t + 1) / n;
+    if (ob1 > ob0)
+      pointwise::run_channels(c.packed_weight(), c.folded_bias(), out_c, L.kc, stacked, L.c_plane, out.data,
+                              out.plane(), out.plane(), ob0 * pointwise::kOcb,
+                              std::min(out_c, ob1 * pointwise::kOcb), c.spec().act,
+                              blk.proj ? nullptr : x.data, x.plane());
+  });
+}
+
+}  // namespace mmism
