@@ -51,10 +51,16 @@ void groups_share(const BottleneckConvs& blk, const Groups& L, ConstCHW x, float
     pointwise::run_channels(a.packed_weight(), a.folded_bias(), L.wb, L.cin, x.data, x.plane(), fa, L.a_plane,
                             int64_t(L.H) * L.W, c0, c1, a.spec().act);
     for (int ch = c0; ch < c1; ++ch) {
+      // Only the pad cells are cleared (the scratch is shared with other layers): the top and
+      // bottom rows, and between the rows each right pad cell with the next row's left one.
       float* pc = planes + ch * L.pad_plane;
-      std::memset(pc, 0, sizeof(float) * size_t(L.pad_plane));
-      for (int y = 0; y < L.H; ++y)
-        kern::copy_floats(pc + int64_t(y + 1) * L.wp + 1, fa + ch * L.a_plane + int64_t(y) * L.W, L.W);
+      std::memset(pc, 0, sizeof(float) * size_t(L.wp + 1));
+      for (int y = 0; y < L.H; ++y) {
+        float* row = pc + int64_t(y + 1) * L.wp + 1;
+        kern::copy_floats(row, fa + ch * L.a_plane + int64_t(y) * L.W, L.W);
+        row[L.W] = row[L.W + 1] = 0.f;
+      }
+      std::memset(pc + int64_t(L.H + 1) * L.wp, 0, sizeof(float) * size_t(L.wp));
     }
     conv_impl::channel_tile_rows(b.spec(), b.packed_weight(), b.folded_bias(), planes, L.wp, L.pad_plane,
                                  stacked, L.c_plane, L.oh, L.ow, g0, g1);
