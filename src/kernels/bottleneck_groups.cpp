@@ -7,6 +7,7 @@
 #include "src/kernels/bottleneck.h"
 #include "src/kernels/conv2d_impl.h"
 #include "src/kernels/pointwise_kernel.h"
+#include "src/kernels/subsample.h"
 #include "src/runtime/parallel.h"
 
 namespace mmism {
@@ -36,7 +37,7 @@ struct Groups {
     wp = W + 2;
     a_plane = round16(int64_t(H) * W);
     pad_plane = round16(int64_t(H + 2) * wp);
-    c_plane = round16(int64_t(oh) * ow);
+    c_plane = int64_t(oh) * ow;  // f.c's input planes, as subsample() writes them
   }
   size_t floats() const { return size_t(wb) * (a_plane + pad_plane) + size_t(kc) * c_plane; }
 };
@@ -66,17 +67,9 @@ void groups_share(const BottleneckConvs& blk, const Groups& L, ConstCHW x, float
                                  stacked, L.c_plane, L.oh, L.ow, g0, g1);
   }
   if (!blk.proj) return;
-  const int S = b.spec().stride;
-  for (int ch = L.cin * t / nt; ch < L.cin * (t + 1) / nt; ++ch)
-    for (int i = 0; i < L.oh; ++i) {  // as subsample() makes it
-      const float* src = x.channel(ch) + int64_t(i) * S * L.W;
-      float* dst = stacked + (L.wb + ch) * L.c_plane + int64_t(i) * L.ow;
-      if (S == 2) {  // constant stride: vectorises
-        for (int j = 0; j < L.ow; ++j) dst[j] = src[2 * j];
-      } else {
-        for (int j = 0; j < L.ow; ++j) dst[j] = src[j];
-      }
-    }
+  const int i0 = L.cin * t / nt, n = L.cin * (t + 1) / nt - i0;  // its block input channels
+  subsample(ConstCHW(x.channel(i0), n, L.H, L.W), b.spec().stride,
+            CHW{stacked + (L.wb + i0) * L.c_plane, n, L.oh, L.ow}, 1);
 }
 
 }  // namespace
