@@ -32,15 +32,21 @@ double Pointnet2Backbone::gflop() const {
   return g;
 }
 
-void Pointnet2Backbone::run_to_fp1(const float* points, int n, Work& wk, int threads,
-                                   std::vector<StageTime>* timings) const {
+void Pointnet2Backbone::run_sa(int k0, int k1, const float* points, int n, Work& wk, int threads,
+                               std::vector<StageTime>* timings) const {
   const int dim = 3 + feature_dim_;
-  sa_[0].run(points, dim, n, points + 3, dim, wk.sa[0], threads, timings);
-  for (int k = 1; k < 4; ++k) {
+  for (int k = k0; k < k1; ++k) {
+    if (k == 0) {
+      sa_[0].run(points, dim, n, points + 3, dim, wk.sa[0], threads, timings);
+      continue;
+    }
     const SetAbstraction::Work& prev = wk.sa[k - 1];
     sa_[k].run(prev.new_xyz.data(), 3, sa_[k - 1].spec().npoint, prev.pooled.data(),
                sa_[k - 1].out_ld(), wk.sa[k], threads, timings);
   }
+}
+
+void Pointnet2Backbone::run_fp1(Work& wk, int threads, std::vector<StageTime>* timings) const {
   StageTimer timer(timings);
   auto t = timer.scope("backbone_pc.fp1", fp_[0].gflop());
   fp_[0].run(wk.sa[2].new_xyz.data(), wk.sa[3].new_xyz.data(), wk.sa[2].pooled.data(), sa_[2].out_ld(),
@@ -56,7 +62,8 @@ void Pointnet2Backbone::fp2_rows(Work& wk, int r0, int r1, double* ms) const {
 
 void Pointnet2Backbone::run(const float* points, int n, Work& wk, int threads,
                             std::vector<StageTime>* timings) const {
-  run_to_fp1(points, n, wk, threads, timings);
+  run_sa(0, 4, points, n, wk, threads, timings);
+  run_fp1(wk, threads, timings);
   StageTimer timer(timings);
   auto t = timer.scope("backbone_pc.fp2", fp_[1].gflop());
   fp_[1].run(wk.sa[1].new_xyz.data(), wk.sa[2].new_xyz.data(), wk.sa[1].pooled.data(), sa_[1].out_ld(),

@@ -34,9 +34,13 @@ class Pointnet2Backbone {
   // backbone_pc.fp2.
   void run(const float* points, int n, Work& work, int threads, std::vector<StageTime>* timings) const;
 
-  // The same in pieces, for callers that chain fp2 row by row with later per-seed stages:
-  // SA1-4 and fp1, then fp2_prepare() and fp2_rows() for disjoint seed ranges (any thread).
-  void run_to_fp1(const float* points, int n, Work& work, int threads, std::vector<StageTime>* timings) const;
+  // The same in pieces, for callers that run the first SA layers beside other work or chain
+  // fp2 row by row with later per-seed stages: SA layers [k0, k1) (sa1 reads `points`, n rows;
+  // the others the layer before), run_fp1(), then fp2_prepare() and fp2_rows() for disjoint
+  // seed ranges (any thread).
+  void run_sa(int k0, int k1, const float* points, int n, Work& work, int threads,
+              std::vector<StageTime>* timings) const;
+  void run_fp1(Work& work, int threads, std::vector<StageTime>* timings) const;
   void fp2_prepare(Work& work) const;
   void fp2_rows(Work& work, int r0, int r1, double* ms) const;
 

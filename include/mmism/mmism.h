@@ -121,7 +121,10 @@ struct Box3D {
   std::array<double, 3> lengths{};
 };
 
-struct StageTime { std::string name; double ms = 0; double gflop = 0; };
+// lane 0: the stage ran on the frame's whole team. Lanes 1 and 2 ran side by side, one thread
+// each (at two threads the 2D heads run beside the start of the 3D branch): their ms overlap
+// in time, so the frame's "total" is less than the sum of the stages.
+struct StageTime { std::string name; double ms = 0; double gflop = 0; int lane = 0; };
 
 struct Result {
   int width = 0, height = 0;

@@ -52,10 +52,6 @@ inline float sq_dist(float ax, float ay, float az, float bx, float by, float bz)
 // double, so float(1e-3) itself is kept (§8.5, VoteNet's furthest_point_sampling).
 inline bool fps_skipped(float x, float y, float z) { return double(sq_norm(x, y, z)) <= 1e-3; }
 
-// This thread's number and its team's size inside a parallel region (0 and 1 without OpenMP).
-using kern::team_size;
-using kern::thread_index;
-
 // sq_norm on every lane: separate multiply and add instructions, the same rounding.
 inline Packet sq_norm_p(const Packet& dx, const Packet& dy, const Packet& dz) {
   using namespace Eigen::internal;

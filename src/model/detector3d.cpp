@@ -118,6 +118,8 @@ class Detector3DState {
   Tensor points;  // n x (3 + d)
   Shape shape2{0, 0};  // reused for resizing points
   int n = 0;
+  int sa_done = 0;          // SA layers run_front() ran
+  bool front_done = false;  // run_front() ran since the last run_rest()
   bool net_ran = false;
   UprightFrame frame;
   // network
@@ -203,6 +205,12 @@ std::unique_ptr<Detector3DState> Detector3D::make_state(int max_threads) const {
 
 void Detector3D::run(const Det3DInput& in, Detector3DState& s, int threads,
                      std::vector<StageTime>* timings) const {
+  run_front(in, s, 0, threads, timings);
+  run_rest(in, s, threads, timings);
+}
+
+void Detector3D::run_front(const Det3DInput& in, Detector3DState& s, int sa_layers, int threads,
+                           std::vector<StageTime>* timings) const {
   const Impl& m = *impl_;
   const Config& cfg = m.cfg;
   if (s.owner != this) throw Error("det3d: state was made by a different Detector3D");
@@ -212,9 +220,11 @@ void Detector3D::run(const Det3DInput& in, Detector3DState& s, int threads,
   for (bool& ok : s.stage_ok) ok = false;
   s.boxes.clear();
   s.net_ran = false;
+  s.front_done = false;
   s.n = 0;
 
-  // ---- validation (bad input is an Error naming the problem, never a crash)
+  // ---- validation (bad input is an Error naming the problem, never a crash); seg_prob is
+  // checked by run_rest(), which is the first to read it.
   if (in.has_pose)
     for (double v : in.pose)
       if (!std::isfinite(v)) throw Error("det3d: pose has non-finite values");
@@ -224,10 +234,6 @@ void Detector3D::run(const Det3DInput& in, Detector3DState& s, int threads,
   if (need_k && !(std::isfinite(K.fx) && std::isfinite(K.fy) && std::isfinite(K.cx) &&
                   std::isfinite(K.cy) && K.fx != 0 && K.fy != 0))
     throw Error("det3d: intrinsics fx, fy, cx, cy must be finite with fx, fy != 0");
-  if (m.fusion_on && (!in.seg_prob.data || in.seg_prob.c != m.fusion.sem_c() || in.seg_prob.h <= 0 ||
-                      in.seg_prob.w <= 0))
-    throw Error("det3d: semantic_fusion needs seg_prob with " + std::to_string(m.fusion.sem_c()) +
-                " channels (got " + std::to_string(in.seg_prob.c) + ")");
 
   // ---- steps 1-4: points
   {
@@ -264,11 +270,32 @@ void Detector3D::run(const Det3DInput& in, Detector3DState& s, int threads,
       s.n = N;
     }
   }
+  s.sa_done = s.n > 0 ? std::max(0, std::min(sa_layers, 4)) : 0;
+  m.backbone.run_sa(0, s.sa_done, s.points.data(), s.n, s.bb, threads, timings);
+  s.front_done = true;
+}
+
+void Detector3D::run_rest(const Det3DInput& in, Detector3DState& s, int threads,
+                          std::vector<StageTime>* timings) const {
+  const Impl& m = *impl_;
+  const Config& cfg = m.cfg;
+  if (s.owner != this) throw Error("det3d: state was made by a different Detector3D");
+  if (!s.front_done) throw Error("det3d: run_rest() without a run_front() of this frame");
+  s.front_done = false;
+  threads = std::max(1, std::min(threads, s.threads));
+  StageTimer timer(timings);
+  const int dim = 3 + m.feat_dim;
+  const PinholeK K{in.fx, in.fy, in.cx, in.cy};
+  if (m.fusion_on && (!in.seg_prob.data || in.seg_prob.c != m.fusion.sem_c() || in.seg_prob.h <= 0 ||
+                      in.seg_prob.w <= 0))
+    throw Error("det3d: semantic_fusion needs seg_prob with " + std::to_string(m.fusion.sem_c()) +
+                " channels (got " + std::to_string(in.seg_prob.c) + ")");
   if (s.n == 0) return;  // no valid points: no boxes, only det.points (0 rows) and det.boxes
 
   // ---- steps 5-8: network
   const int n = s.n;
-  m.backbone.run_to_fp1(s.points.data(), n, s.bb, threads, timings);
+  m.backbone.run_sa(s.sa_done, 4, s.points.data(), n, s.bb, threads, timings);
+  m.backbone.run_fp1(s.bb, threads, timings);
   const int S = m.backbone.num_seeds();
   const float* seed_xyz = Pointnet2Backbone::seed_xyz(s.bb);
   const float* fp2 = Pointnet2Backbone::seed_features(s.bb);

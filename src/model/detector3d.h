@@ -64,6 +64,15 @@ class Detector3D {
   // — do not add them to the wall entries.
   void run(const Det3DInput& in, Detector3DState& state, int threads,
            std::vector<StageTime>* timings) const;
+  // run() in two parts, for a caller that runs the start of the branch beside other work
+  // (model.cpp: beside the 2D heads). run_front(): validation, steps 1-4 (det.sampling) and the
+  // first `sa_layers` set-abstraction layers; it does not read in.seg_prob. run_rest(): the
+  // other layers to det.nms, on the same frame and state (it checks in.seg_prob). run() is
+  // run_front(in, state, 0, ...) then run_rest(); any split gives the same bits.
+  void run_front(const Det3DInput& in, Detector3DState& state, int sa_layers, int threads,
+                 std::vector<StageTime>* timings) const;
+  void run_rest(const Det3DInput& in, Detector3DState& state, int threads,
+                std::vector<StageTime>* timings) const;
 
   // Kept boxes of the last run, upright and world fields filled, highest score first.
   static const std::vector<Box3D>& boxes(const Detector3DState& s);

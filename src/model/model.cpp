@@ -8,6 +8,7 @@
 
 #include <mmism/mmism.h>
 #include "src/model/model_impl.h"
+#include "src/model/side_by_side.h"
 #include "src/runtime/stage_timer.h"
 #include "src/weights/weights_file.h"
 #include "src/weights/model_limits.h"
@@ -109,6 +110,25 @@ void sort_by_score(std::vector<Person>& people) {
 }
 
 std::string task_list(Tasks t) { return t.any() ? t.str() : std::string("none"); }
+
+// The set-abstraction layers the 3D lane runs beside the 2D heads: sa1 (with the sampling,
+// ~16 ms at one thread) against the neck and the heads (~15 ms).
+constexpr int kSaLayersBeside = 1;
+
+// The 2D heads (lane 1, on the calling thread) beside the 3D branch's sampling and first SA
+// layers (lane 2), each on one thread; their timings keep their own wall ms, marked by lane.
+void run_beside(const detail::ModelImpl& m, const Det3DInput& in, const Net2DRequest& req,
+                detail::StateImpl& s, std::vector<StageTime>& timings) {
+  const size_t first = timings.size();
+  s.side_timings.clear();  // keeps its capacity: no allocation after the first frame
+  side_by_side([&] { m.net2d->run_heads(req, *s.s2d, 1, &timings); },
+               [&] { m.det3d->run_front(in, *s.s3d, kSaLayersBeside, 1, &s.side_timings); });
+  for (size_t i = first; i < timings.size(); ++i) timings[i].lane = 1;
+  for (const StageTime& t : s.side_timings) {
+    timings.push_back(t);
+    timings.back().lane = 2;
+  }
+}
 
 }  // namespace
 
@@ -316,7 +336,30 @@ void Model::run(const Frame& frame, Tasks tasks, State& state, Result& r) const 
     std::string why;
     if (!m.net2d->supports(req, &why))
       throw Error("run: weights file " + m.source + " cannot compute this request: " + why);
-    m.net2d->run(as_chw(s.rgb), as_chw(s.sparse), req, *s.s2d, threads, &r.timings);
+    m.net2d->run_front(as_chw(s.rgb), as_chw(s.sparse), req, *s.s2d, threads, &r.timings);
+    Det3DInput in;
+    if (det) {
+      const Tensor* depth = Network2D::depth(*s.s2d);
+      if (!depth) throw Error("run: the 2D network produced no depth");
+      in.depth = ConstCHW(depth->data(), 1, H, W);
+      in.rgb = frame.rgb;
+      in.fx = frame.fx;
+      in.fy = frame.fy;
+      in.cx = frame.cx;
+      in.cy = frame.cy;
+      in.has_pose = frame.has_pose;
+      in.pose = frame.pose;
+      in.points = frame.points;
+      in.num_points = frame.points ? frame.num_points : 0;
+    }
+    // At two threads the heads (which gain little from a second thread) run beside the 3D
+    // branch's start, one thread each; both take about as long (docs/performance.md). With
+    // more threads each side would need its own team, a nested region: not done.
+    const bool beside = det && (req.seg || req.pose || req.ego) && threads == 2;
+    if (beside)
+      run_beside(m, in, req, s, r.timings);
+    else
+      m.net2d->run_heads(req, *s.s2d, threads, &r.timings);
     s.ran_2d = true;
     m.report("network2d", det ? 0.5 : 1.0);
 
@@ -350,24 +393,13 @@ void Model::run(const Frame& frame, Tasks tasks, State& state, Result& r) const 
 
     // --- 3D branch ----------------------------------------------------------------------------
     if (det) {
-      Det3DInput in;
-      const Tensor* depth = Network2D::depth(*s.s2d);
-      in.depth = ConstCHW(depth->data(), 1, H, W);
-      in.rgb = frame.rgb;
-      in.fx = frame.fx;
-      in.fy = frame.fy;
-      in.cx = frame.cx;
-      in.cy = frame.cy;
-      in.has_pose = frame.has_pose;
-      in.pose = frame.pose;
+      if (!beside) m.det3d->run_front(in, *s.s3d, 0, threads, &r.timings);
       if (cfg.semantic_fusion) {
         const Tensor* prob = Network2D::seg_prob(*s.s2d);
         if (!prob) throw Error("run: semantic fusion needs the seg head's probabilities");
         in.seg_prob = as_chw(*prob);
       }
-      in.points = frame.points;
-      in.num_points = frame.points ? frame.num_points : 0;
-      m.det3d->run(in, *s.s3d, threads, &r.timings);
+      m.det3d->run_rest(in, *s.s3d, threads, &r.timings);
       s.ran_3d = true;
       const std::vector<Box3D>& boxes = Detector3D::boxes(*s.s3d);
       r.boxes.assign(boxes.begin(), boxes.end());

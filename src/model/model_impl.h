@@ -3,6 +3,7 @@
 #pragma once
 #include <memory>
 #include <string>
+#include <vector>
 
 #include <mmism/mmism.h>
 #include "src/model/detector3d.h"
@@ -58,6 +59,7 @@ struct State::Impl {
   uint32_t governed_tasks = 0;  // the tasks the governor's frame times are of
   std::unique_ptr<Network2DState> s2d;
   std::unique_ptr<Detector3DState> s3d;
+  std::vector<StageTime> side_timings;  // the 3D lane's stages while it runs beside the 2D heads
   // Inputs of the last run, planned once (docs/model.md §0).
   Tensor rgb;     // [1, 3, H, W] normalised
   Tensor sparse;  // [1, 2, H/4, W/4]

@@ -271,6 +271,12 @@ std::unique_ptr<Network2DState> Network2D::make_state() const {
 
 void Network2D::run(ConstCHW rgb, ConstCHW sparse, const Net2DRequest& req, Network2DState& s,
                     int threads, std::vector<StageTime>* timings) const {
+  run_front(rgb, sparse, req, s, threads, timings);
+  run_heads(req, s, threads, timings);
+}
+
+void Network2D::run_front(ConstCHW rgb, ConstCHW sparse, const Net2DRequest& req, Network2DState& s,
+                          int threads, std::vector<StageTime>* timings) const {
   const Impl& m = *impl_;
   threads = std::max(1, threads);
   std::string missing;
@@ -312,6 +318,17 @@ void Network2D::run(ConstCHW rgb, ConstCHW sparse, const Net2DRequest& req, Netw
     m.head_depth.run(e, s.depth_work, disp, depth, scratch, threads);
     s.computed[kDepth] = true;
   }
+}
+
+void Network2D::run_heads(const Net2DRequest& req, Network2DState& s, int threads,
+                          std::vector<StageTime>* timings) const {
+  const Impl& m = *impl_;
+  threads = std::max(1, threads);
+  if (!(req.seg || req.pose || req.ego)) return;
+  if (!s.computed[kRgb] || (req.ego && !s.computed[kSpd]))
+    throw Error("Network2D::run_heads: no run_front() of this request before");
+  StageTimer timer(timings);
+  float* scratch = s.scratch.data();
   if (req.seg || req.pose) {
     std::array<CHW, 4> p;
     for (int i = 0; i < 4; ++i) p[i] = as_chw(s.p[i]);

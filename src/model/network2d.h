@@ -45,6 +45,13 @@ class Network2D {
   // `req` needs (depth alone skips the neck; pose alone skips the spd backbone and the decoder).
   void run(ConstCHW rgb, ConstCHW sparse, const Net2DRequest& req, Network2DState& state,
            int threads, std::vector<StageTime>* timings) const;
+  // run() in two parts, for a caller that runs the heads beside other work (model.cpp: beside
+  // the start of the 3D branch): run_front() validates and runs the backbones and the depth
+  // head; run_heads() the neck and the seg, pose and ego heads of the same request and state.
+  void run_front(ConstCHW rgb, ConstCHW sparse, const Net2DRequest& req, Network2DState& state,
+                 int threads, std::vector<StageTime>* timings) const;
+  void run_heads(const Net2DRequest& req, Network2DState& state, int threads,
+                 std::vector<StageTime>* timings) const;
 
   // Outputs of the last run (nullptr / empty when not computed).
   static const Tensor* depth(const Network2DState& s);     // [1,1,192,256] metres

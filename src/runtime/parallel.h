@@ -22,20 +22,26 @@ constexpr int64_t kParallelMinElems = int64_t(1) << 15;
 // microseconds, more than such a layer takes.
 constexpr double kParallelMinFlops = 1e6;
 
-inline int thread_index() {
-#ifdef _OPENMP
-  return omp_get_thread_num();
-#else
-  return 0;
-#endif
+// No thread_index() / team_size() here on purpose: inside a body run directly within an outer
+// region (src/model/side_by_side.h) omp_get_thread_num() names the outer team's thread, not the
+// body's; a body takes its thread index and team from its (t, nt) arguments.
+
+// The team of the parallel() body the calling thread is in: 1 outside any, and for a body run
+// directly (threads <= 1) even inside an outer region, where an omp barrier would bind to the
+// outer team and wait for threads busy with other work (src/model/side_by_side.h).
+inline int& body_team() {
+  thread_local int team = 1;
+  return team;
 }
-inline int team_size() {
-#ifdef _OPENMP
-  return omp_get_num_threads();
-#else
-  return 1;
-#endif
-}
+class BodyTeam {  // sets body_team() for the duration of one body
+ public:
+  explicit BodyTeam(int team) : saved_(body_team()) { body_team() = team; }
+  ~BodyTeam() { body_team() = saved_; }
+  BodyTeam(const BodyTeam&) = delete;
+  BodyTeam& operator=(const BodyTeam&) = delete;
+ private:
+  int saved_;
+};
 
 // body(t, nt) for t = 0 .. nt-1 on a team of `threads`. With threads <= 1 the body runs
 // directly on the calling thread: libgomp allocates (and frees) a team for every parallel
@@ -46,17 +52,25 @@ inline void parallel(int threads, Body&& body) {
 #ifdef _OPENMP
   if (threads > 1) {
 #pragma omp parallel num_threads(threads)
-    body(omp_get_thread_num(), omp_get_num_threads());
+    {
+      const int nt = omp_get_num_threads();
+      BodyTeam in_team(nt);
+      body(omp_get_thread_num(), nt);
+    }
     return;
   }
 #endif
+  BodyTeam alone(1);
   body(0, 1);
 }
 
-// Inside a parallel() body: waits until every thread of the team has arrived.
+// Inside a parallel() body: waits until every thread of the body's team has arrived (nothing
+// to wait for in a body run directly).
 inline void barrier() {
 #ifdef _OPENMP
+  if (body_team() > 1) {
 #pragma omp barrier
+  }
 #endif
 }
 

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <fstream>
 #include <limits>
+#include <map>
 #include <thread>
 
 #include <mmism/mmism.h>
@@ -314,6 +315,35 @@ TEST(ModelRun, OutputsDoNotDependOnTheTeam) {
     EXPECT_EQ(b.threads, 2);
     expect_same(a, b);
   }
+}
+
+// The lane of every stage of one frame, by name (" cpu" parts included).
+std::map<std::string, int> lanes(const mmism::Result& r) {
+  std::map<std::string, int> l;
+  for (const mmism::StageTime& t : r.timings) l[t.name] = t.lane;
+  return l;
+}
+
+TEST(ModelRun, TwoThreadsRunThe2DHeadsBesideThe3DBranch) {
+  // At two threads the neck and the heads (lane 1) run beside det.sampling and sa1 (lane 2),
+  // one thread each; everything else, and every stage of a 1-thread frame or of a frame
+  // without det, on the whole team (lane 0).
+  auto m = load_all(2);
+  auto s = m->new_state();
+  s->set_adaptive_threads(false);
+  TestFrame f = make_frame(0);
+  auto two = lanes(m->run(f.frame, mmism::Tasks::all(), *s));
+  for (const char* n : {"neck", "head_seg", "head_pose", "pose_decode", "head_egomotion"})
+    EXPECT_EQ(two[n], 1) << n;
+  for (const char* n : {"det.sampling", "backbone_pc.sa1", "sa1.fps cpu", "sa1.mlp cpu"}) EXPECT_EQ(two[n], 2) << n;
+  for (const char* n : {"input", "backbone_rgb", "head_depth", "backbone_pc.sa2", "det.nms", "total"})
+    EXPECT_EQ(two[n], 0) << n;
+  auto no_det = lanes(m->run(f.frame, mmism::Tasks::parse("depth,seg,pose,ego"), *s));
+  s->set_threads(1);
+  auto one = lanes(m->run(f.frame, mmism::Tasks::all(), *s));
+  EXPECT_EQ(one.size(), two.size());
+  for (const auto* l : {&one, &no_det})
+    for (const auto& [name, lane] : *l) EXPECT_EQ(lane, 0) << name;
 }
 
 TEST(ModelRun, ReusedResultEqualsAFreshOne) {

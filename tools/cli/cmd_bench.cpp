@@ -104,6 +104,7 @@ struct RunStats {
   std::vector<double> frame_ms;
   std::vector<std::string> order;
   std::map<std::string, std::pair<double, double>> stage;  // sum ms, gflop per frame
+  std::map<std::string, int> lane;  // StageTime::lane: 1 and 2 ran side by side
 };
 
 // `iters` frames after `warmup` on a State of its own at `threads` (adaptive: the library's
@@ -129,9 +130,22 @@ RunStats time_frames(const Model& model, const Frame& frame, Tasks tasks, int th
       if (!st.stage.count(t.name)) st.order.push_back(t.name);
       st.stage[t.name].first += t.ms;
       st.stage[t.name].second += t.gflop;
+      st.lane[t.name] = t.lane;
     }
   }
   return st;
+}
+
+// "neck, head_seg | det.sampling, backbone_pc.sa1": the stages of lanes 1 and 2 (without the
+// " cpu" parts), empty when none ran side by side.
+std::string side_by_side(const RunStats& st) {
+  std::string lanes[2];
+  for (const auto& n : st.order) {
+    const int l = st.lane.at(n);
+    if (l < 1 || l > 2 || is_overlapped_part(n)) continue;
+    lanes[l - 1] += (lanes[l - 1].empty() ? "" : ", ") + n;
+  }
+  return lanes[0].empty() && lanes[1].empty() ? "" : lanes[0] + " | " + lanes[1];
 }
 
 struct FrameTimes {
@@ -252,8 +266,12 @@ int cmd_bench(const BenchOptions& o, std::ostream& out, std::ostream& err) {
       double sms = st.stage.at(n).first / staged, sg = st.stage.at(n).second / staged;
       std::snprintf(line, sizeof line, "  %-28s %7.3f  %8.3f  %8.1f\n", n.c_str(), sms, sg, sms > 0 ? sg / sms * 1e3 : 0);
       out << line;
-      stages.push_back({{"name", n}, {"ms", sms}, {"gflop", sg}, {"gflops", sms > 0 ? sg / sms * 1e3 : 0}});
+      stages.push_back({{"name", n}, {"ms", sms}, {"gflop", sg}, {"gflops", sms > 0 ? sg / sms * 1e3 : 0},
+                        {"lane", st.lane.at(n)}});
     }
+    const std::string beside = side_by_side(st);
+    if (!beside.empty())
+      out << "  side by side, one thread each (their ms overlap; the frame median is wall time): " << beside << "\n";
     json run = {{"threads", st.threads}, {"frame_ms_mean", ft.mean}, {"frame_ms_median", ft.median},
                 {"frame_ms_min", ft.best}, {"frame_ms_p90", ft.p90}, {"gflop", gflop},
                 {"gflops", ft.mean > 0 ? gflop / ft.mean * 1e3 : 0}, {"stages", stages},
