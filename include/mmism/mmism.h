@@ -66,7 +66,8 @@ constexpr Tasks operator|(Task a, Task b) { return Tasks(a) | Tasks(b); }
 
 enum class LogLevel { Debug, Info, Warn, Error };
 using LogCallback = std::function<void(LogLevel, const std::string&)>;
-// Called by Model::run between its parts with the part just finished ("network2d",
+// Called by Model::run between its parts with the part just finished ("network2d.front": the
+// trunk, the sparse backbone and the depth head; "network2d": all of the 2D network;
 // "detector3d") and the fraction of the frame done (0..1]. Return false to abort the run:
 // run() then throws mmism::Error("run: aborted ..."). Called on the thread that calls run().
 using ProgressCallback = std::function<bool(const std::string& part, double fraction)>;

@@ -337,6 +337,7 @@ void Model::run(const Frame& frame, Tasks tasks, State& state, Result& r) const 
     if (!m.net2d->supports(req, &why))
       throw Error("run: weights file " + m.source + " cannot compute this request: " + why);
     m.net2d->run_front(as_chw(s.rgb), as_chw(s.sparse), req, *s.s2d, threads, &r.timings);
+    m.report("network2d.front", det ? 0.25 : 0.6);
     Det3DInput in;
     if (det) {
       const Tensor* depth = Network2D::depth(*s.s2d);

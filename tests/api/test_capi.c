@@ -124,7 +124,7 @@ int main(int argc, char** argv) {
 
   /* Two frames of every task into the same result: the second has ego-motion. */
   CHECK(mmism_run(model, &frame, MMISM_TASK_ALL, state, result) == MMISM_OK);
-  CHECK(progress.calls == 2 && progress.last_fraction == 1.0);
+  CHECK(progress.calls == 3 && progress.last_fraction == 1.0); /* network2d.front, network2d, detector3d */
   CHECK(mmism_result_ego(result, NULL) == 0);
   CHECK(mmism_run(model, &frame, MMISM_TASK_ALL, state, result) == MMISM_OK);
   {

@@ -380,11 +380,13 @@ TEST(ModelRun, ProgressCallbackReportsPartsAndCanAbort) {
   auto s = m->new_state();
   TestFrame a = make_frame(0);
   m->run(a.frame, mmism::Tasks::all(), *s);
-  ASSERT_EQ(seen.size(), 2u);
-  EXPECT_EQ(seen[0].first, "network2d");
-  EXPECT_DOUBLE_EQ(seen[0].second, 0.5);
-  EXPECT_EQ(seen[1].first, "detector3d");
-  EXPECT_DOUBLE_EQ(seen[1].second, 1.0);
+  ASSERT_EQ(seen.size(), 3u);
+  EXPECT_EQ(seen[0].first, "network2d.front");
+  EXPECT_DOUBLE_EQ(seen[0].second, 0.25);
+  EXPECT_EQ(seen[1].first, "network2d");
+  EXPECT_DOUBLE_EQ(seen[1].second, 0.5);
+  EXPECT_EQ(seen[2].first, "detector3d");
+  EXPECT_DOUBLE_EQ(seen[2].second, 1.0);
 
   // Returning false aborts with a clear Error, and the State stays usable.
   o.progress = [](const std::string&, double) { return false; };
