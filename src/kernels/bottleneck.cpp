@@ -43,4 +43,14 @@ void bottleneck_check(const BottleneckConvs& blk, ConstCHW x, CHW out, const cha
                                 shape(out.c, out.h, out.w) + " does not fit the block");
 }
 
+BottleneckDims::BottleneckDims(const BottleneckConvs& blk, int in_h, int in_w)
+    : H(in_h),
+      W(in_w),
+      oh(blk.b->out_h(in_h)),
+      ow(blk.b->out_w(in_w)),
+      wb(blk.b->spec().in_c),
+      cin(blk.a->spec().in_c),
+      kc(blk.c->spec().in_c),
+      wp(in_w + 2) {}
+
 }  // namespace mmism

@@ -14,6 +14,7 @@
 //   barrier, and the column split of the 1x1s made every thread read every weight.
 #pragma once
 #include <cstddef>
+#include <cstdint>
 
 #include "src/kernels/conv2d.h"
 #include "src/runtime/tensor.h"
@@ -34,6 +35,16 @@ struct BottleneckConvs {
 bool bottleneck_supports(const BottleneckConvs& blk, int in_h, int in_w);
 // std::invalid_argument naming `who` unless bottleneck_supports() and x, out fit the block.
 void bottleneck_check(const BottleneckConvs& blk, ConstCHW x, CHW out, const char* who);
+
+// The block's sizes, which both schedules plan their buffers from.
+struct BottleneckDims {
+  int H = 0, W = 0, oh = 0, ow = 0;  // input and output map
+  int wb = 0, cin = 0, kc = 0;       // f.a output channels, block input channels, f.c input channels
+  int wp = 0;                        // f.b's zero-padded row width
+  BottleneckDims(const BottleneckConvs& blk, int in_h, int in_w);
+  // Floats of a buffer plane of n values, rounded up to 16 (planes start 64-byte aligned).
+  static int64_t plane(int64_t n) { return (n + 15) / 16 * 16; }
+};
 
 // Scratch floats one thread needs; bottleneck_rows() runs as many threads as fit in its scratch.
 size_t bottleneck_rows_thread_floats(const BottleneckConvs& blk, int in_h, int in_w);

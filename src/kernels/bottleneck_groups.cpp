@@ -13,30 +13,16 @@
 namespace mmism {
 namespace {
 
-int64_t round16(int64_t n) { return (n + 15) / 16 * 16; }
-
 // The team's buffers: f.a's output, the same as f.b's zero-padded planes, and f.c's input.
-struct Groups {
-  int H = 0, W = 0, oh = 0, ow = 0;
-  int wb = 0, cin = 0, kc = 0;  // f.a output channels, block input channels, f.c input channels
-  int groups = 1, cg = 0;       // f.b's groups and channels per group
-  int wp = 0;                   // padded row width
+struct Groups : BottleneckDims {
+  int groups = 1, cg = 0;  // f.b's groups and channels per group
   int64_t a_plane = 0, pad_plane = 0, c_plane = 0;
 
-  Groups(const BottleneckConvs& blk, int in_h, int in_w) {
-    const Conv2d::Spec& b = blk.b->spec();
-    H = in_h;
-    W = in_w;
-    oh = blk.b->out_h(in_h);
-    ow = blk.b->out_w(in_w);
-    wb = b.in_c;
-    cin = blk.a->spec().in_c;
-    kc = blk.c->spec().in_c;
-    groups = b.groups;
-    cg = b.in_c / b.groups;
-    wp = W + 2;
-    a_plane = round16(int64_t(H) * W);
-    pad_plane = round16(int64_t(H + 2) * wp);
+  Groups(const BottleneckConvs& blk, int in_h, int in_w) : BottleneckDims(blk, in_h, in_w) {
+    groups = blk.b->spec().groups;
+    cg = wb / groups;
+    a_plane = plane(int64_t(H) * W);
+    pad_plane = plane(int64_t(H + 2) * wp);
     c_plane = int64_t(oh) * ow;  // f.c's input planes, as subsample() writes them
   }
   size_t floats() const { return size_t(wb) * (a_plane + pad_plane) + size_t(kc) * c_plane; }

@@ -15,34 +15,21 @@ namespace {
 
 constexpr int kBandRows = 3;  // output rows per band: one row block of the channel tiles
 
-int64_t round16(int64_t n) { return (n + 15) / 16 * 16; }
-
 // One thread's buffers: f.a's output as zero-padded rows (f.b's planes), the f.a rows it computes
 // before they are copied in, and the band's input to f.c.
-struct Bands {
-  int S = 1, H = 0, W = 0, oh = 0, ow = 0;
-  int wb = 0, cin = 0, kc = 0;  // f.a output channels, block input channels, f.c input channels
-  int rows_in = 0;              // padded input rows a whole band reads
-  int keep = 0;                 // of them, the first rows of the next band
-  int wp = 0;                   // padded row width
+struct Bands : BottleneckDims {
+  int S = 1;        // f.b's stride
+  int rows_in = 0;  // padded input rows a whole band reads
+  int keep = 0;     // of them, the first rows of the next band
   int64_t band_plane = 0, a_plane = 0, c_plane = 0;
 
-  Bands(const BottleneckConvs& blk, int in_h, int in_w) {
-    const Conv2d::Spec& b = blk.b->spec();
-    S = b.stride;
-    H = in_h;
-    W = in_w;
-    oh = blk.b->out_h(in_h);
-    ow = blk.b->out_w(in_w);
-    wb = b.in_c;
-    cin = blk.a->spec().in_c;
-    kc = blk.c->spec().in_c;
+  Bands(const BottleneckConvs& blk, int in_h, int in_w) : BottleneckDims(blk, in_h, in_w) {
+    S = blk.b->spec().stride;
     rows_in = (kBandRows - 1) * S + 3;
     keep = 3 - S;
-    wp = W + 2;
-    band_plane = round16(int64_t(rows_in) * wp);
-    a_plane = round16(int64_t(rows_in) * W);
-    c_plane = round16(int64_t(kBandRows) * ow);
+    band_plane = plane(int64_t(rows_in) * wp);
+    a_plane = plane(int64_t(rows_in) * W);
+    c_plane = plane(int64_t(kBandRows) * ow);
   }
   size_t floats() const { return size_t(wb) * (band_plane + a_plane) + size_t(kc) * c_plane; }
 };
