@@ -52,7 +52,8 @@ def test_run_outputs(model):
     assert b["center"].shape == (n, 3) and b["axes"].shape == (n, 3, 3) and b["centroid"].dtype == np.float64
     assert all(name in model.det_class_names for name in b["name"])
     assert r.ego is None  # first frame of the State
-    assert r.timings and all({"name", "ms", "gflop"} <= set(t) for t in r.timings)
+    assert r.timings and all({"name", "ms", "gflop", "lane"} <= set(t) for t in r.timings)
+    assert all(t["lane"] in (0, 1, 2) for t in r.timings)
     r2 = model.run(**arrays(1), pose=np.eye(4), tasks="ego", state=s)
     assert r2.ego.shape == (6,) and r2.depth is None and r2.labels is None and r2.boxes is None
     assert "ego" in repr(r2)

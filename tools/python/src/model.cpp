@@ -210,7 +210,7 @@ PyResult to_python(Result&& r, const Tasks& tasks, const Model& model) {
   if (r.has_ego) out.ego = to_numpy(r.ego, {6});
   for (const StageTime& t : r.timings) {
     py::dict d;
-    d["name"] = t.name, d["ms"] = t.ms, d["gflop"] = t.gflop;
+    d["name"] = t.name, d["ms"] = t.ms, d["gflop"] = t.gflop, d["lane"] = t.lane;
     out.timings.append(d);
   }
   return out;
@@ -318,7 +318,8 @@ writes them as int32. Raises mmism.Error if the last run did not compute it.)")
             "axes" float64 (n, 3, 3) rows = box axes, "lengths" float64 (n, 3)
   ego       float64 (6,) axis-angle (3) and translation (3) of T_{t-1 -> t} (task ego, from
             the second frame of a State on), else None
-  timings   list of {"name", "ms", "gflop"} per stage)")
+  timings   list of {"name", "ms", "gflop", "lane"} per stage; lane 0 ran on the whole
+            team, lanes 1 and 2 side by side on one thread each (their ms overlap))")
       .def_readonly("tasks", &PyResult::tasks)
       .def_readonly("width", &PyResult::width)
       .def_readonly("height", &PyResult::height)
