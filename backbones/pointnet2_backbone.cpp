@@ -32,18 +32,31 @@ double Pointnet2Backbone::gflop() const {
   return g;
 }
 
-void Pointnet2Backbone::run_sa(int k0, int k1, const float* points, int n, Work& wk, int threads,
-                               std::vector<StageTime>* timings) const {
-  const int dim = 3 + feature_dim_;
-  for (int k = k0; k < k1; ++k) {
-    if (k == 0) {
-      sa_[0].run(points, dim, n, points + 3, dim, wk.sa[0], threads, timings);
-      continue;
-    }
-    const SetAbstraction::Work& prev = wk.sa[k - 1];
-    sa_[k].run(prev.new_xyz.data(), 3, sa_[k - 1].spec().npoint, prev.pooled.data(),
-               sa_[k - 1].out_ld(), wk.sa[k], threads, timings);
+Pointnet2Backbone::SaInput Pointnet2Backbone::sa_input(int k, const float* points, int n,
+                                                        const Work& wk) const {
+  if (k == 0) {
+    const int dim = 3 + feature_dim_;
+    return {points, dim, n, points + 3, dim};
   }
+  const SetAbstraction::Work& prev = wk.sa[k - 1];
+  return {prev.new_xyz.data(), 3, sa_[k - 1].spec().npoint, prev.pooled.data(), sa_[k - 1].out_ld()};
+}
+
+void Pointnet2Backbone::run_sa(int k0, int k1, const float* points, int n, Work& wk, int threads,
+                               std::vector<StageTime>* timings, bool k0_sampled) const {
+  for (int k = k0; k < k1; ++k) {
+    const SaInput in = sa_input(k, points, n, wk);
+    if (k == k0 && k0_sampled)
+      sa_[k].run_grouping(in.xyz, in.xs, in.n, in.feat, in.ldf, wk.sa[k], threads, timings);
+    else
+      sa_[k].run(in.xyz, in.xs, in.n, in.feat, in.ldf, wk.sa[k], threads, timings);
+  }
+}
+
+void Pointnet2Backbone::run_sa_sampling(int k, const float* points, int n, Work& wk, bool ball_query,
+                                        std::vector<StageTime>* timings) const {
+  const SaInput in = sa_input(k, points, n, wk);
+  sa_[k].run_sampling(in.xyz, in.xs, in.n, wk.sa[k], ball_query, timings);
 }
 
 void Pointnet2Backbone::run_fp1(Work& wk, int threads, std::vector<StageTime>* timings) const {

@@ -38,8 +38,14 @@ class Pointnet2Backbone {
   // fp2 row by row with later per-seed stages: SA layers [k0, k1) (sa1 reads `points`, n rows;
   // the others the layer before), run_fp1(), then fp2_prepare() and fp2_rows() for disjoint
   // seed ranges (any thread).
+  // With k0_sampled, layer k0's sequential start ran already (run_sa_sampling() of this input)
+  // and only its rest runs (SetAbstraction::run_grouping).
   void run_sa(int k0, int k1, const float* points, int n, Work& work, int threads,
-              std::vector<StageTime>* timings) const;
+              std::vector<StageTime>* timings, bool k0_sampled = false) const;
+  // The sequential start of SA layer k on the calling thread alone (SetAbstraction::
+  // run_sampling, with `ball_query` the ball query too), for a later run_sa(k, ..., true).
+  void run_sa_sampling(int k, const float* points, int n, Work& work, bool ball_query,
+                       std::vector<StageTime>* timings) const;
   void run_fp1(Work& work, int threads, std::vector<StageTime>* timings) const;
   void fp2_prepare(Work& work) const;
   void fp2_rows(Work& work, int r0, int r1, double* ms) const;
@@ -52,6 +58,14 @@ class Pointnet2Backbone {
   int seed_ld() const { return fp_[1].out_ld(); }
 
  private:
+  // Layer k's input: points (n rows of 3 + d) for sa1, else the layer before's output.
+  struct SaInput {
+    const float* xyz;
+    int xs, n;
+    const float* feat;
+    int64_t ldf;
+  };
+  SaInput sa_input(int k, const float* points, int n, const Work& work) const;
   int feature_dim_ = 0;
   SetAbstraction sa_[4];
   FeaturePropagation fp_[2];

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <stdexcept>
 #include <thread>
 
 #include "src/kernels/fps.h"
@@ -42,6 +43,7 @@ SetAbstraction::SetAbstraction(const WeightsFile& w, const std::string& prefix, 
   tnames_[2] = p + ".ballq cpu";
   tnames_[3] = p + ".group cpu";
   tnames_[4] = p + ".mlp cpu";
+  tnames_[5] = p + ".sampling";
   const std::string m = prefix + ".mlp_module.layer";
   std::vector<float> wt, b;
   const int in1 = 3 + spec.in_features;
@@ -125,8 +127,14 @@ void SetAbstraction::gather_rows(const float* xyz, int xs, const float* feat, in
   grouped_layer1(src, w, centre, spec_.radius, ids, nrows, H1, c1_pad_);
 }
 
+void SetAbstraction::query_centres(const float* xyz, int xs, int j0, int j1, Work& wk, int tid) const {
+  for (int j = j0; j < j1; ++j)
+    for (int k = 0; k < 3; ++k) wk.new_xyz[j * 3 + k] = xyz[int64_t(wk.inds[j]) * xs + k];
+  wk.grid.query_range(wk.new_xyz.data(), 3, j0, j1, spec_.nsample, wk.ball.data(), tid);
+}
+
 void SetAbstraction::process_block(const float* xyz, int xs, const float* feat, int64_t ldf, int blk,
-                                   Work& wk, int tid, double* ms) const {
+                                   bool queried, Work& wk, int tid, double* ms) const {
   const SASpec& s = spec_;
   const int64_t ld1 = c1_pad_, ld2 = l2_.out_padded(), ld3 = l3_.out_padded();
   const int rows_max = block_centres_ * s.nsample;
@@ -135,9 +143,7 @@ void SetAbstraction::process_block(const float* xyz, int xs, const float* feat, 
   int32_t* owner = wk.owner.data() + size_t(tid) * (rows_max / 8 + 1);
   const int j0 = blk * block_centres_, j1 = std::min(s.npoint, j0 + block_centres_);
   const double t0 = now_ms();
-  for (int j = j0; j < j1; ++j)
-    for (int k = 0; k < 3; ++k) wk.new_xyz[j * 3 + k] = xyz[int64_t(wk.inds[j]) * xs + k];
-  wk.grid.query_range(wk.new_xyz.data(), 3, j0, j1, s.nsample, wk.ball.data(), tid);
+  if (!queried) query_centres(xyz, xs, j0, j1, wk, tid);
   const double t1 = now_ms();
   int rows = 0;
   for (int j = j0; j < j1; ++j) {
@@ -192,38 +198,80 @@ void wait_for(const std::atomic<int>& a, int value) {
 }
 }  // namespace
 
+void SetAbstraction::begin(int n, Work& wk) const {
+  if (n > wk.max_points) plan_points(wk, n, wk.threads);  // beyond the plan: grow once
+  std::fill(wk.thread_ms.begin(), wk.thread_ms.end(), std::array<double, 4>{});
+  wk.sampled = Work::Sampled::kNone;
+}
+
 void SetAbstraction::run(const float* xyz, int xs, int n, const float* feat, int64_t ldf, Work& wk,
                          int threads, std::vector<StageTime>* timings) const {
+  const double t_start = now_ms();
+  begin(n, wk);
+  group(xyz, xs, n, feat, ldf, wk, threads, t_start, timings);
+}
+
+void SetAbstraction::run_sampling(const float* xyz, int xs, int n, Work& wk, bool ball_query,
+                                  std::vector<StageTime>* timings) const {
+  const double t0 = now_ms();
+  begin(n, wk);
+  double* my = wk.thread_ms[0].data();  // one thread: slot 0 (run_grouping's thread 0 adds to it)
+  sample(xyz, xs, n, wk, nullptr);
+  const double t1 = now_ms();
+  my[0] += t1 - t0;
+  build_grid(xyz, xs, n, wk, my);
+  if (ball_query) {
+    const double t2 = now_ms();
+    query_centres(xyz, xs, 0, spec_.npoint, wk, 0);
+    my[1] += now_ms() - t2;
+  }
+  wk.sampled = ball_query ? Work::Sampled::kBalls : Work::Sampled::kCentres;
+  if (timings) timings->push_back({tnames_[5], now_ms() - t0, 0});
+}
+
+void SetAbstraction::run_grouping(const float* xyz, int xs, int n, const float* feat, int64_t ldf,
+                                  Work& wk, int threads, std::vector<StageTime>* timings) const {
+  if (wk.sampled == Work::Sampled::kNone || n > wk.max_points)
+    throw std::logic_error(prefix_ + ": run_grouping() without a run_sampling() of its input");
+  group(xyz, xs, n, feat, ldf, wk, threads, now_ms(), timings);
+}
+
+void SetAbstraction::group(const float* xyz, int xs, int n, const float* feat, int64_t ldf, Work& wk,
+                           int threads, double t_start, std::vector<StageTime>* timings) const {
   const SASpec& s = spec_;
-  if (n > wk.max_points) plan_points(wk, n, wk.threads);  // beyond the plan: grow once
   threads = std::max(1, std::min({threads, wk.threads, wk.grid.max_threads()}));
   const int nblocks = (s.npoint + block_centres_ - 1) / block_centres_;
+  const bool sampled = wk.sampled != Work::Sampled::kNone;
+  const bool queried = wk.sampled == Work::Sampled::kBalls;
+  wk.sampled = Work::Sampled::kNone;  // used up by this run
   // Per thread: fps, ball query, grouping, mlp (ms of each thread's own work).
   auto& ms = wk.thread_ms;
-  std::fill(ms.begin(), ms.end(), std::array<double, 4>{});
-  const double t_start = now_ms();
   if (threads == 1) {
-    const double t0 = now_ms();
-    sample(xyz, xs, n, wk, nullptr);
-    ms[0][0] += now_ms() - t0;
-    build_grid(xyz, xs, n, wk, ms[0].data());
+    if (!sampled) {
+      const double t0 = now_ms();
+      sample(xyz, xs, n, wk, nullptr);
+      ms[0][0] += now_ms() - t0;
+      build_grid(xyz, xs, n, wk, ms[0].data());
+    }
     table_rows(feat, ldf, 0, n, wk, ms[0].data());
-    for (int b = 0; b < nblocks; ++b) process_block(xyz, xs, feat, ldf, b, wk, 0, ms[0].data());
+    for (int b = 0; b < nblocks; ++b) process_block(xyz, xs, feat, ldf, b, queried, wk, 0, ms[0].data());
   } else {
     // Thread 0 runs FPS and publishes centres; thread 1 bins the points; the per-point part of
     // layer 1 goes in chunks to whichever is free first (FPS or the grid is the longer one,
     // depending on the layer); then every thread takes blocks of centres as FPS releases them.
-    // FPS is sequential, so this hides it behind the MLP instead of splitting it.
-    std::atomic<int> ready{0}, grid_built{0}, chunk{0}, chunks_done{0}, next{0};
+    // FPS is sequential, so this hides it behind the MLP instead of splitting it. After a
+    // run_sampling() every centre is released and the grid built from the start.
+    std::atomic<int> ready{sampled ? s.npoint : 0}, grid_built{sampled ? 1 : 0}, chunk{0},
+        chunks_done{0}, next{0};
     const int nchunks = uses_table() ? (n + kTableChunk - 1) / kTableChunk : 0;
     kern::parallel(threads, [&](int tid, int team) {
       double* my = ms[tid].data();
-      if (tid == 0) {
+      if (tid == 0 && !sampled) {
         const double t0 = now_ms();
         sample(xyz, xs, n, wk, &ready);
         my[0] += now_ms() - t0;
       }
-      if (tid == 1 || team == 1) {  // team 1: the runtime gave no second thread
+      if ((tid == 1 || team == 1) && !sampled) {  // team 1: the runtime gave no second thread
         build_grid(xyz, xs, n, wk, my);
         grid_built.store(1, std::memory_order_release);
       }
@@ -237,7 +285,7 @@ void SetAbstraction::run(const float* xyz, int xs, int n, const float* feat, int
         const int b = next.fetch_add(1, std::memory_order_relaxed);
         if (b >= nblocks) break;
         wait_for(ready, std::min(s.npoint, (b + 1) * block_centres_));
-        process_block(xyz, xs, feat, ldf, b, wk, tid, my);
+        process_block(xyz, xs, feat, ldf, b, queried, wk, tid, my);
       }
     });
   }

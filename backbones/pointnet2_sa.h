@@ -11,7 +11,9 @@
 // rounded up to a tile of 8 with further repeats, go through the MLP: the max is unchanged.
 // Threads: FPS is sequential, so instead of splitting it thread 0 runs it (FpsGrid) and
 // publishes centres while thread 1 bins the points for the ball query and both compute pf in
-// chunks; then every thread takes blocks of centres as soon as FPS has released them.
+// chunks; then every thread takes blocks of centres as soon as FPS has released them. A caller
+// with other work for a thread can instead run the sequential start alone (run_sampling(), one
+// thread, beside that work) and the rest on the team (run_grouping()).
 #pragma once
 #include <array>
 #include <atomic>
@@ -61,6 +63,9 @@ class SetAbstraction {
     std::vector<std::array<double, 4>> thread_ms;  // per thread: fps, ball query, grouping, mlp
     int threads = 1;            // thread slots planned
     int max_points = 0;         // input points planned
+    // What run_sampling() did for the next run_grouping(): nothing, FPS and the grid, or also
+    // every centre's ball query (new_xyz and ball filled).
+    enum class Sampled { kNone, kCentres, kBalls } sampled = Sampled::kNone;
   };
 
   SetAbstraction() = default;
@@ -85,26 +90,43 @@ class SetAbstraction {
   // time of FPS, ball query, grouping, MLP (overlapped with each other when threads > 1).
   void run(const float* xyz, int xs, int n, const float* feat, int64_t ldf, Work& work,
            int threads, std::vector<StageTime>* timings) const;
+  // run() in two parts, the same bits: run_sampling() on the calling thread alone (FPS and the
+  // ball query's grid; with `ball_query` also every centre's ball query), then run_grouping()
+  // on `threads` with the same inputs (the rest). Timings: run_sampling() "<last part>.sampling"
+  // (wall); run_grouping() the timing name (its own wall, gflop(n)) and the four " cpu" parts
+  // of both. run_grouping() without a run_sampling() of this input before throws logic_error.
+  void run_sampling(const float* xyz, int xs, int n, Work& work, bool ball_query,
+                    std::vector<StageTime>* timings) const;
+  void run_grouping(const float* xyz, int xs, int n, const float* feat, int64_t ldf, Work& work,
+                    int threads, std::vector<StageTime>* timings) const;
 
  private:
   void plan_points(Work& work, int max_points, int max_threads) const;
+  // The start of run() / run_sampling(): grows the plan for n points, clears the thread times.
+  void begin(int n, Work& work) const;
+  // Everything after what work.sampled says is done (all of it after none); the wall time
+  // counts from t_start.
+  void group(const float* xyz, int xs, int n, const float* feat, int64_t ldf, Work& work,
+             int threads, double t_start, std::vector<StageTime>* timings) const;
+  // new_xyz of centres [j0, j1) and their ball query (ball rows), with the grid's slot tid.
+  void query_centres(const float* xyz, int xs, int j0, int j1, Work& work, int tid) const;
   // FPS (FpsGrid, or the plain scan for small sets) into work.inds, publishing to `ready`.
   void sample(const float* xyz, int xs, int n, Work& work, std::atomic<int>* ready) const;
   // The ball query's grid over the input points (ms[1] += its time).
   void build_grid(const float* xyz, int xs, int n, Work& work, double* ms) const;
   // Rows [r0, r1) of the per-point table pf, when the layer uses one (ms[3] += its time).
   void table_rows(const float* feat, int64_t ldf, int r0, int r1, Work& work, double* ms) const;
-  // Ball query, grouping, layers 2-3 and pooling of block `blk` of centres (FPS done for it);
-  // ms[1..3] += ball query, grouping, mlp.
-  void process_block(const float* xyz, int xs, const float* feat, int64_t ldf, int blk, Work& work,
-                     int tid, double* ms) const;
+  // Ball query (unless `queried`: done by run_sampling()), grouping, layers 2-3 and pooling of
+  // block `blk` of centres (FPS done for it); ms[1..3] += ball query, grouping, mlp.
+  void process_block(const float* xyz, int xs, const float* feat, int64_t ldf, int blk, bool queried,
+                     Work& work, int tid, double* ms) const;
   void gather_rows(const float* xyz, int xs, const float* feat, int64_t ldf, const float* centre,
                    const int32_t* ids, int nrows, Work& work, int tid, float* H1) const;
   // Layer 1's feature part from the per-point table pf (else per row from the raw features).
   bool uses_table() const { return table_; }
   SASpec spec_;
   std::string prefix_;
-  std::string tnames_[5];  // wall, fps, ball_query, group, mlp (built once)
+  std::string tnames_[6];  // wall, fps, ball_query, group, mlp, sampling (built once)
   PointLinear l1f_;              // in_features -> c1, no bias, no activation (the feature part)
   bool table_ = false;
   std::vector<float> w1x_;       // 3 x c1_pad (xyz part of layer 1, transposed)

@@ -119,6 +119,7 @@ class Detector3DState {
   Shape shape2{0, 0};  // reused for resizing points
   int n = 0;
   int sa_done = 0;          // SA layers run_front() ran
+  bool next_sampled = false;  // and the sequential start of the next (Det3DFront::sample_next)
   bool front_done = false;  // run_front() ran since the last run_rest()
   bool net_ran = false;
   UprightFrame frame;
@@ -205,12 +206,12 @@ std::unique_ptr<Detector3DState> Detector3D::make_state(int max_threads) const {
 
 void Detector3D::run(const Det3DInput& in, Detector3DState& s, int threads,
                      std::vector<StageTime>* timings) const {
-  run_front(in, s, 0, threads, timings);
+  run_front(in, s, Det3DFront{}, threads, timings);
   run_rest(in, s, threads, timings);
 }
 
-void Detector3D::run_front(const Det3DInput& in, Detector3DState& s, int sa_layers, int threads,
-                           std::vector<StageTime>* timings) const {
+void Detector3D::run_front(const Det3DInput& in, Detector3DState& s, const Det3DFront& front,
+                           int threads, std::vector<StageTime>* timings) const {
   const Impl& m = *impl_;
   const Config& cfg = m.cfg;
   if (s.owner != this) throw Error("det3d: state was made by a different Detector3D");
@@ -221,6 +222,7 @@ void Detector3D::run_front(const Det3DInput& in, Detector3DState& s, int sa_laye
   s.boxes.clear();
   s.net_ran = false;
   s.front_done = false;
+  s.next_sampled = false;
   s.n = 0;
 
   // ---- validation (bad input is an Error naming the problem, never a crash); seg_prob is
@@ -270,8 +272,12 @@ void Detector3D::run_front(const Det3DInput& in, Detector3DState& s, int sa_laye
       s.n = N;
     }
   }
-  s.sa_done = s.n > 0 ? std::max(0, std::min(sa_layers, 4)) : 0;
+  s.sa_done = s.n > 0 ? std::max(0, std::min(front.sa_layers, 4)) : 0;
   m.backbone.run_sa(0, s.sa_done, s.points.data(), s.n, s.bb, threads, timings);
+  if (front.sample_next && s.n > 0 && s.sa_done < 4) {
+    m.backbone.run_sa_sampling(s.sa_done, s.points.data(), s.n, s.bb, front.ball_query, timings);
+    s.next_sampled = true;
+  }
   s.front_done = true;
 }
 
@@ -294,7 +300,7 @@ void Detector3D::run_rest(const Det3DInput& in, Detector3DState& s, int threads,
 
   // ---- steps 5-8: network
   const int n = s.n;
-  m.backbone.run_sa(s.sa_done, 4, s.points.data(), n, s.bb, threads, timings);
+  m.backbone.run_sa(s.sa_done, 4, s.points.data(), n, s.bb, threads, timings, s.next_sampled);
   m.backbone.run_fp1(s.bb, threads, timings);
   const int S = m.backbone.num_seeds();
   const float* seed_xyz = Pointnet2Backbone::seed_xyz(s.bb);

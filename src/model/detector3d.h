@@ -29,6 +29,15 @@ struct Det3DInput {
   int num_points = 0;
 };
 
+// How far Detector3D::run_front() goes after det.sampling: `sa_layers` whole set-abstraction
+// layers, then, with sample_next, the next layer's sequential start on the calling thread alone
+// (FPS and the ball query's grid; with ball_query its ball query too); run_rest() does the rest.
+struct Det3DFront {
+  int sa_layers = 0;
+  bool sample_next = false;
+  bool ball_query = false;
+};
+
 class Detector3DState;  // defined in detector3d.cpp
 
 }  // namespace mmism
@@ -66,10 +75,11 @@ class Detector3D {
            std::vector<StageTime>* timings) const;
   // run() in two parts, for a caller that runs the start of the branch beside other work
   // (model.cpp: beside the 2D heads). run_front(): validation, steps 1-4 (det.sampling) and the
-  // first `sa_layers` set-abstraction layers; it does not read in.seg_prob. run_rest(): the
-  // other layers to det.nms, on the same frame and state (it checks in.seg_prob). run() is
-  // run_front(in, state, 0, ...) then run_rest(); any split gives the same bits.
-  void run_front(const Det3DInput& in, Detector3DState& state, int sa_layers, int threads,
+  // set-abstraction work `front` names; it does not read in.seg_prob. run_rest(): the rest to
+  // det.nms, on the same frame and state (it checks in.seg_prob). run() is run_front(in,
+  // state, {}, ...) then run_rest(); any split gives the same bits. A sampled next layer
+  // reports "sa1.sampling" (wall) in run_front() and its " cpu" parts in run_rest().
+  void run_front(const Det3DInput& in, Detector3DState& state, const Det3DFront& front, int threads,
                  std::vector<StageTime>* timings) const;
   void run_rest(const Det3DInput& in, Detector3DState& state, int threads,
                 std::vector<StageTime>* timings) const;

@@ -111,18 +111,50 @@ void sort_by_score(std::vector<Person>& people) {
 
 std::string task_list(Tasks t) { return t.any() ? t.str() : std::string("none"); }
 
-// The set-abstraction layers the 3D lane runs beside the 2D heads: sa1 (with the sampling,
-// ~16 ms at one thread) against the neck and the heads (~15 ms).
-constexpr int kSaLayersBeside = 1;
+// The 3D branch's input from the frame and the predicted depth (seg_prob is added later).
+Det3DInput det_input(const Frame& frame, const Tensor& depth, int H, int W) {
+  Det3DInput in;
+  in.depth = ConstCHW(depth.data(), 1, H, W);
+  in.rgb = frame.rgb;
+  in.fx = frame.fx;
+  in.fy = frame.fy;
+  in.cx = frame.cx;
+  in.cy = frame.cy;
+  in.has_pose = frame.has_pose;
+  in.pose = frame.pose;
+  in.points = frame.points;
+  in.num_points = frame.points ? frame.num_points : 0;
+  return in;
+}
 
-// The 2D heads (lane 1, on the calling thread) beside the 3D branch's sampling and first SA
-// layers (lane 2), each on one thread; their timings keep their own wall ms, marked by lane.
-void run_beside(const detail::ModelImpl& m, const Det3DInput& in, const Net2DRequest& req,
-                detail::StateImpl& s, std::vector<StageTime>& timings) {
+const Tensor& predicted_depth(const Network2DState& s) {
+  const Tensor* depth = Network2D::depth(s);
+  if (!depth) throw Error("run: the 2D network produced no depth");
+  return *depth;
+}
+
+// What the depth lane (lane 2) runs of the 3D branch after the depth head and det.sampling,
+// beside the heads lane (lane 1: neck, seg, pose + decode, ego; ~15.6 ms at one thread):
+// sa1's sequential start, FPS and the ball query's grid (~1.2 + 0.5 ms; the depth head ~13 ms).
+// The rest of sa1 scales on the team. Moving the split: sa1's ball query (~2 ms, scales) fits
+// the depth lane once the depth head is ~2 ms faster (kDepthLane.ball_query = true); whole
+// SA layers (sa_layers) are far too long.
+constexpr Det3DFront kDepthLane = {/*sa_layers=*/0, /*sample_next=*/true, /*ball_query=*/false};
+
+// The rest of the 2D network after the backbones in two lanes of one thread each: the heads
+// (lane 1, on the calling thread) beside the depth head and the start of the 3D branch (lane 2).
+// Their timings keep their own wall ms, marked by lane.
+void run_lanes(const detail::ModelImpl& m, const Frame& frame, const Net2DRequest& req,
+               detail::StateImpl& s, Det3DInput& in, std::vector<StageTime>& timings) {
+  const Config& cfg = m.cfg;
   const size_t first = timings.size();
   s.side_timings.clear();  // keeps its capacity: no allocation after the first frame
   side_by_side([&] { m.net2d->run_heads(req, *s.s2d, 1, &timings); },
-               [&] { m.det3d->run_front(in, *s.s3d, kSaLayersBeside, 1, &s.side_timings); });
+               [&] {
+                 m.net2d->run_depth(req, *s.s2d, 1, &s.side_timings);
+                 in = det_input(frame, predicted_depth(*s.s2d), cfg.input_height, cfg.input_width);
+                 m.det3d->run_front(in, *s.s3d, kDepthLane, 1, &s.side_timings);
+               });
   for (size_t i = first; i < timings.size(); ++i) timings[i].lane = 1;
   for (const StageTime& t : s.side_timings) {
     timings.push_back(t);
@@ -336,31 +368,25 @@ void Model::run(const Frame& frame, Tasks tasks, State& state, Result& r) const 
     std::string why;
     if (!m.net2d->supports(req, &why))
       throw Error("run: weights file " + m.source + " cannot compute this request: " + why);
-    m.net2d->run_front(as_chw(s.rgb), as_chw(s.sparse), req, *s.s2d, threads, &r.timings);
-    m.report("network2d.front", det ? 0.25 : 0.6);
+    // At two threads the depth head and the other heads, which gain little from a second
+    // thread, run one thread each beside each other, the depth lane also the 3D branch's
+    // start (run_lanes; docs/performance.md). With more threads each lane would need its own
+    // team, a nested region: not done. With one thread, more, or no task for one lane, the
+    // stages run one after the other on the whole team.
+    const bool lanes = det && (req.seg || req.pose || req.ego) && threads == 2;
     Det3DInput in;
-    if (det) {
-      const Tensor* depth = Network2D::depth(*s.s2d);
-      if (!depth) throw Error("run: the 2D network produced no depth");
-      in.depth = ConstCHW(depth->data(), 1, H, W);
-      in.rgb = frame.rgb;
-      in.fx = frame.fx;
-      in.fy = frame.fy;
-      in.cx = frame.cx;
-      in.cy = frame.cy;
-      in.has_pose = frame.has_pose;
-      in.pose = frame.pose;
-      in.points = frame.points;
-      in.num_points = frame.points ? frame.num_points : 0;
-    }
-    // At two threads the heads (which gain little from a second thread) run beside the 3D
-    // branch's start, one thread each; both take about as long (docs/performance.md). With
-    // more threads each side would need its own team, a nested region: not done.
-    const bool beside = det && (req.seg || req.pose || req.ego) && threads == 2;
-    if (beside)
-      run_beside(m, in, req, s, r.timings);
-    else
+    m.net2d->run_backbones(as_chw(s.rgb), as_chw(s.sparse), req, *s.s2d, threads, &r.timings);
+    if (lanes) {
+      // From here to "network2d" the model's threads wait for no barrier of each other.
+      m.report("network2d.lanes", 0.15);
+      run_lanes(m, frame, req, s, in, r.timings);
+      m.report("network2d.front", 0.25);
+    } else {
+      m.net2d->run_depth(req, *s.s2d, threads, &r.timings);
+      m.report("network2d.front", det ? 0.25 : 0.6);
+      if (det) in = det_input(frame, predicted_depth(*s.s2d), H, W);
       m.net2d->run_heads(req, *s.s2d, threads, &r.timings);
+    }
     s.ran_2d = true;
     m.report("network2d", det ? 0.5 : 1.0);
 
@@ -394,7 +420,7 @@ void Model::run(const Frame& frame, Tasks tasks, State& state, Result& r) const 
 
     // --- 3D branch ----------------------------------------------------------------------------
     if (det) {
-      if (!beside) m.det3d->run_front(in, *s.s3d, 0, threads, &r.timings);
+      if (!lanes) m.det3d->run_front(in, *s.s3d, Det3DFront{}, threads, &r.timings);
       if (cfg.semantic_fusion) {
         const Tensor* prob = Network2D::seg_prob(*s.s2d);
         if (!prob) throw Error("run: semantic fusion needs the seg head's probabilities");

@@ -46,7 +46,11 @@ std::string join(const std::vector<std::string>& v) {
 
 class Network2DState {
  public:
+  // The backbones use all of it; the depth head its start and the other heads the rest
+  // (depth_scratch, heads_scratch), so that the two can run beside each other.
   Tensor scratch;
+  float* depth_scratch = nullptr;
+  float* heads_scratch = nullptr;
   std::array<Tensor, 5> cat;  // index 1..4 used: [C_i ‖ S_i] = E_{i-1}; E4 in e4
   Tensor e4;
   std::array<CHW, 5> c;       // C1..C5 views
@@ -178,7 +182,7 @@ std::unique_ptr<Network2DState> Network2D::make_state() const {
   const Impl& m = *impl_;
   std::unique_ptr<Network2DState> st(new Network2DState);
   Network2DState& s = *st;
-  size_t scratch = 1;
+  size_t scratch = 1, depth_scratch = 0, heads_scratch = 1;  // backbones, depth head, others
   auto add_view = [&](const std::string& name, const float* data, Shape shape, Group g) {
     s.views[name] = StageView{data, std::move(shape), g};
   };
@@ -209,7 +213,7 @@ std::unique_ptr<Network2DState> Network2D::make_state() const {
     if (m.ego) add_view("ego.features", s.e4.data(), s.e4.shape(), kEgoFeat);
   }
   if (m.depth) {
-    scratch = std::max(scratch, m.head_depth.scratch_floats());
+    depth_scratch = m.head_depth.scratch_floats();
     m.head_depth.plan(s.depth_work);
     s.disp0.resize({1, 1, m.H, m.W});
     s.depth.resize({1, 1, m.H, m.W});
@@ -217,7 +221,7 @@ std::unique_ptr<Network2DState> Network2D::make_state() const {
     add_view("head_depth.depth", s.depth.data(), s.depth.shape(), kDepth);
   }
   if (m.neck) {
-    scratch = std::max(scratch, m.bifpn.scratch_floats());
+    heads_scratch = std::max(heads_scratch, m.bifpn.scratch_floats());
     m.bifpn.plan(s.neck_work);
     for (int i = 0; i < 4; ++i) {
       s.p[i].resize({1, BiFPN::kChannels, m.bifpn.height(i + 2), m.bifpn.width(i + 2)});
@@ -225,7 +229,7 @@ std::unique_ptr<Network2DState> Network2D::make_state() const {
     }
   }
   if (m.seg) {
-    scratch = std::max(scratch, m.head_seg.scratch_floats());
+    heads_scratch = std::max(heads_scratch, m.head_seg.scratch_floats());
     m.head_seg.plan(s.seg_work);
     const int nc = m.head_seg.num_classes();
     s.logits.resize({1, nc, m.bifpn.height(2), m.bifpn.width(2)});
@@ -236,7 +240,7 @@ std::unique_ptr<Network2DState> Network2D::make_state() const {
     add_view("head_seg.labels", nullptr, {1, m.H, m.W}, kSeg);
   }
   if (m.pose) {
-    scratch = std::max(scratch, m.head_pose.scratch_floats());
+    heads_scratch = std::max(heads_scratch, m.head_pose.scratch_floats());
     m.head_pose.plan(s.pose_work);
     m.decoder.plan(s.decode_work);
     for (int i = 0; i < PoseHead::kHeads; ++i) {
@@ -252,12 +256,16 @@ std::unique_ptr<Network2DState> Network2D::make_state() const {
     add_view("head_pose.joint_scores", s.joint_scores.data(), s.joint_scores.shape(), kPose);
   }
   if (m.ego) {
-    scratch = std::max(scratch, m.head_ego.scratch_floats());
+    heads_scratch = std::max(heads_scratch, m.head_ego.scratch_floats());
     m.head_ego.plan(s.ego_work);
     s.ego_pose.resize({1, 6});
     add_view("head_egomotion.pose", s.ego_pose.data(), s.ego_pose.shape(), kEgo);
   }
-  s.scratch.resize({int64_t(scratch)});
+  // The heads' part starts on a 64-byte boundary, as the buffer does.
+  const size_t heads_offset = (depth_scratch + 15) / 16 * 16;
+  s.scratch.resize({int64_t(std::max(scratch, heads_offset + heads_scratch))});
+  s.depth_scratch = s.scratch.data();
+  s.heads_scratch = s.scratch.data() + heads_offset;
   // Touch every planned page now so the first run does not pay the page faults (the modules'
   // plan() touch their own work buffers).
   for (Tensor* t : {&s.scratch, &s.e4, &s.disp0, &s.depth, &s.logits, &s.prob, &s.detections,
@@ -277,6 +285,12 @@ void Network2D::run(ConstCHW rgb, ConstCHW sparse, const Net2DRequest& req, Netw
 
 void Network2D::run_front(ConstCHW rgb, ConstCHW sparse, const Net2DRequest& req, Network2DState& s,
                           int threads, std::vector<StageTime>* timings) const {
+  run_backbones(rgb, sparse, req, s, threads, timings);
+  run_depth(req, s, threads, timings);
+}
+
+void Network2D::run_backbones(ConstCHW rgb, ConstCHW sparse, const Net2DRequest& req,
+                              Network2DState& s, int threads, std::vector<StageTime>* timings) const {
   const Impl& m = *impl_;
   threads = std::max(1, threads);
   std::string missing;
@@ -310,14 +324,22 @@ void Network2D::run_front(ConstCHW rgb, ConstCHW sparse, const Net2DRequest& req
     m.backbone_spd.run(sparse, s.s, s.spd_work, scratch, threads);
     s.computed[kSpd] = true;
   }
-  if (req.depth) {
-    auto t = timer.scope("head_depth", m.head_depth.gflop());
-    CHW disp{s.disp0.data(), 1, m.H, m.W}, depth{s.depth.data(), 1, m.H, m.W};
-    const std::array<ConstCHW, 5> e{as_chw(s.cat[1]), as_chw(s.cat[2]), as_chw(s.cat[3]),
-                                    as_chw(s.cat[4]), as_chw(s.e4)};
-    m.head_depth.run(e, s.depth_work, disp, depth, scratch, threads);
-    s.computed[kDepth] = true;
-  }
+}
+
+void Network2D::run_depth(const Net2DRequest& req, Network2DState& s, int threads,
+                          std::vector<StageTime>* timings) const {
+  const Impl& m = *impl_;
+  threads = std::max(1, threads);
+  if (!req.depth) return;
+  if (!s.computed[kRgb] || !s.computed[kSpd])
+    throw Error("Network2D::run_depth: no run_backbones() of this request before");
+  StageTimer timer(timings);
+  auto t = timer.scope("head_depth", m.head_depth.gflop());
+  CHW disp{s.disp0.data(), 1, m.H, m.W}, depth{s.depth.data(), 1, m.H, m.W};
+  const std::array<ConstCHW, 5> e{as_chw(s.cat[1]), as_chw(s.cat[2]), as_chw(s.cat[3]),
+                                  as_chw(s.cat[4]), as_chw(s.e4)};
+  m.head_depth.run(e, s.depth_work, disp, depth, s.depth_scratch, threads);
+  s.computed[kDepth] = true;
 }
 
 void Network2D::run_heads(const Net2DRequest& req, Network2DState& s, int threads,
@@ -326,9 +348,9 @@ void Network2D::run_heads(const Net2DRequest& req, Network2DState& s, int thread
   threads = std::max(1, threads);
   if (!(req.seg || req.pose || req.ego)) return;
   if (!s.computed[kRgb] || (req.ego && !s.computed[kSpd]))
-    throw Error("Network2D::run_heads: no run_front() of this request before");
+    throw Error("Network2D::run_heads: no run_backbones() of this request before");
   StageTimer timer(timings);
-  float* scratch = s.scratch.data();
+  float* scratch = s.heads_scratch;
   if (req.seg || req.pose) {
     std::array<CHW, 4> p;
     for (int i = 0; i < 4; ++i) p[i] = as_chw(s.p[i]);

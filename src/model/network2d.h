@@ -45,11 +45,17 @@ class Network2D {
   // `req` needs (depth alone skips the neck; pose alone skips the spd backbone and the decoder).
   void run(ConstCHW rgb, ConstCHW sparse, const Net2DRequest& req, Network2DState& state,
            int threads, std::vector<StageTime>* timings) const;
-  // run() in two parts, for a caller that runs the heads beside other work (model.cpp: beside
-  // the start of the 3D branch): run_front() validates and runs the backbones and the depth
-  // head; run_heads() the neck and the seg, pose and ego heads of the same request and state.
+  // run() in parts, for a caller that runs some beside other work (model.cpp: the depth head
+  // beside the other heads): run_front() = run_backbones(), which validates and runs the
+  // backbones, then run_depth(), the depth head; run_heads() the neck and the seg, pose and ego
+  // heads of the same request and state. run_depth() and run_heads() use disjoint scratch
+  // (planned once by make_state()), so they may run at the same time on two threads.
   void run_front(ConstCHW rgb, ConstCHW sparse, const Net2DRequest& req, Network2DState& state,
                  int threads, std::vector<StageTime>* timings) const;
+  void run_backbones(ConstCHW rgb, ConstCHW sparse, const Net2DRequest& req, Network2DState& state,
+                     int threads, std::vector<StageTime>* timings) const;
+  void run_depth(const Net2DRequest& req, Network2DState& state, int threads,
+                 std::vector<StageTime>* timings) const;
   void run_heads(const Net2DRequest& req, Network2DState& state, int threads,
                  std::vector<StageTime>* timings) const;
 

@@ -10,6 +10,7 @@
 #include <thread>
 
 #include <mmism/mmism.h>
+#include "src/model/model_impl.h"
 #include "tests/model/test_frame.h"
 
 namespace {
@@ -324,10 +325,10 @@ std::map<std::string, int> lanes(const mmism::Result& r) {
   return l;
 }
 
-TEST(ModelRun, TwoThreadsRunThe2DHeadsBesideThe3DBranch) {
-  // At two threads the neck and the heads (lane 1) run beside det.sampling and sa1 (lane 2),
-  // one thread each; everything else, and every stage of a 1-thread frame or of a frame
-  // without det, on the whole team (lane 0).
+TEST(ModelRun, TwoThreadsRunTheDepthHeadBesideThe2DHeads) {
+  // At two threads the neck and the heads (lane 1) run beside the depth head, det.sampling and
+  // sa1's FPS and grid (lane 2), one thread each; everything else, and every stage of a
+  // 1-thread frame or of a frame without det, on the whole team (lane 0).
   auto m = load_all(2);
   auto s = m->new_state();
   s->set_adaptive_threads(false);
@@ -335,15 +336,54 @@ TEST(ModelRun, TwoThreadsRunThe2DHeadsBesideThe3DBranch) {
   auto two = lanes(m->run(f.frame, mmism::Tasks::all(), *s));
   for (const char* n : {"neck", "head_seg", "head_pose", "pose_decode", "head_egomotion"})
     EXPECT_EQ(two[n], 1) << n;
-  for (const char* n : {"det.sampling", "backbone_pc.sa1", "sa1.fps cpu", "sa1.mlp cpu"}) EXPECT_EQ(two[n], 2) << n;
-  for (const char* n : {"input", "backbone_rgb", "head_depth", "backbone_pc.sa2", "det.nms", "total"})
+  for (const char* n : {"head_depth", "det.sampling", "sa1.sampling"}) EXPECT_EQ(two[n], 2) << n;
+  for (const char* n : {"input", "backbone_rgb", "backbone_spd", "backbone_pc.sa1", "sa1.fps cpu",
+                        "sa1.mlp cpu", "backbone_pc.sa2", "det.nms", "total"})
     EXPECT_EQ(two[n], 0) << n;
   auto no_det = lanes(m->run(f.frame, mmism::Tasks::parse("depth,seg,pose,ego"), *s));
   s->set_threads(1);
   auto one = lanes(m->run(f.frame, mmism::Tasks::all(), *s));
-  EXPECT_EQ(one.size(), two.size());
+  EXPECT_EQ(one.size() + 1, two.size());  // sa1.sampling is a stage of its own only beside
+  EXPECT_EQ(one.count("sa1.sampling"), 0u);
   for (const auto* l : {&one, &no_det})
     for (const auto& [name, lane] : *l) EXPECT_EQ(lane, 0) << name;
+}
+
+TEST(ModelRun, TwoThreadsReportWhenTheLanesStart) {
+  // "network2d.lanes" (the I/O window of `mmism run`) only when the lanes run: before them.
+  std::vector<std::string> seen;
+  mmism::Options o;
+  o.threads = 2;
+  o.adapt_threads = false;
+  o.progress = [&](const std::string& part, double) {
+    seen.push_back(part);
+    return true;
+  };
+  auto m = mmism::Model::load(kAll, o);
+  auto s = m->new_state();
+  TestFrame f = make_frame(0);
+  m->run(f.frame, mmism::Tasks::all(), *s);
+  EXPECT_EQ(seen, (std::vector<std::string>{"network2d.lanes", "network2d.front", "network2d", "detector3d"}));
+  seen.clear();
+  m->run(f.frame, mmism::Tasks::parse("depth,seg,pose,ego"), *s);  // no 3D branch: no lanes
+  EXPECT_EQ(seen, (std::vector<std::string>{"network2d.front", "network2d"}));
+}
+
+TEST(ModelRun, AnErrorInTheDepthLaneReachesTheCaller) {
+  // The 3D state of another Model: the depth lane's run_front() throws beside the heads' lane;
+  // the caller gets the Error after both lanes, and the State works again once repaired.
+  auto m = load_all(2), other = load_all(2);
+  auto s = m->new_state();
+  s->set_adaptive_threads(false);
+  TestFrame f = make_frame(0);
+  const mmism::Result good = m->run(f.frame, mmism::Tasks::all(), *s);
+  auto& impl = mmism::detail::Access::impl(*s);
+  auto own = std::move(impl.s3d);
+  impl.s3d = mmism::detail::Access::impl(*other).det3d->make_state();
+  expect_error([&] { m->run(f.frame, mmism::Tasks::all(), *s); }, "different Detector3D");
+  impl.s3d = std::move(own);
+  s->reset();  // the ego head saw the failed frame: start the sequence again, as for `good`
+  expect_same(good, m->run(f.frame, mmism::Tasks::all(), *s));
 }
 
 TEST(ModelRun, ReusedResultEqualsAFreshOne) {

@@ -1,7 +1,8 @@
 // The 3D modules' protocol (CONTRIBUTING.md, "Adding a layer"): the modules composed by hand
 // with their whole-run run() give the detector's tensors (which chains them row block by row
 // block); per-thread slots are sized by plan(), and run() with more threads than planned is
-// clamped to them (same result, no overrun); the GFLOP the stage timer reports are the shape arithmetic of docs/model.md §8.5-8.8
+// clamped to them (same result, no overrun); any split of run() into run_front() and
+// run_rest() gives the same bits; the GFLOP the stage timer reports are the shape arithmetic of docs/model.md §8.5-8.8
 // (2 * rows * in * out per shared-MLP layer), written out here independently of the modules.
 #include <gtest/gtest.h>
 
@@ -31,9 +32,7 @@ std::vector<std::string> stage_names() {
   return names;
 }
 
-std::map<std::string, std::vector<float>> run_stages(const Detector3D& det, Detector3DState& state,
-                                                     const Det3DInput& in, int threads) {
-  det.run(in, state, threads, nullptr);
+std::map<std::string, std::vector<float>> stages_of(const Detector3DState& state) {
   std::map<std::string, std::vector<float>> out;
   for (const std::string& name : stage_names()) {
     const Tensor* t = Detector3D::stage(state, name);
@@ -41,6 +40,12 @@ std::map<std::string, std::vector<float>> run_stages(const Detector3D& det, Dete
     out[name].assign(t->data(), t->data() + t->numel());
   }
   return out;
+}
+
+std::map<std::string, std::vector<float>> run_stages(const Detector3D& det, Detector3DState& state,
+                                                     const Det3DInput& in, int threads) {
+  det.run(in, state, threads, nullptr);
+  return stages_of(state);
 }
 
 // rows x cols of a point-major buffer with row stride ld.
@@ -123,6 +128,40 @@ TEST(Det3dProtocol, BackboneClampsThreadsToItsPlan) {
   EXPECT_EQ(std::vector<float>(f1, f1 + seeds), std::vector<float>(f2, f2 + seeds));
   EXPECT_EQ(w1.sa[0].thread_ms.size(), 1u);
   EXPECT_EQ(w2.sa[0].thread_ms.size(), 2u);
+}
+
+TEST(Det3dProtocol, EverySplitOfTheFrontGivesTheSameBits) {
+  // run_front() on one thread (beside other work in model.cpp) then run_rest() on the team:
+  // whole SA layers, the next layer's FPS and grid, with or without its ball query.
+  const test::RoomInput room;
+  const Detector3D det(room.weights, room.cfg);
+  const Det3DInput in = room.input();
+  auto state = det.make_state(2);
+  const auto ref = run_stages(det, *state, in, 1);
+  const Det3DFront fronts[] = {{0, true, false}, {0, true, true}, {1, true, false}, {1, false, false},
+                               {3, true, true}, {4, true, true}};
+  for (const Det3DFront& f : fronts)
+    for (int threads : {1, 2}) {
+      std::vector<StageTime> timings;
+      det.run_front(in, *state, f, 1, &timings);
+      det.run_rest(in, *state, threads, &timings);
+      EXPECT_EQ(stages_of(*state), ref) << f.sa_layers << " " << f.sample_next << f.ball_query << " " << threads;
+      int sampled = 0;
+      for (const StageTime& t : timings) sampled += t.name.rfind("sa", 0) == 0 && t.name.find(".sampling") != std::string::npos;
+      EXPECT_EQ(sampled, f.sample_next && f.sa_layers < 4 ? 1 : 0);
+    }
+  // A sampled front whose rest never ran (e.g. an aborted frame) leaves nothing for the next.
+  det.run_front(in, *state, {0, true, true}, 1, nullptr);
+  EXPECT_EQ(run_stages(det, *state, in, 2), ref);
+}
+
+TEST(Det3dProtocol, GroupingWithoutSamplingIsAnError) {
+  const test::RoomInput room;
+  const Pointnet2Backbone bb(room.weights, "backbone_pc", room.cfg.point_feature_dim(), 64);
+  Pointnet2Backbone::Work w;
+  bb.plan(w, 1);
+  std::vector<float> points(64 * (3 + bb.feature_dim()), 0.5f);
+  EXPECT_THROW(bb.run_sa(0, 1, points.data(), 64, w, 1, nullptr, true), std::logic_error);
 }
 
 // 2 * rows * (in * out) summed over the layers of a shared MLP.

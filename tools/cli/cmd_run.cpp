@@ -624,11 +624,10 @@ int cmd_run(const RunOptions& opts, std::ostream& out, std::ostream& err) {
   IoWindow io_window;  // before the model: its progress callback refers to it
   std::shared_ptr<const Model> model;
   Options mo;
-  // At two threads (or one) with det, the heads after the 2D front run one thread each beside
-  // the 3D branch, with no barrier between the two model threads: the window can open there.
-  bool open_after_front = false;
-  mo.progress = [&io_window, &open_after_front](const std::string& part, double) {
-    if (part == "network2d" || (open_after_front && part == "network2d.front")) io_window.open();
+  // The window opens when the 2D part ends, or earlier when the model says that its threads
+  // wait for no barrier of each other until then (the part "network2d.lanes").
+  mo.progress = [&io_window](const std::string& part, double) {
+    if (part == "network2d" || part == "network2d.lanes") io_window.open();
     return true;
   };
   mo.threads = opts.threads;
@@ -656,8 +655,6 @@ int cmd_run(const RunOptions& opts, std::ostream& out, std::ostream& err) {
       return kUsage;
     }
   }
-  open_after_front = model->threads() <= 2 && tasks.has(Task::Det) &&
-                     (tasks.has(Task::Seg) || tasks.has(Task::Pose) || tasks.has(Task::Ego));
   if (opts.save_points && !tasks.has(Task::Depth) && !tasks.has(Task::Det)) {
     err << "mmism run: --save-points needs the depth or det task\n";
     return kUsage;

@@ -4,12 +4,12 @@
 // parallel regions with a static split) the other model thread then spins at the next barrier
 // for that whole slice, so an overlapped millisecond of I/O cost about two. The 3D branch's
 // set-abstraction layers hand out their blocks dynamically and wait by yielding, so there a
-// pre-empted thread costs only its own share, and at two threads the 2D heads run one thread
-// each beside the 3D branch's sa1, with no barrier between them. The window closes when a frame
-// starts and opens when its 2D part is done (Model's progress callback "network2d"; at one or
-// two threads with det, already after the 2D front, "network2d.front"), and stays open whenever the
-// model is not inside a 2D part (always, when the det task is not run). I/O only waits to
-// start; work in progress is never paused.
+// pre-empted thread costs only its own share, and at two threads the depth head and the other
+// 2D heads run one thread each beside each other, with no barrier between them. The window
+// closes when a frame starts and opens when its 2D part is done (Model's progress callback
+// "network2d"), or already when those lanes start ("network2d.lanes", reported only then), and
+// stays open whenever the model is not inside a 2D part (always, when the det task is not
+// run). I/O only waits to start; work in progress is never paused.
 #pragma once
 #include <chrono>
 #include <condition_variable>
