@@ -68,8 +68,13 @@ enum class LogLevel { Debug, Info, Warn, Error };
 using LogCallback = std::function<void(LogLevel, const std::string&)>;
 // Called by Model::run between its parts with the part just finished ("network2d.front": the
 // trunk, the sparse backbone and the depth head; "network2d": all of the 2D network;
-// "detector3d") and the fraction of the frame done (0..1]. Return false to abort the run:
-// run() then throws mmism::Error("run: aborted ..."). Called on the thread that calls run().
+// "detector3d") and the fraction of the frame done (0..1]. One more part comes first in a
+// two-thread frame with det and another 2D task: "network2d.lanes" (0.15), the backbones are
+// done and the rest of the 2D network runs in two one-thread lanes (the 2D heads beside the
+// depth head and the 3D branch's start), in which the threads wait for no barrier of each other
+// until "network2d" (mmism run starts its I/O there); "network2d.front" then follows the lanes.
+// Return false to abort the run: run() then throws mmism::Error("run: aborted ...").
+// Called on the thread that calls run().
 using ProgressCallback = std::function<bool(const std::string& part, double fraction)>;
 
 struct Options {
@@ -123,7 +128,8 @@ struct Box3D {
 };
 
 // lane 0: the stage ran on the frame's whole team. Lanes 1 and 2 ran side by side, one thread
-// each (at two threads the 2D heads run beside the start of the 3D branch): their ms overlap
+// each (at two threads the 2D heads, lane 1, run beside the depth head and the start of the
+// 3D branch, lane 2): their ms overlap
 // in time, so the frame's "total" is less than the sum of the stages.
 struct StageTime { std::string name; double ms = 0; double gflop = 0; int lane = 0; };
 

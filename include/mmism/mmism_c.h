@@ -53,7 +53,8 @@ typedef enum mmism_log_level {
 } mmism_log_level;
 
 /* Callbacks get back the user_data given with them. The progress callback is called by
- * mmism_run between its parts ("network2d.front", "network2d", "detector3d") with the fraction done (0..1], on the
+ * mmism_run between its parts ("network2d.front", "network2d", "detector3d"; first "network2d.lanes"
+ * in a two-thread frame with det and another 2D task: mmism.h's ProgressCallback) with the fraction done (0..1], on the
  * thread calling mmism_run; returning 0 aborts the run (MMISM_ERROR_ABORTED). */
 typedef void (*mmism_log_fn)(void* user_data, mmism_log_level level, const char* message);
 typedef int (*mmism_progress_fn)(void* user_data, const char* part, double fraction);

@@ -1,6 +1,6 @@
 // Two independent pieces of work on two threads, each on one thread: one parallel region whose
 // bodies call the stages with threads = 1, so no nested team is opened (docs/performance.md,
-// "The 2D heads beside the 3D branch").
+// "The 2D heads beside the 3D branch", "The depth head beside the 2D heads").
 #pragma once
 #include <exception>
 

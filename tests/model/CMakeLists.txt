@@ -8,6 +8,7 @@ mmism_add_gtest(NAME model_run_reuse SOURCES test_run_reuse.cpp ${CMAKE_SOURCE_D
   LIBS mmism FIXTURES model_weights)
 # The version macros of include/mmism/version.h must be the CMake project's version.
 target_compile_definitions(model_api PRIVATE MMISM_PROJECT_VERSION="${PROJECT_VERSION}")
-# side_by_side: the two pieces of a two-thread frame (the 2D heads beside the 3D branch's start).
+# side_by_side: the two lanes of a two-thread frame (the 2D heads beside the depth head and the
+# 3D branch's start).
 mmism_add_gtest(NAME model_side_by_side SOURCES test_side_by_side.cpp LIBS mmism)
 set_tests_properties(model_side_by_side PROPERTIES TIMEOUT 60)  # a barrier bound to the wrong team hangs

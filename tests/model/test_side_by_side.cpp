@@ -1,4 +1,4 @@
-// side_by_side (src/model/side_by_side.h), which runs the 2D heads beside the 3D branch's start:
+// side_by_side (src/model/side_by_side.h), which runs the 2D heads beside the depth head:
 // the two pieces run at the same time on two threads of one region, each calling kernels with
 // threads = 1; a barrier in such a one-thread body waits for nobody (it must not bind to the
 // outer region and wait for the other piece); an exception from either reaches the caller once

@@ -138,7 +138,7 @@ RunStats time_frames(const Model& model, const Frame& frame, Tasks tasks, int th
   return st;
 }
 
-// "neck, head_seg | det.sampling, backbone_pc.sa1": the stages of lanes 1 and 2 (without the
+// "neck, head_seg | head_depth, det.sampling": the stages of lanes 1 and 2 (without the
 // " cpu" parts), empty when none ran side by side.
 std::string side_by_side(const RunStats& st) {
   std::string lanes[2];
