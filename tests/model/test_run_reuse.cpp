@@ -18,6 +18,7 @@ TEST(ModelRunReuse, NoAllocationAfterTheFirstFrame) {
   o.threads = 2;
   auto model = mmism::Model::load(kAll, o);
   auto state = model->new_state();
+  state->set_adaptive_threads(false);  // no 1-thread probe frame: 2 threads run the lanes
   mmism::test::TestFrame a = mmism::test::make_frame(0), b = mmism::test::make_frame(1);
   {
     void* f[4];
@@ -31,6 +32,7 @@ TEST(ModelRunReuse, NoAllocationAfterTheFirstFrame) {
     mmism::test::alloc_count_start();
     model->run(b.frame, mmism::Tasks::all(), *state, r);
     EXPECT_EQ(mmism::test::alloc_count_stop(), 0) << "allocations in run() with " << threads << " threads";
+    EXPECT_EQ(r.threads, threads);
     EXPECT_TRUE(r.has_ego);
     EXPECT_EQ(r.depth.size(), 256u * 192u);
     EXPECT_EQ(r.timings.back().name, "total");
