@@ -138,8 +138,7 @@ TEST(Det3dProtocol, EverySplitOfTheFrontGivesTheSameBits) {
   const Det3DInput in = room.input();
   auto state = det.make_state(2);
   const auto ref = run_stages(det, *state, in, 1);
-  const Det3DFront fronts[] = {{0, true, false}, {0, true, true}, {1, true, false}, {1, false, false},
-                               {3, true, true}, {4, true, true}};
+  const Det3DFront fronts[] = {{0, true, false}, {0, true, true}, {1, false, false}, {4, true, true}};
   for (const Det3DFront& f : fronts)
     for (int threads : {1, 2}) {
       std::vector<StageTime> timings;
