@@ -35,6 +35,10 @@ constexpr int kMaxTapOffsets = 4096;
 // 12x16 and 6x8) ...
 constexpr int64_t kChannelTileMaxPixels = 1024;
 constexpr int kChannelTileMinK = 1000;  // ... and so do reductions at least this long
+// Dense stride-1 convs (the heads) use channel tiles only up to 12x16 outputs: at 24x32 pixel
+// tiles measured faster for every shape of the depth head and the sparse-depth backbone, also
+// for reductions past kChannelTileMinK (upconv2_0, K = 1152: 0.65 vs 0.72 ms at 1 thread).
+constexpr int64_t kDenseChannelTileMaxPixels = 256;
 
 inline int reflect_index(int i, int n) {
   if (i < 0) i = -i;
@@ -533,7 +537,9 @@ bool channel_tile_preferred(const Conv2d::Spec& s, int out_h, int out_w) {
   // (no phase split to build), on small maps (no pad columns computed) and on long reductions;
   // pixel tiles win on large stride-1 maps with short reductions (K = 144 or 576 at 48x64+).
   const int k = (s.in_c / s.groups) * s.kh * s.kw;
-  return s.stride == 2 || int64_t(out_h) * out_w <= kChannelTileMaxPixels || k >= kChannelTileMinK;
+  const int64_t pixels = int64_t(out_h) * out_w;
+  if (s.groups == 1 && s.stride == 1) return pixels <= kDenseChannelTileMaxPixels;
+  return s.stride == 2 || pixels <= kChannelTileMaxPixels || k >= kChannelTileMinK;
 }
 
 void channel_tile_rows(const Conv2d::Spec& s, const float* packed, const float* bias, const float* planes,
