@@ -10,7 +10,7 @@
 // edge replication, with weights summed per phase (a, b) — the four phases run as one conv of
 // 4x the output channels on the padded x (4/9 of the FLOPs). The E part is an ordinary
 // reflection-padded 3x3 conv at full size; the phases are interleaved onto it, then ELU. The
-// last level (no E part) writes the phase tiles straight into the interleaved output
+// last level (no E part) writes its output rows straight from the phase weights
 // (src/kernels/phase_conv.h).
 #pragma once
 #include <array>

@@ -648,62 +648,6 @@ void blocked_conv(const Conv2d::Spec& s, const float* packed, const float* bias,
     pixel_tile_conv(s, g, packed, bias, in, out, scratch, threads);
 }
 
-namespace {
-
-// orow[c] = the phase value of column c for c in [c0, c1): even c from q0[c / 2], odd c from
-// q1[(c + 1) / 2] (phase (a, 0) and (a, 1) of one output row). The pairs run as a plain
-// two-stream loop, which the compiler turns into vector shuffles.
-void interleave_cols(float* orow, const float* q0, const float* q1, int c0, int c1) {
-  int c = c0;
-  if (c < c1 && (c & 1)) orow[c] = q1[(c + 1) / 2], ++c;
-  const int x0 = c / 2, n = (c1 - c) / 2;
-  float* o = orow + 2 * x0;
-  const float* e = q0 + x0;
-  const float* od = q1 + x0 + 1;
-  for (int i = 0; i < n; ++i) {
-    o[2 * i] = e[i];
-    o[2 * i + 1] = od[i];
-  }
-  c += 2 * n;
-  if (c < c1) orow[c] = q0[c / 2];
-}
-
-}  // namespace
-
-void phase_interleave_elu_conv(const Conv2d::Spec& s, const float* packed, const float* bias, ConstCHW in,
-                               CHW out, float* scratch, int threads) {
-  const Geometry g = geometry(s, in.h, in.w, in.h - 1, in.w - 1);  // 2x2, no padding
-  const int h = out.h / 2, w = out.w / 2;
-  const double flops = 2.0 * s.out_c * s.in_c * 4 * double(in.h - 1) * (in.w - 1);
-  if (flops < kern::kParallelMinFlops) threads = 1;
-  constexpr int kPerTile = kOcb / 4;  // decoder channels per 8-channel tile
-  pixel_tile_conv(s, g, packed, bias, in, scratch, threads, [&](int, int ob, float* tile, int p0, int p1) {
-    // The ELU on the tile's packets first: a packet load right after the scalar stores of the
-    // interleave would stall on store forwarding (measured slower than the old two passes).
-    for (int i = 0; i < kOcb * g.tile; i += kP) {
-      using namespace Eigen::internal;
-      pstoreu(tile + i, kern::act_packet(Act::ELU, ploadu<Packet>(tile + i)));
-    }
-    for (int j = 0; j < kPerTile; ++j) {
-      float* oc = out.channel(ob * kPerTile + j);
-      const float* r = tile + 4 * j * g.tile;  // phase ab of this channel: row ab of r
-      for (int p = p0; p < p1;) {
-        const int u = p / g.Wq, v0 = p % g.Wq, v1 = std::min(g.Wq, v0 + (p1 - p));
-        const int base = p - p0 - v0;  // r[base + v] is the phase value at (u, v)
-        // Row 2u - a takes (a, 0) at columns 2v and (a, 1) at 2v - 1: [2 v0 - 1, 2 v1 - 1).
-        const int c0 = std::max(2 * v0 - 1, 0), c1 = std::min(2 * v1 - 1, 2 * w);
-        for (int a = 0; a < 2 && c1 > c0; ++a) {
-          const int row = 2 * u - a;
-          if (row < 0 || row >= 2 * h) continue;
-          const float* q0 = r + 2 * a * g.tile + base;
-          interleave_cols(oc + int64_t(row) * out.w, q0, q0 + g.tile, c0, c1);
-        }
-        p += v1 - v0;
-      }
-    }
-  });
-}
-
 // Depthwise (groups == in_c == out_c): each thread builds a channel's planes and convolves it
 // right away while they are in L1/L2; a tile is V packets of pixels, one FMA per tap per packet.
 // One depthwise tile of V packets: the taps are the loop-carried chain, so V independent

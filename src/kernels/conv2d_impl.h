@@ -60,13 +60,6 @@ void blocked_conv(const Conv2d::Spec& s, const float* packed_weight, const float
 void channel_tile_rows(const Conv2d::Spec& s, const float* packed_weight, const float* bias,
                        const float* planes, int64_t wp, int64_t ch_stride, float* out, int64_t out_plane,
                        int rows, int ow, int g0, int g1);
-// The 2x2 phase conv of a nearest-x2 upsample followed by a 3x3 conv (src/kernels/phase_conv.h)
-// on pixel tiles, each tile written straight into the interleaved output: output channel
-// 4 * o + 2 * a + b at (u, v) goes to out[o][2u - a][2v - b] (where that lies inside out) as
-// elu(value). Needs groups == 1, stride 1, no padding, out_c == 4 * out.c, out_c % 8 == 0, no
-// activation in s, and in of (out.h / 2 + 2) x (out.w / 2 + 2).
-void phase_interleave_elu_conv(const Conv2d::Spec& s, const float* packed_weight, const float* bias,
-                               ConstCHW in, CHW out, float* scratch, int threads);
 // One output channel, 3x3, stride 1, no dilation (conv2d_one_channel.cpp): blocks of output
 // rows from per-thread rings of padded input rows, one_channel_rows_floats() of scratch per
 // thread; bit for bit the flat one-channel tiles of blocked_conv (BlockedScheme::PixelTiles).

@@ -1,7 +1,8 @@
 // The 3x3 conv that follows a nearest-x2 upsample, in phase form (heads/depth_head.h derives
 // it): four 2x2 convs on the source map padded by one edge-replicated pixel, one per output
-// phase (a, b), whose tiles are written straight into the interleaved full-size output with the
-// ELU applied there. No phase map is stored and re-read (at 192x256 it is 3.2 MB per level).
+// phase (a, b), computed by output rows straight into the interleaved full-size output with the
+// ELU applied there (phase_conv.cpp). No phase map is stored and re-read (at 192x256 it is
+// 3.2 MB per level), and no interleave pass runs.
 #pragma once
 #include <cstddef>
 #include <vector>
@@ -13,12 +14,13 @@ namespace mmism {
 class PhaseUpConv {
  public:
   PhaseUpConv() = default;
-  // weight: [4][d][in_c][2][2] (phase ab = 2a + b first), bias: [4][d]. d must be even.
+  // weight: [4][d][in_c][2][2] (phase ab = 2a + b first), bias: [4][d]. d must be even,
+  // in_c at most 1024.
   // Throws std::invalid_argument on inconsistent sizes.
   PhaseUpConv(int in_c, int d, const std::vector<float>& weight, const std::vector<float>& bias);
 
   int out_channels() const { return d_; }
-  // For an input of (h + 2) x (w + 2), the edge-replicated x of h x w.
+  // For an input of (h + 2) x (w + 2), the edge-replicated x of h x w (room for 8 threads).
   size_t scratch_floats(int h, int w) const;
   double flops(int h, int w) const;  // 2 * MACs of the four phases, (h + 1) x (w + 1) each
   // in: in_c x (h + 2) x (w + 2); out: d x 2h x 2w (must not alias in). For every o, y < h,
@@ -29,8 +31,8 @@ class PhaseUpConv {
 
  private:
   int in_c_ = 0, d_ = 0;
-  std::vector<float> packed_;  // the blocked kernel's packing, output channels 4 * o + ab
-  std::vector<float> bias_;    // 4 * d, same order
+  std::vector<float> packed_;  // weight packets, lanes alternating phases (a, 0) and (a, 1)
+  std::vector<float> bias_;    // the same for the bias
 };
 
 }  // namespace mmism
