@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <stdexcept>
 
-#include "src/kernels/activation.h"
+#include "src/kernels/elementwise.h"
 #include "src/layers/load_layers.h"
 #include "src/runtime/parallel.h"
 
@@ -80,24 +80,6 @@ void phase_windows(ConstCHW src, float* dst) {
     }
 }
 
-// Split form: out[o][2y+a][2x+b] = elu(out (if accumulate) + q[ab][o][y][x]), q = 4 x d x h x w.
-// orow[2x] (+)= q0[x], orow[2x+1] (+)= q1[x] for x < w, then ELU over the whole row.
-void write_interleaved_row_elu(float* orow, const float* q0, const float* q1, int w, int out_w,
-                               bool accumulate) {
-  if (accumulate) {
-    for (int x = 0; x < w; ++x) {
-      orow[2 * x] += q0[x];
-      orow[2 * x + 1] += q1[x];
-    }
-  } else {
-    for (int x = 0; x < w; ++x) {
-      orow[2 * x] = q0[x];
-      orow[2 * x + 1] = q1[x];
-    }
-  }
-  apply_act(Act::ELU, orow, out_w, 1);
-}
-
 // one(o) for every output channel o < d, split over threads when the map is large enough.
 template <class PerChannel>
 void for_each_channel(int d, const CHW& out, int threads, PerChannel&& one) {
@@ -105,6 +87,7 @@ void for_each_channel(int d, const CHW& out, int threads, PerChannel&& one) {
   kern::parallel_for(nt, d, [&](int64_t o) { one(int(o)); });
 }
 
+// Split form: out[o][2y+a][2x+b] = elu(out (if accumulate) + q[ab][o][y][x]), q = 4 x d x h x w.
 void interleave_split_elu(const float* q, CHW out, int d, bool accumulate, int threads) {
   const int h = out.h / 2, w = out.w / 2;
   const int64_t phase = int64_t(d) * h * w;
@@ -113,7 +96,7 @@ void interleave_split_elu(const float* q, CHW out, int d, bool accumulate, int t
     for (int y = 0; y < h; ++y)
       for (int a = 0; a < 2; ++a) {
         const float* q0 = q + (2 * a) * phase + (int64_t(o) * h + y) * w;
-        write_interleaved_row_elu(oc + int64_t(2 * y + a) * out.w, q0, q0 + phase, w, out.w, accumulate);
+        interleave_add_elu_row(oc + int64_t(2 * y + a) * out.w, q0, q0 + phase, w, accumulate);
       }
   });
 }
@@ -129,7 +112,7 @@ void interleave_phases_elu(ConstCHW q, CHW out, int d, bool accumulate, int thre
       for (int a = 0; a < 2; ++a) {
         const float* q0 = q.channel((2 * a) * d + o) + int64_t(y + a) * qw;
         const float* q1 = q.channel((2 * a + 1) * d + o) + int64_t(y + a) * qw + 1;
-        write_interleaved_row_elu(oc + int64_t(2 * y + a) * out.w, q0, q1, w, out.w, accumulate);
+        interleave_add_elu_row(oc + int64_t(2 * y + a) * out.w, q0, q1, w, accumulate);
       }
   });
 }

@@ -166,4 +166,30 @@ void spatial_mean(ConstCHW in, float* out) {
   }
 }
 
+void interleave_add_elu_row(float* orow, const float* q0, const float* q1, int w, bool accumulate) {
+  using namespace Eigen::internal;
+  using kern::Packet;
+  constexpr int kP = kern::kPacket, kHalf = kP / 2;
+  // Lanes 2i from q0 (duplicated), lanes 2i + 1 from q1: pselect takes a where the mask is set.
+  alignas(64) float bits[kP];
+  for (int i = 0; i < kP; ++i) {
+    const uint32_t m = i % 2 == 0 ? 0xffffffffu : 0u;
+    std::memcpy(&bits[i], &m, sizeof m);
+  }
+  const Packet even = pload<Packet>(bits), zero = pset1<Packet>(0.f);
+  int x = 0;
+  for (; x + kHalf <= w; x += kHalf) {
+    Packet v = pselect(even, ploaddup<Packet>(q0 + x), ploaddup<Packet>(q1 + x));
+    if (accumulate) v = padd(ploadu<Packet>(orow + 2 * x), v);
+    // + 0 first, as apply_act's bias_act_span does (it turns -0 into +0).
+    pstoreu(orow + 2 * x, kern::act_packet(Act::ELU, padd(v, zero)));
+  }
+  if (x == w) return;
+  for (int i = x; i < w; ++i) {
+    orow[2 * i] = accumulate ? orow[2 * i] + q0[i] : q0[i];
+    orow[2 * i + 1] = accumulate ? orow[2 * i + 1] + q1[i] : q1[i];
+  }
+  kern::bias_act_span(Act::ELU, 0.f, orow + 2 * x, 2 * (w - x));
+}
+
 }  // namespace mmism

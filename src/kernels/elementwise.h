@@ -20,5 +20,9 @@ void softmax_channels(ConstCHW in, CHW out, int threads);
 void l2_normalize_channels(ConstCHW in, CHW out, int threads);
 // Mean over H and W per channel: out[c].
 void spatial_mean(ConstCHW in, float* out);
+// The depth decoder's phase interleave of one output row (heads/depth_head.cpp): orow[2x] =
+// (orow[2x] if accumulate) + q0[x] and orow[2x + 1] = (orow[2x + 1] if accumulate) + q1[x] for
+// x < w, then the ELU over those 2w values; bit for bit that loop and apply_act(Act::ELU).
+void interleave_add_elu_row(float* orow, const float* q0, const float* q1, int w, bool accumulate);
 
 }  // namespace mmism

@@ -1,8 +1,10 @@
 // BatchNorm, activations, softmax, concat, add, L2-normalise and spatial mean vs torch goldens;
-// the subsampling against its definition.
+// the subsampling and the depth decoder's interleave against their definitions.
 #include <gtest/gtest.h>
 
 #include <cstring>
+#include <random>
+#include <vector>
 
 #include "src/kernels/activation.h"
 #include "src/kernels/elementwise.h"
@@ -134,6 +136,33 @@ TEST(KernelsElementwise, SpatialMean) {
   std::vector<float> out(size_t(in.dim(0)), std::numeric_limits<float>::quiet_NaN());
   spatial_mean(as_chw(in), out.data());
   EXPECT_TRUE(close_to(ref, out.data()));
+}
+
+// Bit for bit the plain interleave loop followed by apply_act(ELU), with and without the add,
+// for widths around the packet (whole packets, a tail, shorter than one), with signed zeros.
+TEST(KernelsElementwise, InterleaveAddEluRow) {
+  std::mt19937 rng(11);
+  std::normal_distribution<float> n(0.f, 2.f);
+  for (int w : {1, 3, 8, 13, 16, 31, 64, 65}) {
+    std::vector<float> q0(w), q1(w), base(2 * w);
+    for (float& x : q0) x = n(rng);
+    for (float& x : q1) x = n(rng);
+    for (float& x : base) x = n(rng);
+    q0[0] = -0.f;
+    base[1] = 0.f;
+    q1[0] = -0.f;  // -0 + +0 and -0 alone: the ELU's + 0 must match apply_act's
+    for (bool accumulate : {false, true}) {
+      SCOPED_TRACE("w " + std::to_string(w) + (accumulate ? " accumulate" : ""));
+      std::vector<float> ref = base, out = base;
+      for (int x = 0; x < w; ++x) {
+        ref[2 * x] = accumulate ? ref[2 * x] + q0[x] : q0[x];
+        ref[2 * x + 1] = accumulate ? ref[2 * x + 1] + q1[x] : q1[x];
+      }
+      apply_act(Act::ELU, ref.data(), 2 * w, 1);
+      interleave_add_elu_row(out.data(), q0.data(), q1.data(), w, accumulate);
+      EXPECT_EQ(std::memcmp(ref.data(), out.data(), sizeof(float) * ref.size()), 0);
+    }
+  }
 }
 
 }  // namespace
