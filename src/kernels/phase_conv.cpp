@@ -9,6 +9,10 @@
 // multiply-adds as the blocked pixel tiles of the 4d phase outputs: bit for bit their result.
 #include "src/kernels/phase_conv.h"
 
+// GCC 12 flags the undefined pass-through lanes of Eigen's AVX-512 pmin when the ELU is a
+// constant here (a false positive, as act_packet.h notes for -Wmaybe-uninitialized).
+#pragma GCC diagnostic ignored "-Wuninitialized"
+
 #include <algorithm>
 #include <stdexcept>
 #include <string>
