@@ -23,6 +23,9 @@ constexpr int kGroupWidth = 16;
 constexpr int kMinBandRows = 24;
 // The scratch holds the band buffers of this many threads (bottleneck_rows uses no more).
 constexpr int kBandThreads = 8;
+constexpr int kMaxDepth = 12;  // of kDepths: the blocks of a chained stage fit on the stack
+static_assert(kDepths[0] <= kMaxDepth && kDepths[1] <= kMaxDepth && kDepths[2] <= kMaxDepth &&
+              kDepths[3] <= kMaxDepth, "kMaxDepth is the deepest stage");
 
 BottleneckConvs convs_of(const Conv2d& a, const Conv2d& b, const Conv2d& c, bool proj) {
   return BottleneckConvs{&a, &b, &c, proj};
@@ -102,6 +105,8 @@ RegNetX400MF::RegNetX400MF(const WeightsFile& w, const std::string& prefix, int 
       wd = b.out_w;
       stages_[s].push_back(std::move(b));
     }
+    chained_[s] = std::all_of(stages_[s].begin(), stages_[s].end(),
+                              [](const Block& b) { return b.one_kernel && !b.by_rows; });
     c_in = c_out;
     level_c_[s + 1] = c_out;
     level_h_[s + 1] = h;
@@ -157,20 +162,32 @@ void RegNetX400MF::run(ConstCHW rgb, const std::array<CHW, kLevels>& out, Work& 
     auto t = timer.scope("stem", level_flops_[0] * 1e-9);
     stem_.run(rgb, out[0], scratch, threads);
   }
-  for (size_t s = 0; s < stages_.size(); ++s) {
+  for (int s = 0; s < int(stages_.size()); ++s) {
     auto t = timer.scope("stage" + std::to_string(s + 1), level_flops_[s + 1] * 1e-9);
     const auto& blocks = stages_[s];
     const int n = int(blocks.size());
+    if (chained_[s]) {
+      BottleneckStep steps[kMaxDepth];
+      for (int i = 0; i < n; ++i) {
+        const Block& b = blocks[i];
+        steps[i] = BottleneckStep{convs_of(b.a, b.b, b.c, b.proj), i ? ConstCHW(steps[i - 1].out) : out[s],
+                                  block_out(s, i, out, work)};
+      }
+      bottleneck_groups_chain(steps, n, scratch, scratch_, threads);
+      continue;
+    }
     ConstCHW x = out[s];
     for (int i = 0; i < n; ++i) {
-      // Alternate between the stage output and `ping` so that the last block lands in the
-      // stage output and no block writes over its own input.
-      const Block& b = blocks[i];
-      CHW dst = ((n - 1 - i) % 2 == 0) ? out[s + 1] : CHW{work.ping.data(), b.c_out, b.out_h, b.out_w};
-      run_block(b, x, dst, work, scratch, threads);
+      const CHW dst = block_out(s, i, out, work);
+      run_block(blocks[i], x, dst, work, scratch, threads);
       x = dst;
     }
   }
+}
+
+CHW RegNetX400MF::block_out(int s, int i, const std::array<CHW, kLevels>& out, Work& work) const {
+  const Block& b = stages_[s][i];
+  return (int(stages_[s].size()) - 1 - i) % 2 == 0 ? out[s + 1] : CHW{work.ping.data(), b.c_out, b.out_h, b.out_w};
 }
 
 }  // namespace mmism

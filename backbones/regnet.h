@@ -65,10 +65,14 @@ class RegNetX400MF {
   };
   void run_block(const Block& blk, ConstCHW x, CHW out, Work& work, float* scratch,
                  int threads) const;
+  // Where block i of stage s writes: the stage output or `ping`, alternating so that the last
+  // block lands in the stage output and no block writes over its own input.
+  CHW block_out(int s, int i, const std::array<CHW, kLevels>& out, Work& work) const;
 
   int in_h_ = 0, in_w_ = 0;
   Conv2d stem_;
   std::vector<std::vector<Block>> stages_;
+  std::array<bool, 4> chained_{};  // every block of the stage by groups: one team for the stage
   std::array<int, kLevels> level_c_{}, level_h_{}, level_w_{};
   std::array<double, kLevels> level_flops_{};  // stem, stage1 .. stage4
   size_t scratch_ = 0, a_floats_ = 0, stacked_floats_ = 0, ping_floats_ = 0;

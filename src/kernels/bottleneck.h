@@ -59,4 +59,18 @@ size_t bottleneck_groups_floats(const BottleneckConvs& blk, int in_h, int in_w);
 void bottleneck_groups(const BottleneckConvs& blk, ConstCHW x, CHW out, float* scratch,
                        size_t scratch_floats, int threads);
 
+// One block of a chain: its convs, input and output.
+struct BottleneckStep {
+  BottleneckConvs convs;
+  ConstCHW x;
+  CHW out;
+};
+// steps[0 .. n) one after another, each as bottleneck_groups() (a step may read the outputs of
+// the steps before; scratch_floats >= every step's bottleneck_groups_floats()), in one parallel
+// region with a barrier between blocks instead of a fork and join: RegNet's stages 3-4 (7 and
+// 12 blocks) on one team each, every thread on the same share of the groups and of the output
+// channels in every block. The team is the smallest any block would take alone.
+void bottleneck_groups_chain(const BottleneckStep* steps, int n, float* scratch, size_t scratch_floats,
+                             int threads);
+
 }  // namespace mmism

@@ -66,27 +66,50 @@ size_t bottleneck_groups_floats(const BottleneckConvs& blk, int in_h, int in_w) 
 
 void bottleneck_groups(const BottleneckConvs& blk, ConstCHW x, CHW out, float* scratch,
                        size_t scratch_floats, int threads) {
-  bottleneck_check(blk, x, out, "bottleneck_groups");
-  const Groups L(blk, x.h, x.w);
-  if (!scratch || scratch_floats < L.floats()) throw std::invalid_argument("bottleneck_groups: scratch too small");
-  float* fa = scratch;
-  float* planes = fa + L.wb * L.a_plane;
-  float* stacked = planes + L.wb * L.pad_plane;
-  const Conv2d& c = *blk.c;
-  const int out_c = c.spec().out_c, nob = (out_c + pointwise::kOcb - 1) / pointwise::kOcb;
-  // f.a's share must start on a register tile of output channels.
-  const bool split = L.cg % pointwise::kOcb == 0;
-  const double flops = blk.a->flops(x.h, x.w) + blk.b->flops(x.h, x.w) + c.flops(out.h, out.w);
-  const int nt = split && flops >= kern::kParallelMinFlops ? std::min({kern::team(threads), L.groups, nob}) : 1;
-  kern::parallel(nt, [&](int t, int n) {
-    groups_share(blk, L, x, fa, planes, stacked, t, n);
-    kern::barrier();  // f.c reads every group's output
-    const int ob0 = nob * t / n, ob1 = nob * (t + 1) / n;
-    if (ob1 > ob0)
-      pointwise::run_channels(c.packed_weight(), c.folded_bias(), out_c, L.kc, stacked, L.c_plane, out.data,
-                              out.plane(), out.plane(), ob0 * pointwise::kOcb,
-                              std::min(out_c, ob1 * pointwise::kOcb), c.spec().act,
-                              blk.proj ? nullptr : x.data, x.plane());
+  const BottleneckStep step{blk, x, out};
+  bottleneck_groups_chain(&step, 1, scratch, scratch_floats, threads);
+}
+
+void bottleneck_groups_chain(const BottleneckStep* steps, int n, float* scratch, size_t scratch_floats,
+                             int threads) {
+  // Checked before the team starts, so a bad step throws with nothing written.
+  int nt = kern::team(threads);
+  for (int i = 0; i < n; ++i) {
+    const BottleneckStep& st = steps[i];
+    bottleneck_check(st.convs, st.x, st.out, "bottleneck_groups");
+    const Groups L(st.convs, st.x.h, st.x.w);
+    if (!scratch || scratch_floats < L.floats()) throw std::invalid_argument("bottleneck_groups: scratch too small");
+    const Conv2d& c = *st.convs.c;
+    const int nob = (c.spec().out_c + pointwise::kOcb - 1) / pointwise::kOcb;
+    // f.a's share must start on a register tile of output channels.
+    const bool split = L.cg % pointwise::kOcb == 0;
+    const double flops = st.convs.a->flops(st.x.h, st.x.w) + st.convs.b->flops(st.x.h, st.x.w) +
+                         c.flops(st.out.h, st.out.w);
+    nt = split && flops >= kern::kParallelMinFlops ? std::min({nt, L.groups, nob}) : 1;
+  }
+  kern::parallel(nt, [&](int t, int nt_) {
+    for (int i = 0; i < n; ++i) {
+      const BottleneckConvs& blk = steps[i].convs;
+      const ConstCHW x = steps[i].x;
+      const CHW out = steps[i].out;
+      const Groups L(blk, x.h, x.w);
+      float* fa = scratch;
+      float* planes = fa + L.wb * L.a_plane;
+      float* stacked = planes + L.wb * L.pad_plane;
+      // The blocks before are complete (this block's f.a reads all of its input's channels) and
+      // no thread still reads the scratch this block overwrites.
+      if (i > 0) kern::barrier();
+      groups_share(blk, L, x, fa, planes, stacked, t, nt_);
+      kern::barrier();  // f.c reads every group's output
+      const Conv2d& c = *blk.c;
+      const int out_c = c.spec().out_c, nob = (out_c + pointwise::kOcb - 1) / pointwise::kOcb;
+      const int ob0 = nob * t / nt_, ob1 = nob * (t + 1) / nt_;
+      if (ob1 > ob0)
+        pointwise::run_channels(c.packed_weight(), c.folded_bias(), out_c, L.kc, stacked, L.c_plane, out.data,
+                                out.plane(), out.plane(), ob0 * pointwise::kOcb,
+                                std::min(out_c, ob1 * pointwise::kOcb), c.spec().act,
+                                blk.proj ? nullptr : x.data, x.plane());
+    }
   });
 }
 

@@ -5,6 +5,7 @@
 // and the plain direct conv chain within float rounding.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstring>
 #include <limits>
 #include <random>
@@ -120,6 +121,52 @@ TEST(KernelsBottleneck, MatchesLayerByLayer) {
       std::vector<float> out(n, std::numeric_limits<float>::quiet_NaN());
       bottleneck_groups(blk.convs(), xv, CHW{out.data(), oc, oh, ow}, scratch.data(), scratch.size(), threads);
       EXPECT_EQ(std::memcmp(out.data(), want.data(), sizeof(float) * n), 0);
+    }
+  }
+}
+
+TEST(KernelsBottleneck, ChainMatchesBlockByBlock) {
+  // A stage as one team: a projection block, then identity blocks ping-ponging between two
+  // buffers (as RegNet's stages 3-4), against the layer-by-layer blocks one after another.
+  std::mt19937 rng(7);
+  for (const Case& first : {Case{160, 400, 12, 16, 2}, Case{64, 160, 24, 32, 2}, Case{48, 80, 5, 16, 2}}) {
+    SCOPED_TRACE(std::to_string(first.c_in) + "->" + std::to_string(first.w));
+    const int oh = (first.h + 1) / 2, ow = (first.wd + 1) / 2, w = first.w;
+    std::vector<Block> blocks;
+    blocks.emplace_back(first, rng);
+    for (int i = 0; i < 3; ++i) blocks.emplace_back(Case{w, w, oh, ow, 1}, rng);
+    const std::vector<float> x = randn(size_t(first.c_in) * first.h * first.wd, rng, 1.f);
+    const ConstCHW xv(x.data(), first.c_in, first.h, first.wd);
+    const size_t n = size_t(w) * oh * ow;
+    std::vector<float> want(n), tmp(n);
+    ConstCHW in = xv;
+    for (size_t i = 0; i < blocks.size(); ++i) {
+      std::vector<float>& dst = i % 2 ? want : tmp;  // the last (i = 3) lands in want
+      blocks[i].layers(in, CHW{dst.data(), w, oh, ow}, false, 1);
+      in = ConstCHW(dst.data(), w, oh, ow);
+    }
+    size_t floats = 0;
+    for (size_t i = 0; i < blocks.size(); ++i)
+      floats = std::max(floats, bottleneck_groups_floats(blocks[i].convs(), i ? oh : first.h, i ? ow : first.wd));
+    for (int threads : {1, 2, 3}) {
+      SCOPED_TRACE("threads " + std::to_string(threads));
+      std::vector<float> scratch(floats, std::numeric_limits<float>::quiet_NaN());
+      std::vector<float> out(n, std::numeric_limits<float>::quiet_NaN()), ping(n, std::numeric_limits<float>::quiet_NaN());
+      std::vector<BottleneckStep> steps;
+      ConstCHW sx = xv;
+      for (size_t i = 0; i < blocks.size(); ++i) {
+        const CHW dst{(i % 2 ? out : ping).data(), w, oh, ow};
+        steps.push_back(BottleneckStep{blocks[i].convs(), sx, dst});
+        sx = dst;
+      }
+      bottleneck_groups_chain(steps.data(), int(steps.size()), scratch.data(), scratch.size(), threads);
+      EXPECT_EQ(std::memcmp(out.data(), want.data(), sizeof(float) * n), 0);
+      // A step that does not fit throws before any block runs.
+      std::fill(out.begin(), out.end(), 0.f);
+      steps.back().out.c = w + 1;
+      EXPECT_THROW(bottleneck_groups_chain(steps.data(), int(steps.size()), scratch.data(), scratch.size(), threads),
+                   std::invalid_argument);
+      EXPECT_EQ(std::count(out.begin(), out.end(), 0.f), int64_t(n));
     }
   }
 }
