@@ -14,6 +14,7 @@
 
 #include "src/kernels/bottleneck.h"
 #include "src/kernels/conv2d_impl.h"
+#include "src/kernels/shifted_planes.h"
 #include "src/kernels/subsample.h"
 #include "tests/kernels/golden_util.h"
 
@@ -169,6 +170,40 @@ TEST(KernelsBottleneck, ChainMatchesBlockByBlock) {
       EXPECT_EQ(std::count(out.begin(), out.end(), 0.f), int64_t(n));
     }
   }
+}
+
+TEST(KernelsBottleneck, ShiftedPlanesMatchConv2d) {
+  // f.b on shifted planes (what the groups schedule runs on stage 3's maps) against Conv2d::run
+  // of the same grouped conv, bit for bit: ragged pixel counts (packets of 3, of 1, an
+  // overlapping last packet), one row, one group, 8-channel groups; planes and output start NaN.
+  struct Shape { int c, groups, h, w; };
+  std::mt19937 rng(8);
+  for (const Shape& k : {Shape{160, 10, 12, 16}, Shape{32, 2, 7, 24}, Shape{48, 3, 5, 5}, Shape{64, 4, 3, 7},
+                         Shape{16, 1, 1, 16}, Shape{32, 4, 9, 11}}) {
+    SCOPED_TRACE(std::to_string(k.c) + "/" + std::to_string(k.groups) + " @" + std::to_string(k.h) + "x" +
+                 std::to_string(k.w));
+    const Conv2d::Spec s = conv_spec(k.c, k.c, 3, Act::ReLU, 1, k.groups);
+    ASSERT_TRUE(shifted::supports(s));
+    const Conv2d conv(s, randn(size_t(k.c) * (k.c / k.groups) * 9, rng, 0.15f), randn(k.c, rng, 0.2f));
+    const std::vector<float> x = randn(size_t(k.c) * k.h * k.w, rng, 1.f);
+    const size_t n = size_t(k.c) * k.h * k.w;
+    std::vector<float> want(n), scratch(conv.scratch_floats(k.h, k.w) + 1);
+    conv.run(ConstCHW(x.data(), k.c, k.h, k.w), CHW{want.data(), k.c, k.h, k.w}, scratch.data(), 1);
+    const float nan = std::numeric_limits<float>::quiet_NaN();
+    std::vector<float> planes(size_t(3 * k.c) * shifted::plane_floats(k.h, k.w), nan), out(n, nan);
+    for (int ch = 0; ch < k.c; ++ch) {
+      std::copy_n(x.data() + size_t(ch) * k.h * k.w, k.h * k.w, shifted::interior(planes.data(), ch, k.h, k.w));
+      shifted::complete(planes.data(), ch, k.h, k.w);
+    }
+    // Two calls over the groups, as two threads split them.
+    const int half = k.groups / 2;
+    shifted::conv(s, conv.packed_weight(), conv.folded_bias(), planes.data(), k.h, k.w, out.data(), k.h * k.w, 0, half);
+    shifted::conv(s, conv.packed_weight(), conv.folded_bias(), planes.data(), k.h, k.w, out.data(), k.h * k.w, half,
+                  k.groups);
+    EXPECT_EQ(std::memcmp(out.data(), want.data(), sizeof(float) * n), 0);
+  }
+  EXPECT_FALSE(shifted::supports(conv_spec(32, 32, 3, Act::ReLU, 2, 2)));  // stride 2
+  EXPECT_FALSE(shifted::supports(conv_spec(32, 32, 5, Act::ReLU, 1, 2)));  // 5x5
 }
 
 TEST(KernelsBottleneck, RejectsWhatItDoesNotCompute) {
