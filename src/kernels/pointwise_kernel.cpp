@@ -17,14 +17,24 @@ constexpr int kP = kern::kPacket;
 constexpr int kV = 3;           // pixel packets per register tile
 constexpr int kCols = kV * kP;  // columns per register tile
 
-// One 8 x (V packets) tile: acc = bias + sum_k w[k][0..8] * x[k][0..V*P].
+// One 8 x (V packets) tile: acc = bias + sum_k w[k][0..8] * x[k][0..V*P]. With `next`, the next
+// output-channel block's K x 8 weights are requested while this one computes, a slice every
+// kPfSteps steps rather than all at once: on small maps (RegNet's last stage: one column tile)
+// every weight is read once, from memory, and the hardware prefetcher stops at each 4 KiB page;
+// later column tiles find the weights in cache, so only the first tile of a call asks.
+constexpr int kPfSteps = 32;
 template <int V>
 inline void tile(const float* w, int K, const float* x, int64_t ldx, const float* bias,
-                 Packet (&acc)[kOcb][V]) {
+                 Packet (&acc)[kOcb][V], const float* next) {
   using namespace Eigen::internal;
   for (int o = 0; o < kOcb; ++o)
     for (int v = 0; v < V; ++v) acc[o][v] = pset1<Packet>(bias[o]);
-  for (int k = 0; k < K; ++k, w += kOcb) kern::tile_fma_step(x + k * ldx, w, acc);
+  for (int k0 = 0; k0 < K; k0 += kPfSteps) {
+    const int k1 = std::min(K, k0 + kPfSteps);
+    if (next)
+      for (int i = k0 * kOcb; i < k1 * kOcb; i += 16) __builtin_prefetch(next + i, 0, 3);
+    for (int k = k0; k < k1; ++k, w += kOcb) kern::tile_fma_step(x + k * ldx, w, acc);
+  }
 }
 
 // A residual to add before the activation (res == nullptr: none): out = act(W x + bias + res).
@@ -35,10 +45,10 @@ struct Residual {
 
 template <int V>
 void full_tiles(const float* packed, const float* bias8, int n_oc, int K, const float* x,
-                int64_t ldx, float* out, int64_t ldo, Act act, Residual r) {
+                int64_t ldx, float* out, int64_t ldo, Act act, Residual r, const float* next) {
   using namespace Eigen::internal;
   Packet acc[kOcb][V];
-  tile<V>(packed, K, x, ldx, bias8, acc);
+  tile<V>(packed, K, x, ldx, bias8, acc, next);
   if (r.res)
     for (int o = 0; o < n_oc; ++o)
       for (int v = 0; v < V; ++v) acc[o][v] = padd(acc[o][v], ploadu<Packet>(r.res + o * r.ldr + v * kP));
@@ -70,13 +80,6 @@ void scalar_columns(const float* packed, const float* bias, int oc0, int oc1, in
   }
 }
 
-// The weights of one output-channel block (in_c x 8 floats), requested while the block before
-// computes. On small maps (RegNet's last stage: one column tile) every weight is read once, from
-// memory, and the hardware prefetcher stops at each 4 KiB page; later column tiles find the
-// weights in cache, so only the first tile of a call asks.
-void prefetch_block(const float* w, int in_c) {
-  for (int i = 0; i < in_c * kOcb; i += 16) __builtin_prefetch(w + i, 0, 3);
-}
 
 // The output rows [o0, o1) of the column tile at out, requested for writing ahead of their
 // stores: on large maps (RegNet's first stages) every tile writes one short run into each of
@@ -92,13 +95,13 @@ void run_block(const float* packed, const float* bias, int out_c, int in_c, cons
                int64_t ldx, float* out, int64_t ldo, int64_t c0, int64_t c1, int ob0, int ob1,
                Act act, Residual r = {}) {
   float bias8[kOcb];
-  auto block = [&](int ob, int64_t c, auto tiles) {
+  auto block = [&](int ob, int64_t c, auto tiles, const float* next = nullptr) {
     const int n_oc = std::min(kOcb, out_c - ob * kOcb);
     for (int o = 0; o < kOcb; ++o) bias8[o] = o < n_oc ? bias[ob * kOcb + o] : 0.f;
     Residual rt = r;
     if (rt.res) rt.res += int64_t(ob) * kOcb * rt.ldr + c;
     tiles(packed + size_t(ob) * in_c * kOcb, bias8, n_oc, in_c, x + c, ldx,
-          out + int64_t(ob) * kOcb * ldo + c, ldo, act, rt);
+          out + int64_t(ob) * kOcb * ldo + c, ldo, act, rt, next);
   };
   // Column tiles outermost, output-channel blocks inside: a tile's input rows stay in L1
   // while every block of weights passes over them.
@@ -106,10 +109,8 @@ void run_block(const float* packed, const float* bias, int out_c, int in_c, cons
   for (; c + kCols <= c1; c += kCols) {
     if (c + (kOutPrefetchTiles + 1) * kCols <= c1)
       prefetch_out_tile(out + c + kOutPrefetchTiles * kCols, ldo, ob0 * kOcb, std::min(out_c, ob1 * kOcb));
-    for (int ob = ob0; ob < ob1; ++ob) {
-      if (c == c0 && ob + 1 < ob1) prefetch_block(packed + size_t(ob + 1) * in_c * kOcb, in_c);
-      block(ob, c, full_tiles<kV>);
-    }
+    for (int ob = ob0; ob < ob1; ++ob)
+      block(ob, c, full_tiles<kV>, c == c0 && ob + 1 < ob1 ? packed + size_t(ob + 1) * in_c * kOcb : nullptr);
   }
   for (; c + kP <= c1; c += kP)
     for (int ob = ob0; ob < ob1; ++ob) block(ob, c, full_tiles<1>);
