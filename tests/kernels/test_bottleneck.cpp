@@ -5,6 +5,7 @@
 // and the plain direct conv chain within float rounding.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstring>
 #include <limits>
 #include <random>
@@ -13,6 +14,7 @@
 
 #include "src/kernels/bottleneck.h"
 #include "src/kernels/conv2d_impl.h"
+#include "src/kernels/shifted_planes.h"
 #include "src/kernels/subsample.h"
 #include "tests/kernels/golden_util.h"
 
@@ -122,6 +124,86 @@ TEST(KernelsBottleneck, MatchesLayerByLayer) {
       EXPECT_EQ(std::memcmp(out.data(), want.data(), sizeof(float) * n), 0);
     }
   }
+}
+
+TEST(KernelsBottleneck, ChainMatchesBlockByBlock) {
+  // A stage as one team: a projection block, then identity blocks ping-ponging between two
+  // buffers (as RegNet's stages 3-4), against the layer-by-layer blocks one after another.
+  std::mt19937 rng(7);
+  for (const Case& first : {Case{160, 400, 12, 16, 2}, Case{64, 160, 24, 32, 2}, Case{48, 80, 5, 16, 2}}) {
+    SCOPED_TRACE(std::to_string(first.c_in) + "->" + std::to_string(first.w));
+    const int oh = (first.h + 1) / 2, ow = (first.wd + 1) / 2, w = first.w;
+    std::vector<Block> blocks;
+    blocks.emplace_back(first, rng);
+    for (int i = 0; i < 3; ++i) blocks.emplace_back(Case{w, w, oh, ow, 1}, rng);
+    const std::vector<float> x = randn(size_t(first.c_in) * first.h * first.wd, rng, 1.f);
+    const ConstCHW xv(x.data(), first.c_in, first.h, first.wd);
+    const size_t n = size_t(w) * oh * ow;
+    std::vector<float> want(n), tmp(n);
+    ConstCHW in = xv;
+    for (size_t i = 0; i < blocks.size(); ++i) {
+      std::vector<float>& dst = i % 2 ? want : tmp;  // the last (i = 3) lands in want
+      blocks[i].layers(in, CHW{dst.data(), w, oh, ow}, false, 1);
+      in = ConstCHW(dst.data(), w, oh, ow);
+    }
+    size_t floats = 0;
+    for (size_t i = 0; i < blocks.size(); ++i)
+      floats = std::max(floats, bottleneck_groups_floats(blocks[i].convs(), i ? oh : first.h, i ? ow : first.wd));
+    for (int threads : {1, 2, 3}) {
+      SCOPED_TRACE("threads " + std::to_string(threads));
+      std::vector<float> scratch(floats, std::numeric_limits<float>::quiet_NaN());
+      std::vector<float> out(n, std::numeric_limits<float>::quiet_NaN()), ping(n, std::numeric_limits<float>::quiet_NaN());
+      std::vector<BottleneckStep> steps;
+      ConstCHW sx = xv;
+      for (size_t i = 0; i < blocks.size(); ++i) {
+        const CHW dst{(i % 2 ? out : ping).data(), w, oh, ow};
+        steps.push_back(BottleneckStep{blocks[i].convs(), sx, dst});
+        sx = dst;
+      }
+      bottleneck_groups_chain(steps.data(), int(steps.size()), scratch.data(), scratch.size(), threads);
+      EXPECT_EQ(std::memcmp(out.data(), want.data(), sizeof(float) * n), 0);
+      // A step that does not fit throws before any block runs.
+      std::fill(out.begin(), out.end(), 0.f);
+      steps.back().out.c = w + 1;
+      EXPECT_THROW(bottleneck_groups_chain(steps.data(), int(steps.size()), scratch.data(), scratch.size(), threads),
+                   std::invalid_argument);
+      EXPECT_EQ(std::count(out.begin(), out.end(), 0.f), int64_t(n));
+    }
+  }
+}
+
+TEST(KernelsBottleneck, ShiftedPlanesMatchConv2d) {
+  // f.b on shifted planes (what the groups schedule runs on stage 3's maps) against Conv2d::run
+  // of the same grouped conv, bit for bit: ragged pixel counts (packets of 3, of 1, an
+  // overlapping last packet), one row, one group, 8-channel groups; planes and output start NaN.
+  struct Shape { int c, groups, h, w; };
+  std::mt19937 rng(8);
+  for (const Shape& k : {Shape{160, 10, 12, 16}, Shape{32, 2, 7, 24}, Shape{48, 3, 5, 5}, Shape{64, 4, 3, 7},
+                         Shape{16, 1, 1, 16}, Shape{32, 4, 9, 11}}) {
+    SCOPED_TRACE(std::to_string(k.c) + "/" + std::to_string(k.groups) + " @" + std::to_string(k.h) + "x" +
+                 std::to_string(k.w));
+    const Conv2d::Spec s = conv_spec(k.c, k.c, 3, Act::ReLU, 1, k.groups);
+    ASSERT_TRUE(shifted::supports(s));
+    const Conv2d conv(s, randn(size_t(k.c) * (k.c / k.groups) * 9, rng, 0.15f), randn(k.c, rng, 0.2f));
+    const std::vector<float> x = randn(size_t(k.c) * k.h * k.w, rng, 1.f);
+    const size_t n = size_t(k.c) * k.h * k.w;
+    std::vector<float> want(n), scratch(conv.scratch_floats(k.h, k.w) + 1);
+    conv.run(ConstCHW(x.data(), k.c, k.h, k.w), CHW{want.data(), k.c, k.h, k.w}, scratch.data(), 1);
+    const float nan = std::numeric_limits<float>::quiet_NaN();
+    std::vector<float> planes(size_t(3 * k.c) * shifted::plane_floats(k.h, k.w), nan), out(n, nan);
+    for (int ch = 0; ch < k.c; ++ch) {
+      std::copy_n(x.data() + size_t(ch) * k.h * k.w, k.h * k.w, shifted::interior(planes.data(), ch, k.h, k.w));
+      shifted::complete(planes.data(), ch, k.h, k.w);
+    }
+    // Two calls over the groups, as two threads split them.
+    const int half = k.groups / 2;
+    shifted::conv(s, conv.packed_weight(), conv.folded_bias(), planes.data(), k.h, k.w, out.data(), k.h * k.w, 0, half);
+    shifted::conv(s, conv.packed_weight(), conv.folded_bias(), planes.data(), k.h, k.w, out.data(), k.h * k.w, half,
+                  k.groups);
+    EXPECT_EQ(std::memcmp(out.data(), want.data(), sizeof(float) * n), 0);
+  }
+  EXPECT_FALSE(shifted::supports(conv_spec(32, 32, 3, Act::ReLU, 2, 2)));  // stride 2
+  EXPECT_FALSE(shifted::supports(conv_spec(32, 32, 5, Act::ReLU, 1, 2)));  // 5x5
 }
 
 TEST(KernelsBottleneck, RejectsWhatItDoesNotCompute) {
