@@ -11,6 +11,8 @@
 #include <opencv2/imgproc.hpp>
 
 #include "src/io/vis.h"
+#include "src/io/vis_colour.h"
+#include "src/io/vis_text.h"
 #include "src/io/write.h"
 
 namespace mmism::io {
@@ -23,9 +25,8 @@ constexpr int kScale = 2;
 // multi-megabyte cv::Mat per tile costs its page faults on first touch (about 9 us per 4 KiB
 // page on some machines), which took more time than the drawing. Tiles are views into `panel`.
 struct Canvas {
-  cv::Mat panel;               // 2 x 2 tiles
-  cv::Mat bgr, grey, colour;   // input-size temporaries
-  cv::Mat labels_big;          // tile-size class colours
+  cv::Mat panel;  // 2 x 2 tiles
+  cv::Mat bgr;    // the input in OpenCV's channel order
   std::vector<uchar> jpg;
 };
 
@@ -39,22 +40,8 @@ const int kEdges[][2] = {{0, 1},  {0, 2},   {1, 3},   {2, 4},   {3, 5},   {4, 6}
                          {5, 6},  {5, 7},   {7, 9},   {6, 8},   {8, 10},  {5, 11},
                          {6, 12}, {11, 12}, {11, 13}, {13, 15}, {12, 14}, {14, 16}};
 
-// A fixed, well-spread palette: golden-ratio hue steps, full value (BGR), made once.
-const std::array<cv::Vec3b, 256>& palette() {
-  static const std::array<cv::Vec3b, 256> p = [] {
-    std::array<cv::Vec3b, 256> out{};
-    cv::Mat hsv(1, 256, CV_8UC3), bgr;
-    for (int k = 0; k < 256; ++k)
-      hsv.at<cv::Vec3b>(0, k) = cv::Vec3b(uchar(std::fmod(k * 0.618033988749895, 1.0) * 180.0), 200, 255);
-    cv::cvtColor(hsv, bgr, cv::COLOR_HSV2BGR);
-    for (int k = 0; k < 256; ++k) out[k] = bgr.at<cv::Vec3b>(0, k);
-    return out;
-  }();
-  return p;
-}
-
 cv::Scalar class_colour(int k) {
-  const cv::Vec3b c = palette()[static_cast<size_t>(k) & 255];
+  const cv::Vec3b c = class_palette()[static_cast<size_t>(k) & 255];
   return cv::Scalar(c[0], c[1], c[2]);
 }
 
@@ -70,8 +57,7 @@ void label(cv::Mat& tile, const std::string& text, cv::Point at, double scale, c
   int base = 0;
   const int w = cv::getTextSize(text, cv::FONT_HERSHEY_SIMPLEX, scale, 3, &base).width;
   at.x = std::max(2, std::min(at.x, tile.cols - w - 2));
-  cv::putText(tile, text, at, cv::FONT_HERSHEY_SIMPLEX, scale, cv::Scalar(0, 0, 0), 3, cv::LINE_AA);
-  cv::putText(tile, text, at, cv::FONT_HERSHEY_SIMPLEX, scale, colour, 1, cv::LINE_AA);
+  put_outlined_text(tile, text, at, scale, colour);
 }
 
 void caption(cv::Mat& tile, const std::string& text) { label(tile, text, {6, 18}, 0.5, cv::Scalar(255, 255, 255)); }
@@ -197,7 +183,7 @@ void blank_tile(cv::Mat tile, const std::string& note) {
               cv::LINE_AA);
 }
 
-void depth_tile(const PanelInput& in, Canvas& c, cv::Mat big) {
+void depth_tile(const PanelInput& in, cv::Mat big) {
   if (!in.depth) return blank_tile(big, "no depth (task depth/det not run)");
   const size_t n = static_cast<size_t>(in.width) * in.height;
   float lo = std::numeric_limits<float>::infinity(), hi = 0;
@@ -211,29 +197,12 @@ void depth_tile(const PanelInput& in, Canvas& c, cv::Mat big) {
     hi = lo + 1.f;
   }
   // near = warm (turbo's high end); invalid pixels black
-  auto level = [&](float d) { return static_cast<uint8_t>(std::lround(255.f * (1.f - std::clamp((d - lo) / (hi - lo), 0.f, 1.f)))); };
-  cv::Mat& grey = c.grey;
-  cv::Mat& colour = c.colour;
-  grey.create(in.height, in.width, CV_8UC1);
-  for (int y = 0; y < in.height; ++y)
-    for (int x = 0; x < in.width; ++x) {
-      const float d = in.depth[int64_t(y) * in.width + x];
-      grey.at<uint8_t>(y, x) = std::isfinite(d) && d > 0 ? level(d) : 0;
-    }
-  cv::applyColorMap(grey, colour, cv::COLORMAP_TURBO);
-  for (int y = 0; y < in.height; ++y)
-    for (int x = 0; x < in.width; ++x) {
-      const float d = in.depth[int64_t(y) * in.width + x];
-      if (!(std::isfinite(d) && d > 0)) colour.at<cv::Vec3b>(y, x) = cv::Vec3b(0, 0, 0);
-    }
-  cv::resize(colour, big, big.size(), 0, 0, cv::INTER_NEAREST);
+  depth_colours_2x(in.depth, in.width, in.height, lo, hi, big);
   // Colour bar on the right: far at the top, near at the bottom.
   const int bx = big.cols - 30, by0 = 40, by1 = big.rows - 40;
-  cv::Mat bar_grey(by1 - by0, 1, CV_8UC1), bar;
-  for (int y = 0; y < bar_grey.rows; ++y) bar_grey.at<uint8_t>(y, 0) = level(hi - (hi - lo) * y / (bar_grey.rows - 1.f));
-  cv::applyColorMap(bar_grey, bar, cv::COLORMAP_TURBO);
-  cv::resize(bar, bar, {14, bar_grey.rows}, 0, 0, cv::INTER_NEAREST);
-  bar.copyTo(big(cv::Rect(bx, by0, 14, bar.rows)));
+  const cv::Mat bar = big(cv::Rect(bx, by0, 14, by1 - by0));
+  for (int y = 0; y < bar.rows; ++y)
+    bar.row(y).setTo(cv::Scalar(turbo_palette()[depth_level(hi - (hi - lo) * y / (bar.rows - 1.f), lo, hi)]));
   cv::rectangle(big, cv::Rect(bx - 1, by0 - 1, 16, bar.rows + 2), cv::Scalar(255, 255, 255), 1);
   char txt[64];
   // Enough decimals that the five ticks differ (a near-flat depth map spans millimetres).
@@ -252,16 +221,10 @@ void depth_tile(const PanelInput& in, Canvas& c, cv::Mat big) {
 }
 
 // rgb_big: the RGB tile before anything is drawn on it.
-void label_tile(const PanelInput& in, Canvas& c, const cv::Mat& rgb_big, cv::Mat out) {
+void label_tile(const PanelInput& in, const cv::Mat& rgb_big, cv::Mat out) {
   if (!in.labels) return blank_tile(out, "no labels (task seg not run)");
-  cv::Mat& lab = c.colour;
-  lab.create(in.height, in.width, CV_8UC3);
-  for (int y = 0; y < in.height; ++y)
-    for (int x = 0; x < in.width; ++x) {
-      lab.at<cv::Vec3b>(y, x) = palette()[in.labels[int64_t(y) * in.width + x]];
-    }
-  cv::resize(lab, c.labels_big, out.size(), 0, 0, cv::INTER_NEAREST);
-  cv::addWeighted(rgb_big, 0.45, c.labels_big, 0.55, 0, out);
+  class_colours_2x(in.labels, in.width, in.height, out);
+  cv::addWeighted(rgb_big, 0.45, out, 0.55, 0, out);
   caption(out, "labels");
   // Legend: the classes present, largest first (at most 8).
   std::array<long long, 256> count{};
@@ -276,7 +239,7 @@ void label_tile(const PanelInput& in, Canvas& c, const cv::Mat& rgb_big, cv::Mat
     std::string name = in.seg_class_names && size_t(k) < in.seg_class_names->size() ? (*in.seg_class_names)[k]
                                                                                     : "class " + std::to_string(k);
     name = name.substr(0, name.find(','));  // ADE names: "floor, flooring" -> "floor"
-    const cv::Vec3b c = palette()[k];
+    const cv::Vec3b c = class_palette()[k];
     cv::rectangle(out, cv::Rect(6, y - 10, 12, 12), cv::Scalar(c[0], c[1], c[2]), -1);
     cv::rectangle(out, cv::Rect(6, y - 10, 12, 12), cv::Scalar(0, 0, 0), 1);
     char pct[16];
@@ -362,11 +325,11 @@ std::string render_panel_jpg(const PanelInput& in, int quality) {
   cv::Mat tiles[4] = {c.panel(cv::Rect(0, 0, tw, th)), c.panel(cv::Rect(tw, 0, tw, th)),
                       c.panel(cv::Rect(0, th, tw, th)), c.panel(cv::Rect(tw, th, tw, th))};
   rgb_tile(in, c, tiles[0]);
-  label_tile(in, c, tiles[0], tiles[2]);  // blends the RGB tile before boxes are drawn on it
+  label_tile(in, tiles[0], tiles[2]);  // blends the RGB tile before boxes are drawn on it
   draw_boxes(tiles[0], in);
   draw_people(tiles[0], in);
   caption(tiles[0], in.title.empty() ? std::string("rgb") : in.title);
-  depth_tile(in, c, tiles[1]);
+  depth_tile(in, tiles[1]);
   bev_tile(in, tiles[3]);
   if (in.random_weights)
     for (auto& t : tiles) stamp_random(t);
