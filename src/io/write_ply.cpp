@@ -2,6 +2,7 @@
 // project); a plain writer of the same layout otherwise, so builds without PCL still work.
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <cstring>
 #include <stdexcept>
@@ -71,6 +72,9 @@ void cloud_from_depth(const float* depth, const uint8_t* rgb, int width, int hei
   xyz.clear();
   colours.clear();
   step = step < 1 ? 1 : step;
+  const size_t most = size_t(std::max(0, (width + step - 1) / step)) * size_t(std::max(0, (height + step - 1) / step));
+  xyz.reserve(3 * most);  // one allocation each, not a dozen regrowths per frame
+  colours.reserve(3 * most);
   for (int v = 0; v < height; v += step)
     for (int u = 0; u < width; u += step) {
       const int64_t i = int64_t(v) * width + u;

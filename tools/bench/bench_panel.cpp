@@ -1,7 +1,8 @@
 // The `mmism run` panel (src/io/vis_panel.cpp) on a synthetic 256x192 frame with depth, labels,
 // 3 people and 10 boxes: the whole render_panel_jpg, and OpenCV's JPEG encoding of a panel-sized
 // image alone for comparison. The panel is drawn by the writer thread beside the model's two
-// threads, so its CPU time is what a run with panels pays per frame (docs/performance.md).
+// threads, so its CPU time is what a run with panels pays per frame (docs/performance.md). OpenCV
+// runs on one thread, as in `mmism run` (io::set_image_threads).
 // Run: build/tools/bench/bench_panel
 #include <benchmark/benchmark.h>
 
@@ -16,6 +17,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "src/io/vis.h"
+#include "src/io/write.h"
 
 namespace mmism {
 namespace {
@@ -94,4 +96,9 @@ BENCHMARK(BM_JpegEncodePanelSize)->Unit(benchmark::kMillisecond);
 }  // namespace
 }  // namespace mmism
 
-BENCHMARK_MAIN();
+int main(int argc, char** argv) {
+  mmism::io::set_image_threads(1);
+  benchmark::Initialize(&argc, argv);
+  benchmark::RunSpecifiedBenchmarks();
+  return 0;
+}
