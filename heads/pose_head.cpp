@@ -34,24 +34,14 @@ PoseHead::PoseHead(const WeightsFile& w, const std::string& prefix, int num_join
   scratch_ = std::max(scratch_, first_.scratch_floats(h, wd));
 }
 
-void PoseHead::plan(Work& work) const {
-  work.hidden.resize({1, kHeads * kHidden, h_, w_});
-  work.hidden.fill(0.f);
-}
+void PoseHead::plan(Work&) const {}
 
-void PoseHead::run(ConstCHW p2, const std::array<CHW, kHeads>& out, Work& work, float* scratch,
-                   int threads) const {
+void PoseHead::run(ConstCHW p2, const std::array<CHW, kHeads>& out, Work&, float* scratch, int threads) const {
   if (p2.c != C || p2.h != h_ || p2.w != w_) throw std::invalid_argument("PoseHead::run: P2 has the wrong size");
   for (int i = 0; i < kHeads; ++i)
     if (out[i].c != out_c_[i] || out[i].h != h_ || out[i].w != w_)
       throw std::invalid_argument(std::string("PoseHead::run: output ") + kNames[i] + " has the wrong size");
-  if (work.hidden.numel() < int64_t(kHeads) * kHidden * h_ * w_) throw std::logic_error("PoseHead: work not planned");
-  CHW hidden{work.hidden.data(), kHeads * kHidden, h_, w_};
-  first_.run(p2, hidden, scratch, threads);
-  for (int i = 0; i < kHeads; ++i) {
-    ConstCHW slice(hidden.data + int64_t(i) * kHidden * hidden.plane(), kHidden, h_, w_);
-    second_[i].run(slice, out[i], scratch, threads);
-  }
+  first_.run_pointwise_tails(p2, kHidden, second_.data(), out.data(), scratch, threads);
 }
 
 }  // namespace mmism

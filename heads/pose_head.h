@@ -1,7 +1,8 @@
 // Human-pose head (docs/model.md §7): six CenterNet heads on P2' (64ch, 48x64), each
 // Conv3x3(64,64)+bias, ReLU, Conv1x1(64,out)+bias. The six first convs read the same input, so
-// they run as one Conv2d of 6 x 64 output channels (one GEMM); each head's 1x1 conv then reads
-// its 64-channel slice of that buffer.
+// they run as one Conv2d of 6 x 64 output channels (one GEMM), and each head's 1x1 conv reads
+// its 64-channel slice of every pixel tile while the tile is in L1
+// (Conv2d::run_pointwise_tails): the 6 x 64 hidden map is never stored.
 #pragma once
 #include <array>
 #include <cstddef>
@@ -20,9 +21,7 @@ class PoseHead {
   enum Head { HM = 0, WH, REG, HPS, HM_HP, HP_OFFSET };
   static const char* head_name(int h);
 
-  struct Work {
-    Tensor hidden;  // 6*64 x h x w: the fused first convs
-  };
+  struct Work {};  // nothing per run: the hidden slices live in the conv's tiles
 
   PoseHead() = default;
   PoseHead(const WeightsFile& weights, const std::string& prefix, int num_joints, int h, int w);

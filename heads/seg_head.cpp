@@ -105,11 +105,10 @@ SegHead::SegHead(const WeightsFile& w, const std::string& prefix, int h2, int w2
 void SegHead::plan(Work& work) const {
   work.s.resize({1, C, h2_, w2_});
   work.t.resize({1, C, h2_, w2_});
-  work.conv1.resize({1, C, h2_, w2_});
   work.slots = int(std::min(16u, std::max(1u, std::thread::hardware_concurrency())));
   work.rows.assign(size_t(work.slots) * 4 * w2_, 0.f);
   work.cand.assign(size_t(work.slots) * w2_ * (classes_ + 1), 0);
-  for (Tensor* t : {&work.s, &work.t, &work.conv1}) t->fill(0.f);
+  for (Tensor* t : {&work.s, &work.t}) t->fill(0.f);
 }
 
 void SegHead::labels_from_logits(ConstCHW L, Work& work, uint8_t* labels, int threads) const {
@@ -219,9 +218,9 @@ void SegHead::run(const std::array<ConstCHW, 4>& p, Work& work, CHW logits, CHW 
   kern::parallel_for(threads, blocks, [&](int64_t b) { sum_block(int(b) * kSumChannels); });
   CHW t{work.t.data(), C, h2_, w2_};
   conv0_.run(s, t, scratch, threads);
-  CHW u{work.conv1.data(), C, h2_, w2_};
-  conv1_.run(t, u, scratch, threads);
-  cls_.run(u, logits, scratch, threads);
+  // conv.1 and cls as one pass: each pixel tile of conv.1 goes through cls while it is in L1,
+  // so conv.1's map is never stored (bit for bit the two convs one after the other).
+  conv1_.run_pointwise_tails(t, C, &cls_, &logits, scratch, threads);
   softmax_channels(logits, prob, threads);
   if (labels) labels_from_logits(logits, work, labels, threads);
 }

@@ -27,8 +27,7 @@ namespace mmism {
 class SegHead {
  public:
   struct Work {
-    Tensor s, t;   // summed pyramid, conv.0 output (64 x 48 x 64)
-    Tensor conv1;  // conv.1 output
+    Tensor s, t;  // summed pyramid, conv.0 output (64 x 48 x 64); conv.1's never leaves its tiles
     // Per thread slot: 4 rows of w2 floats (best smallest corner, magnitude, floor, largest
     // corner) and the candidate classes of a row of quads (w2 counts + w2 x classes).
     std::vector<float> rows;

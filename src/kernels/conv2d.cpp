@@ -1,6 +1,7 @@
 // Conv2d: construction (validation, BN folding) and dispatch to the kernels in conv2d_impl.
 #include "src/kernels/conv2d.h"
 
+#include <array>
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -126,6 +127,33 @@ void Conv2d::run_residual(ConstCHW in, ConstCHW residual, CHW out, int threads) 
                                 ", expected the output's shape");
   conv_impl::run_pointwise(s, weight_.data(), bias_.data(), in, out, threads < 1 ? 1 : threads,
                            residual.data);
+}
+
+void Conv2d::run_pointwise_tails(ConstCHW in, int slice, const Conv2d* tails, const CHW* outs, float* scratch,
+                                 int threads) const {
+  const Spec& s = spec_;
+  if (conv_impl::choose_path(s) != conv_impl::Path::Blocked || s.groups != 1 || slice <= 0 ||
+      slice % 8 != 0 || slice > conv_impl::kMaxTailSlice || s.out_c % slice != 0)
+    throw std::invalid_argument(spec_str(s) + ": 1x1 tails need a dense blocked conv and slices of 8..64 channels");
+  const int oh = out_h(in.h), ow = out_w(in.w), n = s.out_c / slice;
+  // Below one packet of pixels (16 floats at most) the pointwise kernel sums in scalar code:
+  // tails on such maps would not round as the 1x1 convs do.
+  if (int64_t(oh) * ow < 16)
+    throw std::invalid_argument(spec_str(s) + ": 1x1 tails need a map of 16 pixels at least");
+  // Checks `in` and scratch (the output view is only the shape here: never written).
+  check_run(in, CHW{outs[0].data, s.out_c, oh, ow}, scratch);
+  std::array<conv_impl::PointwiseTail, conv_impl::kMaxTails> ts;  // no allocation per run
+  if (n > conv_impl::kMaxTails)
+    throw std::invalid_argument(spec_str(s) + ": more than " + std::to_string(conv_impl::kMaxTails) + " 1x1 tails");
+  for (int i = 0; i < n; ++i) {
+    const Spec& t = tails[i].spec_;
+    if (conv_impl::choose_path(t) != conv_impl::Path::Pointwise || t.groups != 1 || t.in_c != slice)
+      throw std::invalid_argument(spec_str(t) + ": a 1x1 tail must be a 1x1 stride-1 conv of the slice");
+    tails[i].check_run(ConstCHW(in.data, slice, oh, ow), outs[i], nullptr);
+    ts[size_t(i)] = {tails[i].weight_.data(), tails[i].bias_.data(), t.out_c, t.act, outs[i]};
+  }
+  conv_impl::pixel_tile_conv_tails(s, weight_.data(), bias_.data(), in, slice, ts.data(), scratch,
+                                   threads < 1 ? 1 : threads);
 }
 
 }  // namespace mmism

@@ -50,6 +50,16 @@ class Conv2d {
   // the conv's own epilogue: ResNet-style blocks need no separate add pass. 1x1 stride-1 convs
   // without padding only (std::invalid_argument otherwise).
   void run_residual(ConstCHW in, ConstCHW residual, CHW out, int threads) const;
+  // A conv whose output only feeds 1x1 convs, one per slice of `slice` channels (the pose
+  // head's six CenterNet heads): outs[i] = tails[i](act(conv(in))[i * slice, (i + 1) * slice)),
+  // i < n = out_c / slice. Each slice of a pixel tile goes through its 1x1 while it is in L1, so
+  // this conv's own output (4.7 MB for the pose head) is never written or read back. Bit for
+  // bit run() into a map, then tails[i].run() on each slice. Needs a dense (groups 1) conv of
+  // the blocked path, slice a multiple of 8 and at most 64, an output of 16 pixels at least and
+  // 1x1 stride-1 unpadded tails of `slice` input channels (std::invalid_argument otherwise);
+  // scratch of scratch_floats().
+  void run_pointwise_tails(ConstCHW in, int slice, const Conv2d* tails, const CHW* outs, float* scratch,
+                           int threads) const;
 
  private:
   void check_run(ConstCHW in, CHW out, float* scratch) const;

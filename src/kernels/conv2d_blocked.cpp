@@ -109,18 +109,23 @@ void tap_offsets(const Conv2d::Spec& s, const Geometry& g, int chunk, int64_t* t
 
 // One register tile: 8 output channels x V packets starting at flat pixel p0 of group g, over
 // `steps` (channel, tap) steps of one tap-offset chunk. Starts from bias8, or (bias8 == null)
-// from the partial sums in tile_out; applies the activation only when `last`.
+// from the partial sums in tile_out; applies the activation only when `last`. The V packets are
+// consecutive (Rows false) or one per output row, `row` floats apart (Rows: row tiles).
 // noinline: inlined into the thread body, GCC spilled the accumulators every step (half the
 // speed); as its own function they stay in registers.
-template <int V>
+template <int V, bool Rows>
 __attribute__((noinline)) void tile_kernel(const float* planes, const int64_t* tap_off, int steps, const float* w, int64_t wstep,
-                 const float* bias8, bool last, Act act, float* tile_out) {
+                 const float* bias8, bool last, Act act, int64_t row, float* tile_out) {
   using namespace Eigen::internal;
   Packet acc[kOcb][V];
   for (int o = 0; o < kOcb; ++o)
     for (int v = 0; v < V; ++v)
       acc[o][v] = bias8 ? pset1<Packet>(bias8[o]) : ploadu<Packet>(tile_out + o * V * kP + v * kP);
-  for (int st = 0; st < steps; ++st, w += wstep) kern::tile_fma_step(planes + tap_off[st], w, acc);
+  if constexpr (Rows) {
+    for (int st = 0; st < steps; ++st, w += wstep) kern::tile_fma_step_rows(planes + tap_off[st], row, w, acc);
+  } else {
+    for (int st = 0; st < steps; ++st, w += wstep) kern::tile_fma_step(planes + tap_off[st], w, acc);
+  }
   for (int o = 0; o < kOcb; ++o)
     for (int v = 0; v < V; ++v)
       pstoreu(tile_out + o * V * kP + v * kP, last ? kern::act_packet(act, acc[o][v]) : acc[o][v]);
@@ -339,13 +344,34 @@ size_t blocked_scratch_floats(const Conv2d::Spec& s, int in_h, int in_w, int out
 
 namespace {
 
+// One pixel or row tile over all cin_g input channels, chunk by chunk of the tap-offset table
+// (partial sums kept in `tile` between chunks).
+template <bool Rows>
+void tile_over_chunks(int V, const float* planes, int64_t ch_stride, const int64_t* tap_off, int chunk, int cin_g,
+                      int taps, const float* w, int64_t wstep, const float* bias8, Act act, int64_t row, float* tile) {
+  for (int c0 = 0; c0 < cin_g; c0 += chunk) {
+    const int steps = std::min(chunk, cin_g - c0) * taps;
+    const float* pc = planes + int64_t(c0) * ch_stride;
+    const float* wc = w + int64_t(c0) * taps * wstep;
+    const float* b8 = c0 == 0 ? bias8 : nullptr;
+    const bool last = c0 + chunk >= cin_g;
+    switch (V) {
+      case 1: tile_kernel<1, Rows>(pc, tap_off, steps, wc, wstep, b8, last, act, row, tile); break;
+      case 2: tile_kernel<2, Rows>(pc, tap_off, steps, wc, wstep, b8, last, act, row, tile); break;
+      default: tile_kernel<3, Rows>(pc, tap_off, steps, wc, wstep, b8, last, act, row, tile); break;
+    }
+  }
+}
+
 // Pixel tiles (8 output channels x V packets of flat pixels), see the top of the file. Each
-// finished tile goes to sink(grp, ob, tile, p0, p1): kOcb rows of g.tile floats (bias and
+// thread makes its sink with make_sink() (a sink may hold per-thread state) and hands it every
+// finished tile as sink(grp, ob, tile, p0, p1): kOcb rows of g.tile floats (bias and
 // activation applied; the sink may change them) for the flat pixels [p0, p1) of output channels
-// grp * cout_g + ob * kOcb + o.
-template <class Sink>
-void pixel_tile_conv(const Conv2d::Spec& s, const Geometry& g, const float* packed,
-                     const float* bias, ConstCHW in, float* scratch, int threads, Sink&& sink) {
+// grp * cout_g + ob * kOcb + o. Items (tile, block) are split between threads in runs of
+// split_unit (nob: each thread gets whole pixel tiles, every block of them in order).
+template <class MakeSink>
+void pixel_tile_conv(const Conv2d::Spec& s, const Geometry& g, const float* packed, const float* bias,
+                     ConstCHW in, float* scratch, int threads, int64_t split_unit, MakeSink&& make_sink) {
   const int G = s.groups, cin_g = s.in_c / G, cout_g = s.out_c / G, nob = oc_blocks(s);
   const int taps = g.taps;
   const int64_t items = int64_t(G) * nob * g.n_tiles;
@@ -357,7 +383,9 @@ void pixel_tile_conv(const Conv2d::Spec& s, const Geometry& g, const float* pack
     const int chunk = tap_chunk(s);
     tap_offsets(s, g, chunk, tap_off);
     alignas(64) float tile[kOcb * kMaxV * kP + 8];  // + 8: copy_floats' 8-float chunks stay inside
-    const int64_t i0 = items * t / nt, i1 = items * (t + 1) / nt;
+    auto sink = make_sink();
+    const int64_t runs = items / split_unit;
+    const int64_t i0 = runs * t / nt * split_unit, i1 = runs * (t + 1) / nt * split_unit;
     for (int64_t it = i0; it < i1; ++it) {
       // Output-channel blocks innermost: the second block finds the tile's input in L1.
       const int ob = int(it % nob);
@@ -372,18 +400,7 @@ void pixel_tile_conv(const Conv2d::Spec& s, const Geometry& g, const float* pack
         const int oc_g = ob * kOcb + o;
         bias8[o] = oc_g < cout_g ? bias[grp * cout_g + oc_g] : 0.f;
       }
-      for (int c0 = 0; c0 < cin_g; c0 += chunk) {
-        const int steps = std::min(chunk, cin_g - c0) * taps;
-        const float* pc = planes + int64_t(c0) * ch_stride;
-        const float* wc = w + int64_t(c0) * taps * wstep;
-        const float* b8 = c0 == 0 ? bias8 : nullptr;
-        const bool last = c0 + chunk >= cin_g;
-        switch (g.V) {
-          case 1: tile_kernel<1>(pc, tap_off, steps, wc, wstep, b8, last, s.act, tile); break;
-          case 2: tile_kernel<2>(pc, tap_off, steps, wc, wstep, b8, last, s.act, tile); break;
-          default: tile_kernel<3>(pc, tap_off, steps, wc, wstep, b8, last, s.act, tile); break;
-        }
-      }
+      tile_over_chunks<false>(g.V, planes, ch_stride, tap_off, chunk, cin_g, taps, w, wstep, bias8, s.act, 0, tile);
       sink(grp, ob, static_cast<float*>(tile), p0, std::min(p0 + g.tile, g.n_flat));
     }
   });
@@ -393,15 +410,104 @@ void pixel_tile_conv(const Conv2d::Spec& s, const Geometry& g, const float* pack
 void pixel_tile_conv(const Conv2d::Spec& s, const Geometry& g, const float* packed,
                      const float* bias, ConstCHW in, CHW out, float* scratch, int threads) {
   const int cout_g = s.out_c / s.groups;
-  pixel_tile_conv(s, g, packed, bias, in, scratch, threads,
-                  [&](int grp, int ob, const float* tile, int p0, int p1) {
-                    for (int o = 0; o < kOcb; ++o) {
-                      const int oc_g = ob * kOcb + o;
-                      if (oc_g >= cout_g) break;
-                      scatter_flat(tile + o * g.tile, p0, p1, g.Wq, out.w, out.channel(grp * cout_g + oc_g));
-                    }
-                  });
+  pixel_tile_conv(s, g, packed, bias, in, scratch, threads, 1, [&] {
+    return [&](int grp, int ob, const float* tile, int p0, int p1) {
+      for (int o = 0; o < kOcb; ++o) {
+        const int oc_g = ob * kOcb + o;
+        if (oc_g >= cout_g) break;
+        scatter_flat(tile + o * g.tile, p0, p1, g.Wq, out.w, out.channel(grp * cout_g + oc_g));
+      }
+    };
+  });
 }
+
+// Row tiles: on a map exactly one packet wide (12x16 with AVX-512, 6x8 with AVX2) a tile of V
+// packets is V whole output rows, so no pad column and no flat remainder is computed (flat
+// tiles compute 240 cells for the 192 pixels of 12x16: 80 % useful). The same (channel, tap)
+// steps as the pixel tiles, from the same planes: bit for bit their output.
+bool row_tiles_supported(const Conv2d::Spec& s, int out_w) {
+  return s.groups == 1 && s.stride == 1 && out_w == kP;
+}
+
+void row_tile_conv(const Conv2d::Spec& s, const Geometry& g, const float* packed, const float* bias,
+                   ConstCHW in, CHW out, float* scratch, int threads) {
+  const int nob = oc_blocks(s), oh = out.h, V = std::min(kMaxV, oh);
+  const int n_tiles = (oh + V - 1) / V;
+  const int64_t items = int64_t(nob) * n_tiles;
+  const bool par = threads > 1 && items > 1;
+  kern::parallel(par ? threads : 1, [&](int t, int nt) {
+    build_planes_share(s, g, in, scratch, t, nt);
+    int64_t tap_off[kMaxTapOffsets];
+    const int chunk = tap_chunk(s);
+    tap_offsets(s, g, chunk, tap_off);
+    alignas(64) float tile[kOcb * kMaxV * kP];
+    const int64_t i0 = items * t / nt, i1 = items * (t + 1) / nt;
+    for (int64_t it = i0; it < i1; ++it) {
+      const int ob = int(it % nob);  // blocks innermost, as the pixel tiles
+      // The last tile ends at the last row, overlapping the one before (same values).
+      const int y0 = std::min(int(it / nob) * V, oh - V);
+      int64_t wstep;
+      const float* w = pixel_tile_weights(s, packed, 0, ob, &wstep);
+      float bias8[kOcb];
+      for (int o = 0; o < kOcb; ++o) bias8[o] = ob * kOcb + o < s.out_c ? bias[ob * kOcb + o] : 0.f;
+      tile_over_chunks<true>(V, scratch + int64_t(y0) * g.Wq, g.plane, tap_off, chunk, s.in_c, g.taps, w, wstep,
+                             bias8, s.act, g.Wq, tile);
+      for (int o = 0; o < kOcb && ob * kOcb + o < s.out_c; ++o)
+        for (int v = 0; v < V; ++v)
+          std::memcpy(out.channel(ob * kOcb + o) + int64_t(y0 + v) * kP, tile + (o * V + v) * kP, sizeof(float) * kP);
+    }
+  });
+}
+
+// One 1x1 tail on a pixel tile's slice (hidden: slice rows of V * kP floats): the pointwise
+// kernel's arithmetic (pointwise_kernel.cpp: from the bias, one FMA per input channel in order,
+// then the activation), its valid pixels scattered into the tail's output.
+template <int V>
+void pointwise_tail_tile(const float* hidden, int slice, const PointwiseTail& tl, int p0, int p1, int Wq) {
+  using namespace Eigen::internal;
+  alignas(64) float buf[kOcb * V * kP + 8];  // + 8: copy_floats' 8-float chunks stay inside
+  const int nob = (tl.out_c + kOcb - 1) / kOcb;
+  for (int ob = 0; ob < nob; ++ob) {
+    const int n_oc = std::min(kOcb, tl.out_c - ob * kOcb);
+    Packet acc[kOcb][V];
+    for (int o = 0; o < kOcb; ++o)
+      for (int v = 0; v < V; ++v) acc[o][v] = pset1<Packet>(o < n_oc ? tl.bias[ob * kOcb + o] : 0.f);
+    const float* w = tl.packed + int64_t(ob) * slice * kOcb;
+    for (int k = 0; k < slice; ++k, w += kOcb) kern::tile_fma_step(hidden + k * V * kP, w, acc);
+    for (int o = 0; o < n_oc; ++o) {
+      for (int v = 0; v < V; ++v) pstoreu(buf + o * V * kP + v * kP, kern::act_packet(tl.act, acc[o][v]));
+      scatter_flat(buf + o * V * kP, p0, p1, Wq, tl.out.w, tl.out.channel(ob * kOcb + o));
+    }
+  }
+}
+
+}  // namespace
+
+void pixel_tile_conv_tails(const Conv2d::Spec& s, const float* packed, const float* bias, ConstCHW in,
+                           int slice, const PointwiseTail* tails, float* scratch, int threads) {
+  const int oh = tails[0].out.h, ow = tails[0].out.w;
+  const Geometry g = geometry(s, in.h, in.w, oh, ow);
+  const int blocks = slice / kOcb;  // pixel-tile blocks per slice
+  struct Hidden {
+    alignas(64) float v[kMaxTailSlice * kMaxV * kP];
+  };
+  pixel_tile_conv(s, g, packed, bias, in, scratch, threads, oc_blocks(s), [&] {
+    // This thread's slice of the current tile, gathered block by block; the tail runs once the
+    // slice's last block is in.
+    return [&, h = Hidden{}](int, int ob, const float* tile, int p0, int p1) mutable {
+      std::memcpy(h.v + (ob % blocks) * kOcb * g.tile, tile, sizeof(float) * size_t(kOcb * g.tile));
+      if (ob % blocks != blocks - 1) return;
+      const PointwiseTail& tl = tails[ob / blocks];
+      switch (g.V) {
+        case 1: pointwise_tail_tile<1>(h.v, slice, tl, p0, p1, g.Wq); break;
+        case 2: pointwise_tail_tile<2>(h.v, slice, tl, p0, p1, g.Wq); break;
+        default: pointwise_tail_tile<3>(h.v, slice, tl, p0, p1, g.Wq); break;
+      }
+    };
+  });
+}
+
+namespace {
 
 // Channel tiles: one packet of output channels (a whole RegNet group of 16 on AVX-512) x R rows
 // x 8 columns of output pixels. Only real output pixels are computed and written, so small
@@ -639,6 +745,14 @@ void blocked_conv(const Conv2d::Spec& s, const float* packed, const float* bias,
   if (scheme != BlockedScheme::ChannelTiles && one_channel_supports(s)) {
     one_channel_conv(s, g, packed, bias, in, out, scratch, threads);
     return;
+  }
+  if (scheme == BlockedScheme::Auto && row_tiles_supported(s, out.w)) scheme = BlockedScheme::RowTiles;
+  if (scheme == BlockedScheme::RowTiles) {
+    if (row_tiles_supported(s, out.w)) {
+      row_tile_conv(s, g, packed, bias, in, out, scratch, threads);
+      return;
+    }
+    scheme = BlockedScheme::PixelTiles;
   }
   if (scheme == BlockedScheme::Auto)
     scheme = channel_tile_preferred(s, out.h, out.w) ? BlockedScheme::ChannelTiles : BlockedScheme::PixelTiles;

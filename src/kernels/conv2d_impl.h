@@ -39,17 +39,18 @@ size_t im2col_scratch_floats(const Conv2d::Spec& s, int out_h, int out_w);
 void im2col_gemm_conv(const Conv2d::Spec& s, const float* weight, const float* bias, ConstCHW in,
                       CHW out, float* scratch, int threads);
 
-// Blocked direct kernel (conv2d_blocked.cpp), two register-tile schemes on the same planes:
-// pixel tiles (8 output channels x up to 48 flat pixels) and, for groups whose width is a
-// multiple of the SIMD width, channel tiles (one packet of output channels x 3x8 pixels), the
-// faster one on small maps.
-enum class BlockedScheme { Auto, PixelTiles, ChannelTiles };
+// Blocked direct kernel (conv2d_blocked.cpp), register-tile schemes on the same planes:
+// pixel tiles (8 output channels x up to 48 flat pixels), for groups whose width is a multiple
+// of the SIMD width channel tiles (one packet of output channels x 3x8 pixels), the faster one
+// on small maps, and for dense stride-1 convs whose output is one packet wide row tiles (pixel
+// tiles of whole output rows, what Auto picks there; bit for bit the pixel tiles).
+enum class BlockedScheme { Auto, PixelTiles, ChannelTiles, RowTiles };
 bool blocked_supports(const Conv2d::Spec& s);
 bool channel_tile_supports(const Conv2d::Spec& s);
 bool channel_tile_preferred(const Conv2d::Spec& s, int out_h, int out_w);  // what Auto picks
 std::vector<float> pack_blocked_weight(const Conv2d::Spec& s, const std::vector<float>& torch_layout);
 size_t blocked_scratch_floats(const Conv2d::Spec& s, int in_h, int in_w, int out_h, int out_w);
-// ChannelTiles falls back to PixelTiles when unsupported (or out_w < 8).
+// ChannelTiles and RowTiles fall back to PixelTiles when unsupported (or out_w < 8).
 void blocked_conv(const Conv2d::Spec& s, const float* packed_weight, const float* bias, ConstCHW in,
                   CHW out, float* scratch, int threads, BlockedScheme scheme = BlockedScheme::Auto);
 // Channel tiles on the calling thread over `rows` output rows of groups [g0, g1) (out: output
@@ -67,6 +68,23 @@ bool one_channel_rows_supports(const Conv2d::Spec& s);
 size_t one_channel_rows_floats(const Conv2d::Spec& s, int in_w);
 void one_channel_rows_conv(const Conv2d::Spec& s, const float* packed_weight, const float* bias, ConstCHW in,
                            CHW out, float* scratch, int threads);
+// A dense conv's pixel tiles, each tile's output taken as slices of `slice` channels (slice a
+// multiple of 8, at most kMaxTailSlice, s.out_c a multiple of it; groups 1) and slice i put
+// through the 1x1 conv tails[i] (pointwise::pack layout, `slice` input channels) while it is in
+// L1: the conv's own output map is never written. Bit for bit blocked_conv with pixel tiles into
+// a map, then pointwise::run on each slice (the same FMAs in the same order). Scratch:
+// blocked_scratch_floats().
+struct PointwiseTail {
+  const float* packed = nullptr;  // [out_c / 8 rounded up][slice][8]
+  const float* bias = nullptr;    // out_c
+  int out_c = 0;
+  Act act = Act::None;
+  CHW out;  // out_c x oh x ow, the conv's output size
+};
+constexpr int kMaxTailSlice = 64;
+constexpr int kMaxTails = 16;
+void pixel_tile_conv_tails(const Conv2d::Spec& s, const float* packed_weight, const float* bias, ConstCHW in,
+                           int slice, const PointwiseTail* tails, float* scratch, int threads);
 // The pixel tiles' weights of 8-channel block ob of group grp in pack_blocked_weight()'s layout:
 // 8 weights per (ci, tap) step, *wstep floats apart.
 const float* pixel_tile_weights(const Conv2d::Spec& s, const float* packed_weight, int grp, int ob,

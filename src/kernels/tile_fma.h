@@ -19,5 +19,17 @@ inline void tile_fma_step(const float* src, const float* w, Packet (&acc)[O][V])
   }
 }
 
+// The same with packet v at src + v * row (one packet per output row: row tiles).
+template <int O, int V>
+inline void tile_fma_step_rows(const float* src, int64_t row, const float* w, Packet (&acc)[O][V]) {
+  using namespace Eigen::internal;
+  Packet x[V];
+  for (int v = 0; v < V; ++v) x[v] = ploadu<Packet>(src + v * row);
+  for (int o = 0; o < O; ++o) {
+    const Packet wv = pset1<Packet>(w[o]);
+    for (int v = 0; v < V; ++v) acc[o][v] = pmadd(wv, x[v], acc[o][v]);
+  }
+}
+
 }  // namespace kern
 }  // namespace mmism

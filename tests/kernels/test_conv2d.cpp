@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <fstream>
 #include <set>
 #include <sstream>
@@ -208,6 +209,141 @@ TEST(KernelsConv2d, ResidualFusedInEpilogue) {
   k1.in_c = k1.out_c = 4;
   const Conv2d conv1(k1, std::vector<float>(16, 0.1f), {});
   EXPECT_THROW(conv1.run_residual(as_chw(in), as_chw(bad), as_chw(out), 1), std::invalid_argument);
+}
+
+// Row tiles (maps one packet wide: 16 columns with AVX-512, 8 with AVX2, 4 with SSE) against the
+// flat pixel tiles bit for bit (the same steps from the same planes) and the direct conv; at the
+// widths that are not one packet RowTiles falls back to pixel tiles. Also what Auto runs.
+TEST(KernelsConv2d, RowTilesMatchPixelTiles) {
+  struct RowCase { int in_c, out_c, k, h, w; PadMode pad; };
+  const std::vector<RowCase> cases = {
+      {224, 24, 3, 12, 16, PadMode::Reflect},  // the level-3 skip conv's form
+      {470, 13, 3, 5, 8, PadMode::Reflect},    // two tap-offset chunks (470 * 9 > 4096)
+      {16, 16, 2, 13, 17, PadMode::Zero},      // a split phase conv (2x2, no padding)
+      {7, 8, 3, 1, 4, PadMode::Zero},          // one row
+      {9, 40, 3, 2, 16, PadMode::Zero},        // fewer rows than a tile
+      {5, 8, 3, 7, 8, PadMode::Zero},          // the last tile overlaps the one before
+      {6, 9, 3, 4, 16, PadMode::Reflect},
+  };
+  for (const RowCase& c : cases) {
+    Conv2d::Spec s = conv_spec(c.in_c, c.out_c, c.k, Act::ELU);
+    s.pad = c.k == 2 ? 0 : 1;
+    s.pad_mode = c.pad;
+    std::vector<float> w(size_t(s.out_c) * s.in_c * c.k * c.k), b(size_t(s.out_c));
+    for (size_t i = 0; i < w.size(); ++i) w[i] = float(int(i * 7919 % 201) - 100) * 1e-3f;
+    for (size_t i = 0; i < b.size(); ++i) b[i] = float(int(i * 31 % 11) - 5) * 0.05f;
+    Tensor in({c.in_c, c.h, c.w});
+    for (int64_t i = 0; i < in.numel(); ++i) in[i] = float(int(i * 104729 % 199) - 99) * 0.01f;
+    const Conv2d conv(s, w, b);
+    const int oh = conv.out_h(c.h), ow = conv.out_w(c.w);
+    const std::vector<float> packed = conv_impl::pack_blocked_weight(s, w);
+    std::vector<float> scratch(conv_impl::blocked_scratch_floats(s, c.h, c.w, oh, ow) + 1, 0.f);
+    Tensor ref({c.out_c, oh, ow}), pixel({c.out_c, oh, ow});
+    Conv2d::Spec plain = s;
+    plain.act = Act::None;
+    conv_impl::direct_conv(plain, w.data(), b.data(), as_chw(in), as_chw(ref), 1);
+    for (int64_t i = 0; i < ref.numel(); ++i) ref[i] = ref[i] > 0.f ? ref[i] : std::expm1(ref[i]);
+    ASSERT_TRUE(nontrivial(ref));
+    conv_impl::blocked_conv(s, packed.data(), b.data(), as_chw(in), as_chw(pixel), scratch.data(), 1,
+                            conv_impl::BlockedScheme::PixelTiles);
+    for (int threads : {1, 2}) {
+      Tensor rows = nan_tensor({c.out_c, oh, ow}), aut = nan_tensor({c.out_c, oh, ow});
+      conv_impl::blocked_conv(s, packed.data(), b.data(), as_chw(in), as_chw(rows), scratch.data(), threads,
+                              conv_impl::BlockedScheme::RowTiles);
+      std::vector<float> s2(conv.scratch_floats(c.h, c.w) + 1, 0.f);
+      conv.run(as_chw(in), as_chw(aut), s2.data(), threads);
+      EXPECT_TRUE(close_to(ref, rows.data())) << c.in_c << "->" << c.out_c << " " << c.h << "x" << c.w;
+      for (int64_t i = 0; i < pixel.numel(); ++i) {
+        ASSERT_EQ(rows[i], pixel[i]) << "row tiles at " << i << ", " << c.in_c << "->" << c.out_c << " " << c.h
+                                     << "x" << c.w << ", threads " << threads;
+        ASSERT_EQ(aut[i], pixel[i]) << "Auto at " << i << ", " << c.in_c << "->" << c.out_c << " " << c.h << "x"
+                                    << c.w << ", threads " << threads;
+      }
+    }
+  }
+}
+
+// The pose head's form: a 3x3 conv whose output feeds one 1x1 per slice, the hidden map never
+// stored. Oracle: the same convs layer by layer (bit for bit: the same FMAs in the same order),
+// and the plain direct convs (to the float32 bound of close_to).
+TEST(KernelsConv2d, PointwiseTailsMatchLayerByLayer) {
+  struct TailCase { int in_c, slice, h, w; PadMode pad; std::vector<int> tail_c; };
+  const std::vector<TailCase> cases = {
+      {64, 64, 48, 64, PadMode::Zero, {1, 2, 2, 34, 17, 2}},  // the pose head
+      {13, 16, 11, 21, PadMode::Reflect, {9, 16, 3}},          // ragged tiles and blocks
+      {5, 8, 4, 4, PadMode::Zero, {8, 1}},                     // smaller than one tile
+      {24, 32, 7, 40, PadMode::Zero, {40}},
+  };
+  for (const TailCase& c : cases) {
+    const int n = int(c.tail_c.size());
+    Conv2d::Spec s = conv_spec(c.in_c, n * c.slice, 3, Act::ReLU);
+    s.pad_mode = c.pad;
+    Conv2d::Spec plain = s;
+    plain.act = Act::None;
+    std::vector<float> w(size_t(s.out_c) * s.in_c * 9), b(size_t(s.out_c));
+    for (size_t i = 0; i < w.size(); ++i) w[i] = float(int(i * 7919 % 201) - 100) * 1e-3f;
+    for (size_t i = 0; i < b.size(); ++i) b[i] = float(int(i * 31 % 11) - 5) * 0.05f;
+    Tensor in({c.in_c, c.h, c.w});
+    for (int64_t i = 0; i < in.numel(); ++i) in[i] = float(int(i * 104729 % 199) - 99) * 0.01f;
+    const Conv2d first(s, w, b);
+    std::vector<Conv2d> tails;
+    const size_t nt = size_t(n);
+    std::vector<std::vector<float>> tw(nt), tb(nt);
+    for (int i = 0; i < n; ++i) {
+      tw[i].resize(size_t(c.tail_c[i]) * c.slice);
+      tb[i].resize(size_t(c.tail_c[i]));
+      for (size_t k = 0; k < tw[i].size(); ++k) tw[i][k] = float(int((k + 17 * i) * 613 % 97) - 48) * 2e-3f;
+      for (size_t k = 0; k < tb[i].size(); ++k) tb[i][k] = float(int(k * 13 % 7) - 3) * 0.1f;
+      tails.emplace_back(conv_spec(c.slice, c.tail_c[i], 1, i % 2 ? Act::Sigmoid : Act::None), tw[i], tb[i]);
+    }
+    // Layer by layer, and the direct oracle of both convs.
+    std::vector<float> scratch(first.scratch_floats(c.h, c.w) + 1, 0.f);
+    Tensor hidden({s.out_c, c.h, c.w}), hidden_ref({s.out_c, c.h, c.w});
+    first.run(as_chw(in), as_chw(hidden), scratch.data(), 1);
+    conv_impl::direct_conv(plain, w.data(), b.data(), as_chw(in), as_chw(hidden_ref), 1);
+    for (int64_t i = 0; i < hidden_ref.numel(); ++i) hidden_ref[i] = std::max(hidden_ref[i], 0.f);
+    std::vector<Tensor> split(nt), direct(nt);
+    for (int i = 0; i < n; ++i) {
+      split[i] = Tensor({c.tail_c[i], c.h, c.w});
+      direct[i] = Tensor({c.tail_c[i], c.h, c.w});
+      const int64_t off = int64_t(i) * c.slice * c.h * c.w;
+      tails[i].run(ConstCHW(hidden.data() + off, c.slice, c.h, c.w), as_chw(split[i]), nullptr, 1);
+      tails[i].run(ConstCHW(hidden_ref.data() + off, c.slice, c.h, c.w), as_chw(direct[i]), nullptr, 1);
+    }
+    for (int threads : {1, 2, 3}) {
+      std::vector<Tensor> out(nt);
+      std::vector<CHW> views(nt);
+      for (int i = 0; i < n; ++i) {
+        out[i] = nan_tensor({c.tail_c[i], c.h, c.w});
+        views[i] = as_chw(out[i]);
+      }
+      first.run_pointwise_tails(as_chw(in), c.slice, tails.data(), views.data(), scratch.data(), threads);
+      for (int i = 0; i < n; ++i) {
+        ASSERT_TRUE(nontrivial(direct[i]));
+        EXPECT_TRUE(close_to(direct[i], out[i].data())) << "tail " << i << ", threads " << threads;
+        for (int64_t k = 0; k < out[i].numel(); ++k)
+          ASSERT_EQ(out[i][k], split[i][k]) << "tail " << i << " at " << k << " not the layer-by-layer rounding, "
+                                            << c.in_c << "->" << s.out_c << " " << c.h << "x" << c.w
+                                            << ", threads " << threads;
+      }
+    }
+  }
+  // Unsupported forms are errors: a slice not a multiple of 8, a tail of the wrong width, a map
+  // under 16 pixels (the 1x1 convs sum such maps in scalar code).
+  const Conv2d conv3(conv_spec(4, 24, 3), std::vector<float>(24 * 4 * 9, 0.1f), {});
+  const Conv2d tail12(conv_spec(12, 2, 1), std::vector<float>(24, 0.1f), {});
+  const Conv2d tail8(conv_spec(8, 2, 1), std::vector<float>(16, 0.1f), {});
+  Tensor in({4, 5, 5}), o1({2, 5, 5}), o2({2, 5, 5}), o3({2, 5, 5});
+  std::vector<float> scratch(conv3.scratch_floats(5, 5));
+  const Conv2d t12[2] = {tail12, tail12}, t8[3] = {tail8, tail12, tail8};
+  CHW outs[3] = {as_chw(o1), as_chw(o2), as_chw(o3)};
+  EXPECT_THROW(conv3.run_pointwise_tails(as_chw(in), 12, t12, outs, scratch.data(), 1), std::invalid_argument);
+  EXPECT_THROW(conv3.run_pointwise_tails(as_chw(in), 8, t8, outs, scratch.data(), 1), std::invalid_argument);
+  const Conv2d t8s[3] = {tail8, tail8, tail8};
+  EXPECT_NO_THROW(conv3.run_pointwise_tails(as_chw(in), 8, t8s, outs, scratch.data(), 1));
+  Tensor in_small({4, 3, 5}), s1({2, 3, 5}), s2({2, 3, 5}), s3({2, 3, 5});
+  CHW small[3] = {as_chw(s1), as_chw(s2), as_chw(s3)};
+  EXPECT_THROW(conv3.run_pointwise_tails(as_chw(in_small), 8, t8s, small, scratch.data(), 1), std::invalid_argument);
 }
 
 TEST(KernelsConv2d, RejectsBadSizes) {

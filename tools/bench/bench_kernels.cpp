@@ -81,7 +81,7 @@ void BM_Conv(benchmark::State& st, ConvShape c) {
 // The same conv through one kernel chosen by hand (blocked direct vs im2col + Eigen GEMM), to
 // check the path heuristic in conv2d_impl.cpp on the heavy dense shapes.
 void BM_ConvKernel(benchmark::State& st, ConvShape c, int kernel) {
-  // kernel 0: blocked pixel tiles, 1: blocked channel tiles, 2: im2col + Eigen
+  // kernel 0: blocked pixel tiles, 1: blocked channel tiles, 2: im2col + Eigen, 3: blocked row tiles
   const bool blocked = kernel != 2;
   const int threads = int(st.range(0));
   Conv2d::Spec s;
@@ -108,8 +108,9 @@ void BM_ConvKernel(benchmark::State& st, ConvShape c, int kernel) {
   for (auto _ : st) {
     if (blocked)
       conv_impl::blocked_conv(s, packed.data(), b.data(), as_chw(in), as_chw(out), scratch.data(), threads,
-                              kernel == 1 ? conv_impl::BlockedScheme::ChannelTiles
-                                          : conv_impl::BlockedScheme::PixelTiles);
+                              kernel == 1   ? conv_impl::BlockedScheme::ChannelTiles
+                              : kernel == 3 ? conv_impl::BlockedScheme::RowTiles
+                                            : conv_impl::BlockedScheme::PixelTiles);
     else
       conv_impl::im2col_gemm_conv(s, packed.data(), b.data(), as_chw(in), as_chw(out), scratch.data(), threads);
     benchmark::DoNotOptimize(out.data());
@@ -212,6 +213,9 @@ std::vector<ConvShape> dense_shapes() {
       {"K1152_128-64_24x32", 128, 64, 3, 1, 1, 24, 32, Act::ELU, PadMode::Reflect},
       {"K2016_224-128_24x32", 224, 128, 3, 1, 1, 24, 32, Act::ELU, PadMode::Reflect},
       {"K2304_256-256_6x8", 256, 256, 3, 1, 1, 6, 8, Act::ReLU},
+      // one packet wide with AVX-512 (row tiles): the depth head's upconv3_0 and level-3 skip conv
+      {"K2304_256-128_12x16", 256, 128, 3, 1, 1, 12, 16, Act::ELU, PadMode::Reflect},
+      {"K2016_224-256_12x16", 224, 256, 3, 1, 1, 12, 16, Act::ELU, PadMode::Reflect},
       {"K288_32-64s2_96x128", 32, 64, 3, 2, 1, 96, 128, Act::ReLU},
       {"K27_3-32s2_192x256_stem", 3, 32, 3, 2, 1, 192, 256, Act::ReLU},
   };
@@ -232,9 +236,9 @@ int register_all() {
     configure(benchmark::RegisterBenchmark(("regnet/" + c.name).c_str(), BM_Conv, c)->ArgName("threads")->Arg(1)->Arg(2));
   for (const ConvShape& c : other_shapes())
     configure(benchmark::RegisterBenchmark(("other/" + c.name).c_str(), BM_Conv, c)->ArgName("threads")->Arg(1)->Arg(2));
-  const char* kernel_names[] = {"/pixel_tiles", "/channel_tiles", "/im2col_eigen"};
+  const char* kernel_names[] = {"/pixel_tiles", "/channel_tiles", "/im2col_eigen", "/row_tiles"};
   for (const ConvShape& c : dense_shapes())
-    for (int k : {0, 1, 2})
+    for (int k : {0, 1, 2, 3})
       configure(benchmark::RegisterBenchmark(("dense_kernel/" + c.name + kernel_names[k]).c_str(),
                                              BM_ConvKernel, c, k)->ArgName("threads")->Arg(1)->Arg(2));
   for (const ConvShape& c : regnet_shapes())
