@@ -459,25 +459,34 @@ void row_tile_conv(const Conv2d::Spec& s, const Geometry& g, const float* packed
   });
 }
 
-// One 1x1 tail on a pixel tile's slice (hidden: slice rows of V * kP floats): the pointwise
-// kernel's arithmetic (pointwise_kernel.cpp: from the bias, one FMA per input channel in order,
-// then the activation), its valid pixels scattered into the tail's output.
+// One 8-channel block of a 1x1 tail on a pixel tile's slice (hidden: slice rows of V * kP
+// floats) into buf (8 rows of V * kP): the pointwise kernel's arithmetic (pointwise_kernel.cpp:
+// from the bias, one FMA per input channel in order, then the activation). noinline, as
+// tile_kernel: inlined into the sink, the accumulators were spilled.
+template <int V>
+__attribute__((noinline)) void pointwise_tail_block(const float* hidden, int slice, const float* w,
+                                                    const float* bias8, Act act, float* buf) {
+  using namespace Eigen::internal;
+  Packet acc[kOcb][V];
+  for (int o = 0; o < kOcb; ++o)
+    for (int v = 0; v < V; ++v) acc[o][v] = pset1<Packet>(bias8[o]);
+  for (int k = 0; k < slice; ++k, w += kOcb) kern::tile_fma_step(hidden + k * V * kP, w, acc);
+  for (int o = 0; o < kOcb; ++o)
+    for (int v = 0; v < V; ++v) pstoreu(buf + o * V * kP + v * kP, kern::act_packet(act, acc[o][v]));
+}
+
+// A 1x1 tail on a pixel tile's slice, its valid pixels scattered into the tail's output.
 template <int V>
 void pointwise_tail_tile(const float* hidden, int slice, const PointwiseTail& tl, int p0, int p1, int Wq) {
-  using namespace Eigen::internal;
   alignas(64) float buf[kOcb * V * kP + 8];  // + 8: copy_floats' 8-float chunks stay inside
   const int nob = (tl.out_c + kOcb - 1) / kOcb;
   for (int ob = 0; ob < nob; ++ob) {
     const int n_oc = std::min(kOcb, tl.out_c - ob * kOcb);
-    Packet acc[kOcb][V];
-    for (int o = 0; o < kOcb; ++o)
-      for (int v = 0; v < V; ++v) acc[o][v] = pset1<Packet>(o < n_oc ? tl.bias[ob * kOcb + o] : 0.f);
-    const float* w = tl.packed + int64_t(ob) * slice * kOcb;
-    for (int k = 0; k < slice; ++k, w += kOcb) kern::tile_fma_step(hidden + k * V * kP, w, acc);
-    for (int o = 0; o < n_oc; ++o) {
-      for (int v = 0; v < V; ++v) pstoreu(buf + o * V * kP + v * kP, kern::act_packet(tl.act, acc[o][v]));
+    float bias8[kOcb];
+    for (int o = 0; o < kOcb; ++o) bias8[o] = o < n_oc ? tl.bias[ob * kOcb + o] : 0.f;
+    pointwise_tail_block<V>(hidden, slice, tl.packed + int64_t(ob) * slice * kOcb, bias8, tl.act, buf);
+    for (int o = 0; o < n_oc; ++o)
       scatter_flat(buf + o * V * kP, p0, p1, Wq, tl.out.w, tl.out.channel(ob * kOcb + o));
-    }
   }
 }
 
