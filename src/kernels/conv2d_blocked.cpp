@@ -110,19 +110,21 @@ void tap_offsets(const Conv2d::Spec& s, const Geometry& g, int chunk, int64_t* t
 // One register tile: 8 output channels x V packets starting at flat pixel p0 of group g, over
 // `steps` (channel, tap) steps of one tap-offset chunk. Starts from bias8, or (bias8 == null)
 // from the partial sums in tile_out; applies the activation only when `last`. The V packets are
-// consecutive (Rows false) or one per output row, `row` floats apart (Rows: row tiles).
+// consecutive (Rows false) or at planes + off[v] (Rows: row tiles).
 // noinline: inlined into the thread body, GCC spilled the accumulators every step (half the
 // speed); as its own function they stay in registers.
 template <int V, bool Rows>
 __attribute__((noinline)) void tile_kernel(const float* planes, const int64_t* tap_off, int steps, const float* w, int64_t wstep,
-                 const float* bias8, bool last, Act act, int64_t row, float* tile_out) {
+                 const float* bias8, bool last, Act act, const int64_t* off, float* tile_out) {
   using namespace Eigen::internal;
   Packet acc[kOcb][V];
   for (int o = 0; o < kOcb; ++o)
     for (int v = 0; v < V; ++v)
       acc[o][v] = bias8 ? pset1<Packet>(bias8[o]) : ploadu<Packet>(tile_out + o * V * kP + v * kP);
   if constexpr (Rows) {
-    for (int st = 0; st < steps; ++st, w += wstep) kern::tile_fma_step_rows(planes + tap_off[st], row, w, acc);
+    int64_t o[V];  // in registers for the whole loop
+    for (int v = 0; v < V; ++v) o[v] = off[v];
+    for (int st = 0; st < steps; ++st, w += wstep) kern::tile_fma_step_at(planes + tap_off[st], o, w, acc);
   } else {
     for (int st = 0; st < steps; ++st, w += wstep) kern::tile_fma_step(planes + tap_off[st], w, acc);
   }
@@ -348,7 +350,8 @@ namespace {
 // (partial sums kept in `tile` between chunks).
 template <bool Rows>
 void tile_over_chunks(int V, const float* planes, int64_t ch_stride, const int64_t* tap_off, int chunk, int cin_g,
-                      int taps, const float* w, int64_t wstep, const float* bias8, Act act, int64_t row, float* tile) {
+                      int taps, const float* w, int64_t wstep, const float* bias8, Act act, const int64_t* off,
+                      float* tile) {
   for (int c0 = 0; c0 < cin_g; c0 += chunk) {
     const int steps = std::min(chunk, cin_g - c0) * taps;
     const float* pc = planes + int64_t(c0) * ch_stride;
@@ -356,9 +359,9 @@ void tile_over_chunks(int V, const float* planes, int64_t ch_stride, const int64
     const float* b8 = c0 == 0 ? bias8 : nullptr;
     const bool last = c0 + chunk >= cin_g;
     switch (V) {
-      case 1: tile_kernel<1, Rows>(pc, tap_off, steps, wc, wstep, b8, last, act, row, tile); break;
-      case 2: tile_kernel<2, Rows>(pc, tap_off, steps, wc, wstep, b8, last, act, row, tile); break;
-      default: tile_kernel<3, Rows>(pc, tap_off, steps, wc, wstep, b8, last, act, row, tile); break;
+      case 1: tile_kernel<1, Rows>(pc, tap_off, steps, wc, wstep, b8, last, act, off, tile); break;
+      case 2: tile_kernel<2, Rows>(pc, tap_off, steps, wc, wstep, b8, last, act, off, tile); break;
+      default: tile_kernel<3, Rows>(pc, tap_off, steps, wc, wstep, b8, last, act, off, tile); break;
     }
   }
 }
@@ -400,7 +403,8 @@ void pixel_tile_conv(const Conv2d::Spec& s, const Geometry& g, const float* pack
         const int oc_g = ob * kOcb + o;
         bias8[o] = oc_g < cout_g ? bias[grp * cout_g + oc_g] : 0.f;
       }
-      tile_over_chunks<false>(g.V, planes, ch_stride, tap_off, chunk, cin_g, taps, w, wstep, bias8, s.act, 0, tile);
+      tile_over_chunks<false>(g.V, planes, ch_stride, tap_off, chunk, cin_g, taps, w, wstep, bias8, s.act, nullptr,
+                              tile);
       sink(grp, ob, static_cast<float*>(tile), p0, std::min(p0 + g.tile, g.n_flat));
     }
   });
@@ -421,18 +425,19 @@ void pixel_tile_conv(const Conv2d::Spec& s, const Geometry& g, const float* pack
   });
 }
 
-// Row tiles: on a map exactly one packet wide (12x16 with AVX-512, 6x8 with AVX2) a tile of V
-// packets is V whole output rows, so no pad column and no flat remainder is computed (flat
-// tiles compute 240 cells for the 192 pixels of 12x16: 80 % useful). The same (channel, tap)
-// steps as the pixel tiles, from the same planes: bit for bit their output.
+// Row tiles: on a map whose width is a whole number of packets (12x16 .. 96x128 with AVX-512)
+// a tile is V packets of whole output rows in row-major order, so no pad column and no flat
+// remainder is computed (flat tiles compute 240 cells for the 192 pixels of 12x16, 816 for the
+// 768 of 24x32). The same (channel, tap) steps as the pixel tiles, from the same planes: bit for
+// bit their output.
 bool row_tiles_supported(const Conv2d::Spec& s, int out_w) {
-  return s.groups == 1 && s.stride == 1 && out_w == kP;
+  return s.groups == 1 && s.stride == 1 && out_w % kP == 0;
 }
 
 void row_tile_conv(const Conv2d::Spec& s, const Geometry& g, const float* packed, const float* bias,
                    ConstCHW in, CHW out, float* scratch, int threads) {
-  const int nob = oc_blocks(s), oh = out.h, V = std::min(kMaxV, oh);
-  const int n_tiles = (oh + V - 1) / V;
+  const int nob = oc_blocks(s), ppr = out.w / kP, packets = out.h * ppr, V = std::min(kMaxV, packets);
+  const int n_tiles = (packets + V - 1) / V;
   const int64_t items = int64_t(nob) * n_tiles;
   const bool par = threads > 1 && items > 1;
   kern::parallel(par ? threads : 1, [&](int t, int nt) {
@@ -441,20 +446,21 @@ void row_tile_conv(const Conv2d::Spec& s, const Geometry& g, const float* packed
     const int chunk = tap_chunk(s);
     tap_offsets(s, g, chunk, tap_off);
     alignas(64) float tile[kOcb * kMaxV * kP];
+    int64_t off[kMaxV];  // packet v's flat offset in the planes (row y, column x: y * Wq + x)
     const int64_t i0 = items * t / nt, i1 = items * (t + 1) / nt;
     for (int64_t it = i0; it < i1; ++it) {
       const int ob = int(it % nob);  // blocks innermost, as the pixel tiles
-      // The last tile ends at the last row, overlapping the one before (same values).
-      const int y0 = std::min(int(it / nob) * V, oh - V);
+      // The last tile ends at the last packet, overlapping the one before (same values).
+      const int q0 = std::min(int(it / nob) * V, packets - V);
+      for (int v = 0; v < V; ++v) off[v] = int64_t((q0 + v) / ppr) * g.Wq + (q0 + v) % ppr * kP;
       int64_t wstep;
       const float* w = pixel_tile_weights(s, packed, 0, ob, &wstep);
       float bias8[kOcb];
       for (int o = 0; o < kOcb; ++o) bias8[o] = ob * kOcb + o < s.out_c ? bias[ob * kOcb + o] : 0.f;
-      tile_over_chunks<true>(V, scratch + int64_t(y0) * g.Wq, g.plane, tap_off, chunk, s.in_c, g.taps, w, wstep,
-                             bias8, s.act, g.Wq, tile);
+      tile_over_chunks<true>(V, scratch, g.plane, tap_off, chunk, s.in_c, g.taps, w, wstep, bias8, s.act, off, tile);
       for (int o = 0; o < kOcb && ob * kOcb + o < s.out_c; ++o)
         for (int v = 0; v < V; ++v)
-          std::memcpy(out.channel(ob * kOcb + o) + int64_t(y0 + v) * kP, tile + (o * V + v) * kP, sizeof(float) * kP);
+          std::memcpy(out.channel(ob * kOcb + o) + int64_t(q0 + v) * kP, tile + (o * V + v) * kP, sizeof(float) * kP);
     }
   });
 }

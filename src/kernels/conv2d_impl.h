@@ -42,8 +42,9 @@ void im2col_gemm_conv(const Conv2d::Spec& s, const float* weight, const float* b
 // Blocked direct kernel (conv2d_blocked.cpp), register-tile schemes on the same planes:
 // pixel tiles (8 output channels x up to 48 flat pixels), for groups whose width is a multiple
 // of the SIMD width channel tiles (one packet of output channels x 3x8 pixels), the faster one
-// on small maps, and for dense stride-1 convs whose output is one packet wide row tiles (pixel
-// tiles of whole output rows, what Auto picks there; bit for bit the pixel tiles).
+// on small maps, and for dense stride-1 convs whose output is a whole number of packets wide
+// row tiles (pixel tiles of whole output rows, what Auto picks there; bit for bit the pixel
+// tiles).
 enum class BlockedScheme { Auto, PixelTiles, ChannelTiles, RowTiles };
 bool blocked_supports(const Conv2d::Spec& s);
 bool channel_tile_supports(const Conv2d::Spec& s);

@@ -19,12 +19,12 @@ inline void tile_fma_step(const float* src, const float* w, Packet (&acc)[O][V])
   }
 }
 
-// The same with packet v at src + v * row (one packet per output row: row tiles).
+// The same with packet v at src + off[v] (row tiles: packets of whole output rows).
 template <int O, int V>
-inline void tile_fma_step_rows(const float* src, int64_t row, const float* w, Packet (&acc)[O][V]) {
+inline void tile_fma_step_at(const float* src, const int64_t* off, const float* w, Packet (&acc)[O][V]) {
   using namespace Eigen::internal;
   Packet x[V];
-  for (int v = 0; v < V; ++v) x[v] = ploadu<Packet>(src + v * row);
+  for (int v = 0; v < V; ++v) x[v] = ploadu<Packet>(src + off[v]);
   for (int o = 0; o < O; ++o) {
     const Packet wv = pset1<Packet>(w[o]);
     for (int v = 0; v < V; ++v) acc[o][v] = pmadd(wv, x[v], acc[o][v]);

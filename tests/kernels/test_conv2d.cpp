@@ -211,9 +211,9 @@ TEST(KernelsConv2d, ResidualFusedInEpilogue) {
   EXPECT_THROW(conv1.run_residual(as_chw(in), as_chw(bad), as_chw(out), 1), std::invalid_argument);
 }
 
-// Row tiles (maps one packet wide: 16 columns with AVX-512, 8 with AVX2, 4 with SSE) against the
-// flat pixel tiles bit for bit (the same steps from the same planes) and the direct conv; at the
-// widths that are not one packet RowTiles falls back to pixel tiles. Also what Auto runs.
+// Row tiles (maps a whole number of packets wide: 16 columns with AVX-512, 8 with AVX2, 4 with
+// SSE) against the flat pixel tiles bit for bit (the same steps from the same planes) and the
+// direct conv; at other widths RowTiles falls back to pixel tiles. Also what Auto runs.
 TEST(KernelsConv2d, RowTilesMatchPixelTiles) {
   struct RowCase { int in_c, out_c, k, h, w; PadMode pad; };
   const std::vector<RowCase> cases = {
@@ -224,6 +224,9 @@ TEST(KernelsConv2d, RowTilesMatchPixelTiles) {
       {9, 40, 3, 2, 16, PadMode::Zero},        // fewer rows than a tile
       {5, 8, 3, 7, 8, PadMode::Zero},          // the last tile overlaps the one before
       {6, 9, 3, 4, 16, PadMode::Reflect},
+      {12, 16, 3, 5, 32, PadMode::Zero},       // tiles across rows (two or more packets a row)
+      {8, 24, 3, 3, 48, PadMode::Reflect},
+      {4, 8, 2, 4, 33, PadMode::Zero},
   };
   for (const RowCase& c : cases) {
     Conv2d::Spec s = conv_spec(c.in_c, c.out_c, c.k, Act::ELU);

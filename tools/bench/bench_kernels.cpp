@@ -213,7 +213,7 @@ std::vector<ConvShape> dense_shapes() {
       {"K1152_128-64_24x32", 128, 64, 3, 1, 1, 24, 32, Act::ELU, PadMode::Reflect},
       {"K2016_224-128_24x32", 224, 128, 3, 1, 1, 24, 32, Act::ELU, PadMode::Reflect},
       {"K2304_256-256_6x8", 256, 256, 3, 1, 1, 6, 8, Act::ReLU},
-      // one packet wide with AVX-512 (row tiles): the depth head's upconv3_0 and level-3 skip conv
+      // one packet wide with AVX-512: the depth head's upconv3_0 and level-3 skip conv
       {"K2304_256-128_12x16", 256, 128, 3, 1, 1, 12, 16, Act::ELU, PadMode::Reflect},
       {"K2016_224-256_12x16", 224, 256, 3, 1, 1, 12, 16, Act::ELU, PadMode::Reflect},
       {"K288_32-64s2_96x128", 32, 64, 3, 2, 1, 96, 128, Act::ReLU},
