@@ -434,9 +434,13 @@ bool row_tiles_supported(const Conv2d::Spec& s, int out_w) {
   return s.groups == 1 && s.stride == 1 && out_w % kP == 0;
 }
 
-void row_tile_conv(const Conv2d::Spec& s, const Geometry& g, const float* packed, const float* bias,
-                   ConstCHW in, CHW out, float* scratch, int threads) {
-  const int nob = oc_blocks(s), ppr = out.w / kP, packets = out.h * ppr, V = std::min(kMaxV, packets);
+// Each finished tile goes to the thread's sink(ob, tile, q0, V) (make_sink as in pixel_tile_conv):
+// kOcb rows of V * kP floats, packets q0 .. q0 + V of output channels ob * kOcb + o; items split
+// in runs of split_unit.
+template <class MakeSink>
+void row_tile_conv(const Conv2d::Spec& s, const Geometry& g, const float* packed, const float* bias, ConstCHW in,
+                   int oh, int ow, float* scratch, int threads, int64_t split_unit, MakeSink&& make_sink) {
+  const int nob = oc_blocks(s), ppr = ow / kP, packets = oh * ppr, V = std::min(kMaxV, packets);
   const int n_tiles = (packets + V - 1) / V;
   const int64_t items = int64_t(nob) * n_tiles;
   const bool par = threads > 1 && items > 1;
@@ -447,7 +451,9 @@ void row_tile_conv(const Conv2d::Spec& s, const Geometry& g, const float* packed
     tap_offsets(s, g, chunk, tap_off);
     alignas(64) float tile[kOcb * kMaxV * kP];
     int64_t off[kMaxV];  // packet v's flat offset in the planes (row y, column x: y * Wq + x)
-    const int64_t i0 = items * t / nt, i1 = items * (t + 1) / nt;
+    auto sink = make_sink();
+    const int64_t runs = items / split_unit;
+    const int64_t i0 = runs * t / nt * split_unit, i1 = runs * (t + 1) / nt * split_unit;
     for (int64_t it = i0; it < i1; ++it) {
       const int ob = int(it % nob);  // blocks innermost, as the pixel tiles
       // The last tile ends at the last packet, overlapping the one before (same values).
@@ -458,10 +464,24 @@ void row_tile_conv(const Conv2d::Spec& s, const Geometry& g, const float* packed
       float bias8[kOcb];
       for (int o = 0; o < kOcb; ++o) bias8[o] = ob * kOcb + o < s.out_c ? bias[ob * kOcb + o] : 0.f;
       tile_over_chunks<true>(V, scratch, g.plane, tap_off, chunk, s.in_c, g.taps, w, wstep, bias8, s.act, off, tile);
-      for (int o = 0; o < kOcb && ob * kOcb + o < s.out_c; ++o)
-        for (int v = 0; v < V; ++v)
-          std::memcpy(out.channel(ob * kOcb + o) + int64_t(q0 + v) * kP, tile + (o * V + v) * kP, sizeof(float) * kP);
+      sink(ob, static_cast<const float*>(tile), q0, V);
     }
+  });
+}
+
+// The V packets from q0 of one channel's row of a row tile into its output plane (packet q is
+// output floats [q * kP, (q + 1) * kP): rows are whole packets).
+void store_row_packets(const float* src, int q0, int V, float* plane) {
+  std::memcpy(plane + int64_t(q0) * kP, src, sizeof(float) * size_t(V) * kP);
+}
+
+void row_tile_conv(const Conv2d::Spec& s, const Geometry& g, const float* packed, const float* bias,
+                   ConstCHW in, CHW out, float* scratch, int threads) {
+  row_tile_conv(s, g, packed, bias, in, out.h, out.w, scratch, threads, 1, [&] {
+    return [&](int ob, const float* tile, int q0, int V) {
+      for (int o = 0; o < kOcb && ob * kOcb + o < s.out_c; ++o)
+        store_row_packets(tile + o * V * kP, q0, V, out.channel(ob * kOcb + o));
+    };
   });
 }
 
@@ -481,9 +501,10 @@ __attribute__((noinline)) void pointwise_tail_block(const float* hidden, int sli
     for (int v = 0; v < V; ++v) pstoreu(buf + o * V * kP + v * kP, kern::act_packet(act, acc[o][v]));
 }
 
-// A 1x1 tail on a pixel tile's slice, its valid pixels scattered into the tail's output.
-template <int V>
-void pointwise_tail_tile(const float* hidden, int slice, const PointwiseTail& tl, int p0, int p1, int Wq) {
+// A 1x1 tail on a tile's slice; store(row, plane) writes one channel's V * kP values of the
+// tile into that channel's output plane.
+template <int V, class Store>
+void pointwise_tail_tile(const float* hidden, int slice, const PointwiseTail& tl, Store&& store) {
   alignas(64) float buf[kOcb * V * kP + 8];  // + 8: copy_floats' 8-float chunks stay inside
   const int nob = (tl.out_c + kOcb - 1) / kOcb;
   for (int ob = 0; ob < nob; ++ob) {
@@ -491,10 +512,26 @@ void pointwise_tail_tile(const float* hidden, int slice, const PointwiseTail& tl
     float bias8[kOcb];
     for (int o = 0; o < kOcb; ++o) bias8[o] = o < n_oc ? tl.bias[ob * kOcb + o] : 0.f;
     pointwise_tail_block<V>(hidden, slice, tl.packed + int64_t(ob) * slice * kOcb, bias8, tl.act, buf);
-    for (int o = 0; o < n_oc; ++o)
-      scatter_flat(buf + o * V * kP, p0, p1, Wq, tl.out.w, tl.out.channel(ob * kOcb + o));
+    for (int o = 0; o < n_oc; ++o) store(buf + o * V * kP, tl.out.channel(ob * kOcb + o));
   }
 }
+
+// This thread's slice of the current tile (V packets), gathered block by block: once the slice's
+// last block is in, its tail runs and store(row, plane) writes the tail's channels.
+struct TailSlice {
+  alignas(64) float v[kMaxTailSlice * kMaxV * kP];
+  template <class Store>
+  void add(int ob, int blocks, int slice, const PointwiseTail* tails, const float* tile, int V, Store&& store) {
+    std::memcpy(v + (ob % blocks) * kOcb * V * kP, tile, sizeof(float) * size_t(kOcb * V * kP));
+    if (ob % blocks != blocks - 1) return;
+    const PointwiseTail& tl = tails[ob / blocks];
+    switch (V) {
+      case 1: pointwise_tail_tile<1>(v, slice, tl, store); break;
+      case 2: pointwise_tail_tile<2>(v, slice, tl, store); break;
+      default: pointwise_tail_tile<3>(v, slice, tl, store); break;
+    }
+  }
+};
 
 }  // namespace
 
@@ -503,21 +540,18 @@ void pixel_tile_conv_tails(const Conv2d::Spec& s, const float* packed, const flo
   const int oh = tails[0].out.h, ow = tails[0].out.w;
   const Geometry g = geometry(s, in.h, in.w, oh, ow);
   const int blocks = slice / kOcb;  // pixel-tile blocks per slice
-  struct Hidden {
-    alignas(64) float v[kMaxTailSlice * kMaxV * kP];
-  };
+  if (row_tiles_supported(s, ow)) {  // as blocked_conv's Auto
+    row_tile_conv(s, g, packed, bias, in, oh, ow, scratch, threads, oc_blocks(s), [&] {
+      return [&, h = TailSlice{}](int ob, const float* tile, int q0, int V) mutable {
+        h.add(ob, blocks, slice, tails, tile, V, [&](const float* row, float* plane) { store_row_packets(row, q0, V, plane); });
+      };
+    });
+    return;
+  }
   pixel_tile_conv(s, g, packed, bias, in, scratch, threads, oc_blocks(s), [&] {
-    // This thread's slice of the current tile, gathered block by block; the tail runs once the
-    // slice's last block is in.
-    return [&, h = Hidden{}](int, int ob, const float* tile, int p0, int p1) mutable {
-      std::memcpy(h.v + (ob % blocks) * kOcb * g.tile, tile, sizeof(float) * size_t(kOcb * g.tile));
-      if (ob % blocks != blocks - 1) return;
-      const PointwiseTail& tl = tails[ob / blocks];
-      switch (g.V) {
-        case 1: pointwise_tail_tile<1>(h.v, slice, tl, p0, p1, g.Wq); break;
-        case 2: pointwise_tail_tile<2>(h.v, slice, tl, p0, p1, g.Wq); break;
-        default: pointwise_tail_tile<3>(h.v, slice, tl, p0, p1, g.Wq); break;
-      }
+    return [&, h = TailSlice{}](int, int ob, const float* tile, int p0, int p1) mutable {
+      h.add(ob, blocks, slice, tails, tile, g.V,
+            [&](const float* row, float* plane) { scatter_flat(row, p0, p1, g.Wq, ow, plane); });
     };
   });
 }

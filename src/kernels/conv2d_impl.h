@@ -69,7 +69,7 @@ bool one_channel_rows_supports(const Conv2d::Spec& s);
 size_t one_channel_rows_floats(const Conv2d::Spec& s, int in_w);
 void one_channel_rows_conv(const Conv2d::Spec& s, const float* packed_weight, const float* bias, ConstCHW in,
                            CHW out, float* scratch, int threads);
-// A dense conv's pixel tiles, each tile's output taken as slices of `slice` channels (slice a
+// A dense conv's pixel tiles (row tiles where Auto takes them), each tile's output taken as slices of `slice` channels (slice a
 // multiple of 8, at most kMaxTailSlice, s.out_c a multiple of it; groups 1) and slice i put
 // through the 1x1 conv tails[i] (pointwise::pack layout, `slice` input channels) while it is in
 // L1: the conv's own output map is never written. Bit for bit blocked_conv with pixel tiles into
