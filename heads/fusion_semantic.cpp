@@ -24,12 +24,18 @@ void sample_semantics(const float* xyz, int n, ConstCHW prob, const PinholeK& K,
                       const UprightFrame& frame, float* out, int64_t ldo) {
   const int H = prob.h, W = prob.w;
   const double fx = K.fx, fy = K.fy, cx = K.cx, cy = K.cy;
-  // Blocks of points, channel-outer inside a block (bilinear_gather): each class plane is read
-  // while it is in cache instead of 150 planes per point.
-  constexpr int kBlock = 64;
-  BilinearTap taps[kBlock];
-  for (int i0 = 0; i0 < n; i0 += kBlock) {
-    const int nb = std::min(kBlock, n - i0);
+  // Chunks of points gathered in the order of their top image row (a stable counting sort),
+  // each point into its own row of out: consecutive points then read the same lines of every
+  // class plane, so the 150 planes (1.8 MB, more than L2) stream in about once per chunk
+  // instead of once per few points. The values do not depend on the order.
+  constexpr int kChunk = 256;
+  BilinearTap taps[kChunk], sorted[kChunk];
+  int32_t y_of[kChunk], rows[kChunk];
+  constexpr int kMaxBins = 256;  // image rows sorted exactly; taller maps share bins
+  int32_t start[kMaxBins + 1];
+  const int bins = std::min(H, kMaxBins);
+  for (int i0 = 0; i0 < n; i0 += kChunk) {
+    const int nb = std::min(kChunk, n - i0);
     for (int b = 0; b < nb; ++b) {
       const int i = i0 + b;
       const double pu[3] = {xyz[i * 3 + 0], xyz[i * 3 + 1], xyz[i * 3 + 2]};
@@ -43,8 +49,17 @@ void sample_semantics(const float* xyz, int n, ConstCHW prob, const PinholeK& K,
       BilinearTap& t = taps[b];
       t.off[0] = y0 * W + x0, t.off[1] = y0 * W + x1, t.off[2] = y1 * W + x0, t.off[3] = y1 * W + x1;
       t.w[0] = 1.0 - ax, t.w[1] = ax, t.w[2] = 1.0 - ay, t.w[3] = ay;
+      y_of[b] = int32_t(int64_t(y0) * bins / H);
     }
-    bilinear_gather(prob, taps, nb, out + int64_t(i0) * ldo, ldo);
+    std::fill(start, start + bins + 1, 0);
+    for (int b = 0; b < nb; ++b) ++start[y_of[b] + 1];
+    for (int y = 0; y < bins; ++y) start[y + 1] += start[y];
+    for (int b = 0; b < nb; ++b) {
+      const int k = start[y_of[b]]++;
+      sorted[k] = taps[b];
+      rows[k] = i0 + b;
+    }
+    bilinear_gather_rows(prob, sorted, rows, nb, out, ldo);
   }
 }
 

@@ -14,9 +14,12 @@ inline double mix(const double* w, double p00, double p01, double p10, double p1
   return w[2] * top + w[3] * bot;
 }
 
-}  // namespace
+// Point b's output row: rows[b], or b without rows.
+inline float* out_row(float* out, int64_t ldo, const int32_t* rows, int b) {
+  return out + int64_t(rows ? rows[b] : b) * ldo;
+}
 
-void bilinear_gather(ConstCHW planes, const BilinearTap* taps, int n, float* out, int64_t ldo) {
+void gather(ConstCHW planes, const BilinearTap* taps, const int32_t* rows, int n, float* out, int64_t ldo) {
   using namespace Eigen::internal;
   using PacketD = packet_traits<double>::type;
   constexpr int kD = packet_traits<double>::size;
@@ -30,7 +33,8 @@ void bilinear_gather(ConstCHW planes, const BilinearTap* taps, int n, float* out
       for (int t = 0; t < 4; ++t) wt[t][b] = taps[b0 + b].w[t];
     PacketD w[4];
     for (int t = 0; t < 4; ++t) w[t] = pload<PacketD>(wt[t]);
-    float* base = out + int64_t(b0) * ldo;
+    float* dst[kD];
+    for (int b = 0; b < kD; ++b) dst[b] = out_row(out, ldo, rows, b0 + b);
     for (int c = 0; c < C; ++c) {
       const float* p = planes.channel(c);
       alignas(64) double v[4][kD];
@@ -40,10 +44,21 @@ void bilinear_gather(ConstCHW planes, const BilinearTap* taps, int n, float* out
       const PacketD bot = padd(pmul(w[0], pload<PacketD>(v[2])), pmul(w[1], pload<PacketD>(v[3])));
       alignas(64) double r[kD];
       pstore(r, padd(pmul(w[2], top), pmul(w[3], bot)));
-      for (int b = 0; b < kD; ++b) base[int64_t(b) * ldo + c] = float(r[b]);
+      for (int b = 0; b < kD; ++b) dst[b][c] = float(r[b]);
     }
   }
-  bilinear_gather_naive(planes, taps + b0, n - b0, out + int64_t(b0) * ldo, ldo);
+  for (; b0 < n; ++b0) bilinear_gather_naive(planes, taps + b0, 1, out_row(out, ldo, rows, b0), ldo);
+}
+
+}  // namespace
+
+void bilinear_gather(ConstCHW planes, const BilinearTap* taps, int n, float* out, int64_t ldo) {
+  gather(planes, taps, nullptr, n, out, ldo);
+}
+
+void bilinear_gather_rows(ConstCHW planes, const BilinearTap* taps, const int32_t* rows, int n, float* out,
+                          int64_t ldo) {
+  gather(planes, taps, rows, n, out, ldo);
 }
 
 void bilinear_gather_naive(ConstCHW planes, const BilinearTap* taps, int n, float* out, int64_t ldo) {

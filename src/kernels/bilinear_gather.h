@@ -17,6 +17,10 @@ struct BilinearTap {
 
 // n points (taps[0..n)) over the planes' C channels, point-major into out (row stride ldo).
 void bilinear_gather(ConstCHW planes, const BilinearTap* taps, int n, float* out, int64_t ldo);
+// The same with point b's values in row rows[b] of out: a caller that orders its points by
+// image row (so consecutive points read the same lines of every plane) keeps each point's row.
+void bilinear_gather_rows(ConstCHW planes, const BilinearTap* taps, const int32_t* rows, int n, float* out,
+                          int64_t ldo);
 // The oracle: one point and one channel at a time.
 void bilinear_gather_naive(ConstCHW planes, const BilinearTap* taps, int n, float* out, int64_t ldo);
 
