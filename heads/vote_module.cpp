@@ -43,13 +43,26 @@ void VotingModule::run_rows(const float* seed_xyz, const float* seed_feat, int64
     for (int k = 0; k < 3; ++k) wk.xyz[i * 3 + k] = seed_xyz[i * 3 + k] + r[k];
     const float* s = seed_feat + i * ld;
     float* f = wk.feat.data() + int64_t(i) * c_;
-    float ss = 0.f;
-    for (int c = 0; c < c_; ++c) {
-      f[c] = s[c] + r[3 + c];
-      ss += f[c] * f[c];
+    for (int c = 0; c < c_; ++c) f[c] = s[c] + r[3 + c];
+  }
+  // The squared norms of kGroup rows side by side: each row's sum runs over its channels in
+  // order as before, but the rows' dependency chains of adds now overlap instead of one
+  // row's ~256 adds waiting on each other.
+  constexpr int kGroup = 8;
+  for (int i0 = r0; i0 < r1; i0 += kGroup) {
+    const int g = std::min(kGroup, r1 - i0);
+    float* f[kGroup];
+    float ss[kGroup];
+    for (int q = 0; q < kGroup; ++q) {
+      f[q] = wk.feat.data() + int64_t(i0 + std::min(q, g - 1)) * c_;  // a short group repeats its last row
+      ss[q] = 0.f;
     }
-    const float norm = std::sqrt(ss);  // no epsilon, as VoteNet
-    for (int c = 0; c < c_; ++c) f[c] = f[c] / norm;
+    for (int c = 0; c < c_; ++c)
+      for (int q = 0; q < kGroup; ++q) ss[q] += f[q][c] * f[q][c];
+    for (int q = 0; q < g; ++q) {
+      const float norm = std::sqrt(ss[q]);  // no epsilon, as VoteNet
+      for (int c = 0; c < c_; ++c) f[q][c] = f[q][c] / norm;
+    }
   }
   if (ms) ms[0] += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 }
