@@ -141,7 +141,8 @@ void SetAbstraction::process_block(const float* xyz, int xs, const float* feat, 
   float* H1 = wk.h1.data() + int64_t(tid) * rows_max * ld1;
   float* H2 = wk.h2.data() + int64_t(tid) * rows_max * ld2;
   int32_t* owner = wk.owner.data() + size_t(tid) * (rows_max / 8 + 1);
-  const int j0 = blk * block_centres_, j1 = std::min(s.npoint, j0 + block_centres_);
+  int j0, j1;
+  block_range(blk, &j0, &j1);
   const double t0 = now_ms();
   if (!queried) query_centres(xyz, xs, j0, j1, wk, tid);
   const double t1 = now_ms();
@@ -162,6 +163,24 @@ void SetAbstraction::process_block(const float* xyz, int xs, const float* feat, 
   l3_.run_maxpool_tiles(H2, ld2, rows / 8, owner, pooled, ld3);
   const double t3 = now_ms();
   ms[1] += t1 - t0, ms[2] += t2 - t1, ms[3] += t3 - t2;
+}
+
+namespace {
+constexpr int kTailBlocks = 2;  // the last blocks' worth of centres split finer
+constexpr int kTailSplit = 4;   // into this many pieces each
+}  // namespace
+
+int SetAbstraction::num_blocks() const {
+  const int bc = block_centres_, whole = (spec_.npoint + bc - 1) / bc;
+  const int head = std::max(0, whole - kTailBlocks), piece = std::max(1, bc / kTailSplit);
+  return head + (spec_.npoint - head * bc + piece - 1) / piece;
+}
+
+void SetAbstraction::block_range(int b, int* j0, int* j1) const {
+  const int bc = block_centres_, whole = (spec_.npoint + bc - 1) / bc;
+  const int head = std::max(0, whole - kTailBlocks), piece = std::max(1, bc / kTailSplit);
+  *j0 = b < head ? b * bc : head * bc + (b - head) * piece;
+  *j1 = std::min(spec_.npoint, *j0 + (b < head ? bc : piece));
 }
 
 void SetAbstraction::sample(const float* xyz, int xs, int n, Work& wk, std::atomic<int>* ready) const {
@@ -240,7 +259,7 @@ void SetAbstraction::group(const float* xyz, int xs, int n, const float* feat, i
                            int threads, double t_start, std::vector<StageTime>* timings) const {
   const SASpec& s = spec_;
   threads = std::max(1, std::min({threads, wk.threads, wk.grid.max_threads()}));
-  const int nblocks = (s.npoint + block_centres_ - 1) / block_centres_;
+  const int nblocks = num_blocks();
   const bool sampled = wk.sampled != Work::Sampled::kNone;
   const bool queried = wk.sampled == Work::Sampled::kBalls;
   wk.sampled = Work::Sampled::kNone;  // used up by this run
@@ -284,7 +303,9 @@ void SetAbstraction::group(const float* xyz, int xs, int n, const float* feat, i
       for (;;) {
         const int b = next.fetch_add(1, std::memory_order_relaxed);
         if (b >= nblocks) break;
-        wait_for(ready, std::min(s.npoint, (b + 1) * block_centres_));
+        int j0, j1;
+        block_range(b, &j0, &j1);
+        wait_for(ready, j1);
         process_block(xyz, xs, feat, ldf, b, queried, wk, tid, my);
       }
     });

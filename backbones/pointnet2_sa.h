@@ -122,6 +122,10 @@ class SetAbstraction {
                      Work& work, int tid, double* ms) const;
   void gather_rows(const float* xyz, int xs, const float* feat, int64_t ldf, const float* centre,
                    const int32_t* ids, int nrows, Work& work, int tid, float* H1) const;
+  // Blocks of centres: whole blocks of block_centres_, except that the last two blocks' worth
+  // go in quarters, so the threads run out of work within a small block of each other.
+  int num_blocks() const;
+  void block_range(int b, int* j0, int* j1) const;
   // Layer 1's feature part from the per-point table pf (else per row from the raw features).
   bool uses_table() const { return table_; }
   SASpec spec_;
