@@ -30,7 +30,16 @@ double ProposalModule::mlp_gflop() const {
 
 void ProposalModule::run(const float* vote_xyz, const float* vote_feat, int64_t ld, Work& wk, int threads,
                          std::vector<StageTime>* timings) const {
+  run_aggregation(vote_xyz, vote_feat, ld, wk, threads, timings);
+  run_mlp(wk, timings);
+}
+
+void ProposalModule::run_aggregation(const float* vote_xyz, const float* vote_feat, int64_t ld, Work& wk,
+                                     int threads, std::vector<StageTime>* timings) const {
   agg_.run(vote_xyz, 3, agg_.spec().max_points, vote_feat, ld, wk.agg, threads, timings);
+}
+
+void ProposalModule::run_mlp(Work& wk, std::vector<StageTime>* timings) const {
   StageTimer timer(timings);
   const int P = num_proposal();
   auto t = timer.scope("pnet.mlp", mlp_gflop());

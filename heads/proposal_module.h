@@ -38,6 +38,11 @@ class ProposalModule {
   // (SetAbstraction::run), pnet.mlp.
   void run(const float* vote_xyz, const float* vote_feat, int64_t ld, Work& work, int threads,
            std::vector<StageTime>* timings) const;
+  // run() in its two parts: the aggregation (on `threads`), then the MLP (one thread), for a
+  // caller with other work for a second thread beside the MLP.
+  void run_aggregation(const float* vote_xyz, const float* vote_feat, int64_t ld, Work& work, int threads,
+                       std::vector<StageTime>* timings) const;
+  void run_mlp(Work& work, std::vector<StageTime>* timings) const;
 
  private:
   double mlp_gflop() const;

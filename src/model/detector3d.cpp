@@ -343,7 +343,18 @@ void Detector3D::run_rest(const Det3DInput& in, Detector3DState& s, int threads,
       timings->push_back({kHeads, sum[2] + sum[3], gf_heads});
     }
   }
-  m.pnet.run(s.vw.xyz.data(), s.vw.feat.data(), m.vgen.feat_ld(), s.pw, threads, timings);
+  m.pnet.run_aggregation(s.vw.xyz.data(), s.vw.feat.data(), m.vgen.feat_ld(), s.pw, threads, timings);
+  // The proposal MLP runs on one thread (a team costs more than its ~25 MFLOP); a second
+  // thread meanwhile builds the box counter's grid over the points, which needs only them.
+  bool counter_built = false;
+  kern::parallel(threads > 1 ? 2 : 1, [&](int t, int) {
+    if (t == 0) {
+      m.pnet.run_mlp(s.pw, timings);
+    } else {
+      s.counter.build(s.points.data(), dim, n);
+      counter_built = true;
+    }
+  });
   s.net_ran = true;
 
   // ---- step 9: decoding, point counts, NMS, world boxes
@@ -352,7 +363,7 @@ void Detector3D::run_rest(const Det3DInput& in, Detector3DState& s, int threads,
     auto t = timer.scope("det.decode");
     decode_proposals(s.pw.scores.data(), m.pnet.scores_ld(), s.pw.agg.new_xyz.data(), P, m.nh,
                      cfg.det_mean_sizes, m.nc, s.props.data());
-    s.counter.build(s.points.data(), dim, n);
+    if (!counter_built) s.counter.build(s.points.data(), dim, n);
     // float64 of the float32 config thresholds, as det3d.py.
     const double obj_thr = double(cfg.det_objectness_threshold);
     s.cand.clear();
