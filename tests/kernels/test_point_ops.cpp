@@ -208,23 +208,39 @@ TEST(BallQuery, HugeExtentStillExact) {
 TEST(ThreeNN, MatchesNaiveWithTies) {
   std::mt19937 g(4);
   std::uniform_int_distribution<int> q(-3, 3);
+  // Odd unknown counts take the one-point tail after the pairs; a threads' split too.
+  for (int n : {1, 7, 1023, 1024})
   for (int m : {1, 2, 3, 4, 37, 512}) {
-    std::vector<float> known(size_t(m) * 3), unk(3 * 1024);
+    std::vector<float> known(size_t(m) * 3), unk(3 * size_t(n));
     for (auto& v : known) v = 0.5f * q(g);
     for (auto& v : unk) v = 0.5f * q(g);
-    std::vector<int32_t> i1(3 * 1024), i2(3 * 1024);
-    std::vector<float> d1(3 * 1024), d2(3 * 1024), scratch(three_nn_scratch_floats(m));
-    three_nn(unk.data(), 3, 1024, known.data(), 3, m, i1.data(), d1.data(), scratch.data(), 2);
-    three_nn_naive(unk.data(), 3, 1024, known.data(), 3, m, i2.data(), d2.data());
-    EXPECT_EQ(i1, i2) << "m=" << m;
+    std::vector<int32_t> i1(3 * n), i2(3 * n);
+    std::vector<float> d1(3 * n), d2(3 * n), scratch(three_nn_scratch_floats(m));
+    three_nn(unk.data(), 3, n, known.data(), 3, m, i1.data(), d1.data(), scratch.data(), 2);
+    three_nn_naive(unk.data(), 3, n, known.data(), 3, m, i2.data(), d2.data());
+    EXPECT_EQ(i1, i2) << "n=" << n << " m=" << m;
     for (size_t k = 0; k < d1.size(); ++k)
       EXPECT_TRUE(d1[k] == d2[k] || (std::isinf(d1[k]) && std::isinf(d2[k]))) << k;
     if (m < 3)
-      for (int j = 0; j < 1024; ++j) {
+      for (int j = 0; j < n; ++j) {
         EXPECT_TRUE(std::isinf(d1[j * 3 + 2]));
         EXPECT_EQ(i1[j * 3 + 2], 0);
       }
   }
+}
+
+TEST(ThreeNN, NonFiniteKnownPointsNeverEnter) {
+  // NaN and infinite distances fail the strict '<' in the oracle: the lanes must agree.
+  std::vector<float> known = {0, 0, 0, NAN, 0, 0, INFINITY, 1, 1, 1, 1, 1, 2, 2, 2};
+  const std::vector<float> unk = {0.1f, 0.1f, 0.1f, 5, 5, 5, INFINITY, 0, 0};
+  const int m = 5, n = 3;
+  std::vector<int32_t> i1(3 * n), i2(3 * n);
+  std::vector<float> d1(3 * n), d2(3 * n), scratch(three_nn_scratch_floats(m));
+  three_nn(unk.data(), 3, n, known.data(), 3, m, i1.data(), d1.data(), scratch.data(), 1);
+  three_nn_naive(unk.data(), 3, n, known.data(), 3, m, i2.data(), d2.data());
+  EXPECT_EQ(i1, i2);
+  for (size_t k = 0; k < d1.size(); ++k)
+    EXPECT_TRUE(d1[k] == d2[k] || (std::isinf(d1[k]) && std::isinf(d2[k]))) << k;
 }
 
 TEST(PointLinear, MatchesPlainProductAndPools) {
@@ -291,10 +307,13 @@ TEST(XyzLinearRelu, EqualsOracleBitForBit) {
 
 // A centre's grouped rows: g = (p - c) / r, then xyz_linear_relu with the feature part read
 // from a per-point table or from a table of these rows; both equal the oracle bit for bit.
-TEST(GroupedLayer1, EqualsOracleFromEitherTable) {
+// Widths of 2 and 4 AVX-512 packets take the register-held weights, 128 columns the loads.
+class GroupedLayer1 : public ::testing::TestWithParam<int> {};
+INSTANTIATE_TEST_SUITE_P(Widths, GroupedLayer1, ::testing::Values(16, 32, 64, 128));
+TEST_P(GroupedLayer1, EqualsOracleFromEitherTable) {
   std::mt19937 g(12);
   std::normal_distribution<float> nd(0.f, 1.f);
-  const int npts = 200, n = 64, xs = 5;
+  const int npts = 200, n = GetParam(), xs = 5;
   std::vector<float> pts(size_t(npts) * xs), wx(size_t(3) * n), pf(size_t(npts) * n), b(n);
   for (auto* v : {&pts, &wx, &pf, &b})
     for (auto& x : *v) x = nd(g);
@@ -343,6 +362,16 @@ TEST(BilinearGather, EqualsOracleBitForBitAtAnyCount) {
     bilinear_gather(view, taps.data(), n, out.data(), ld);
     bilinear_gather_naive(view, taps.data(), n, ref.data(), ld);
     ASSERT_EQ(out, ref) << n;  // the padding columns untouched too
+  }
+  // With rows: point b into row rows[b] (a permutation), each row as the oracle's.
+  std::vector<int32_t> rows(taps.size());
+  for (size_t b = 0; b < rows.size(); ++b) rows[b] = int32_t((b * 11) % rows.size());
+  {
+    const int n = int(taps.size());
+    std::vector<float> out(size_t(n) * ld, -7.f), ref(size_t(n) * ld, -7.f);
+    bilinear_gather_rows(view, taps.data(), rows.data(), n, out.data(), ld);
+    for (int b = 0; b < n; ++b) bilinear_gather_naive(view, &taps[b], 1, ref.data() + int64_t(rows[b]) * ld, ld);
+    ASSERT_EQ(out, ref);
   }
   // A hand-computed point: (1-ay)*((1-ax)*P00 + ax*P01) + ay*((1-ax)*P10 + ax*P11).
   const BilinearTap t{{0, 1, W, W + 1}, {0.75, 0.25, 0.5, 0.5}};
