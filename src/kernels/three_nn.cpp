@@ -117,6 +117,16 @@ void three_nn_rows(const float* unknown, int us, int j0, int j1, int m, const fl
   const float* base = pointops::align64(scratch);
   const float *X = base, *Y = X + mp, *Z = Y + mp;
   using namespace Eigen::internal;
+  if (m >= pointops::kMaxPacketIndex) {  // lane indices would not be exact floats: plain scan
+    for (int j = j0; j < j1; ++j) {
+      const float* u = unknown + int64_t(j) * us;
+      Top3 t;
+      t.init();
+      for (int k = 0; k < m; ++k) t.push(sq_dist(u[0], u[1], u[2], X[k], Y[k], Z[k]), k);
+      for (int q = 0; q < 3; ++q) idx[j * 3 + q] = t.i[q], dist[j * 3 + q] = std::sqrt(t.d[q]);
+    }
+    return;
+  }
   const Packet step = pset1<Packet>(float(kP));
   // Two unknown points per pass over the known ones: their update chains interleave and share
   // the loads.
