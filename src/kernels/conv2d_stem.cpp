@@ -28,6 +28,9 @@ constexpr int kMaxInC = 4;      // input channels this kernel takes
 constexpr int kRing = 3;        // padded input rows one output row reads
 constexpr int kMaxSteps = kMaxInC * 9;
 
+constexpr int kReadAheadRows = 4;  // two output rows ahead
+constexpr int kLine = 16;          // floats per 64-byte cache line
+
 // Floats of one phase of one ring line: output columns 0 .. ow, the last one read by kx = 2.
 int64_t phase_floats(int ow) { return (int64_t(ow) + 1 + 15) / 16 * 16; }
 
@@ -41,6 +44,10 @@ void fill_phases(const float* ip, int H, int W, int p, int ow, float* ev, float*
     return;
   }
   const float* r = ip + int64_t(y) * W;
+  // The input (the frame's RGB, evicted by its weights) comes from memory: request the row
+  // kReadAheadRows further down now, rather than stall on it later.
+  if (y + kReadAheadRows < H)
+    for (int j = 0; j < W; j += kLine) __builtin_prefetch(r + int64_t(kReadAheadRows) * W + j, 0, 3);
   ev[0] = 0.f;
   const int ne = std::min(ow + 1, (W + 2) / 2);  // even j with 2j - 1 < W
   for (int j = 1; j < ne; ++j) ev[j] = r[2 * j - 1];
