@@ -18,23 +18,30 @@ constexpr int kV = 3;           // pixel packets per register tile
 constexpr int kCols = kV * kP;  // columns per register tile
 
 // One 8 x (V packets) tile: acc = bias + sum_k w[k][0..8] * x[k][0..V*P]. With `next`, the next
-// output-channel block's K x 8 weights are requested while this one computes, a slice every
-// kPfSteps steps rather than all at once: on small maps (RegNet's last stage: one column tile)
-// every weight is read once, from memory, and the hardware prefetcher stops at each 4 KiB page;
-// later column tiles find the weights in cache, so only the first tile of a call asks.
-constexpr int kPfSteps = 32;
+// output-channel block's K x 8 weights are requested while this one computes, one 64-byte line
+// every two steps (the rate the steps read their own) rather than all at once: on small maps
+// (RegNet's last stage: one column tile) every weight is read once, from memory, and the
+// hardware prefetcher stops at each 4 KiB page; later column tiles find the weights in cache,
+// so only the first tile of a call asks (the others request the line they read anyway). One
+// loop without a branch: split into slices with the requests between them, the compiler
+// stored and reloaded all 24 accumulators around every slice.
+constexpr int kLineFloats = 16;  // floats per 64-byte line: two steps of weights
+static_assert(kLineFloats == 2 * kOcb, "one line of weights per two steps");
 template <int V>
 inline void tile(const float* w, int K, const float* x, int64_t ldx, const float* bias,
                  Packet (&acc)[kOcb][V], const float* next) {
   using namespace Eigen::internal;
   for (int o = 0; o < kOcb; ++o)
     for (int v = 0; v < V; ++v) acc[o][v] = pset1<Packet>(bias[o]);
-  for (int k0 = 0; k0 < K; k0 += kPfSteps) {
-    const int k1 = std::min(K, k0 + kPfSteps);
-    if (next)
-      for (int i = k0 * kOcb; i < k1 * kOcb; i += 16) __builtin_prefetch(next + i, 0, 3);
-    for (int k = k0; k < k1; ++k, w += kOcb) kern::tile_fma_step(x + k * ldx, w, acc);
+  const float* pf = next ? next : w;
+  const int64_t pf_step = next ? kLineFloats : 0;
+  int k = 0;
+  for (; k + 2 <= K; k += 2, w += 2 * kOcb, pf += pf_step) {
+    __builtin_prefetch(pf, 0, 3);
+    kern::tile_fma_step(x + k * ldx, w, acc);
+    kern::tile_fma_step(x + (k + 1) * ldx, w + kOcb, acc);
   }
+  if (k < K) kern::tile_fma_step(x + k * ldx, w, acc);
 }
 
 // A residual to add before the activation (res == nullptr: none): out = act(W x + bias + res).
