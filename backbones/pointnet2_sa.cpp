@@ -168,17 +168,24 @@ void SetAbstraction::process_block(const float* xyz, int xs, const float* feat, 
 namespace {
 constexpr int kTailBlocks = 2;  // the last blocks' worth of centres split finer
 constexpr int kTailSplit = 4;   // into this many pieces each
+
+// The split of a layer's centres: `head` whole blocks of bc, then pieces of `piece` centres.
+struct BlockSplit {
+  int bc, head, piece;
+};
+BlockSplit block_split(int npoint, int bc) {
+  const int whole = (npoint + bc - 1) / bc;
+  return {bc, std::max(0, whole - kTailBlocks), std::max(1, bc / kTailSplit)};
+}
 }  // namespace
 
 int SetAbstraction::num_blocks() const {
-  const int bc = block_centres_, whole = (spec_.npoint + bc - 1) / bc;
-  const int head = std::max(0, whole - kTailBlocks), piece = std::max(1, bc / kTailSplit);
+  const auto [bc, head, piece] = block_split(spec_.npoint, block_centres_);
   return head + (spec_.npoint - head * bc + piece - 1) / piece;
 }
 
 void SetAbstraction::block_range(int b, int* j0, int* j1) const {
-  const int bc = block_centres_, whole = (spec_.npoint + bc - 1) / bc;
-  const int head = std::max(0, whole - kTailBlocks), piece = std::max(1, bc / kTailSplit);
+  const auto [bc, head, piece] = block_split(spec_.npoint, block_centres_);
   *j0 = b < head ? b * bc : head * bc + (b - head) * piece;
   *j1 = std::min(spec_.npoint, *j0 + (b < head ? bc : piece));
 }
