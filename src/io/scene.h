@@ -104,8 +104,10 @@ struct LoadedFrame {
 // has no pose (camera coordinates) and pose_missing is set.
 // Files that exist but cannot be read (symlink loop, permission, a folder) are errors, never
 // taken as absent; images are refused above max_image_pixels() from their header.
+// read_confidence false: confidence/ is not looked at (`mmism run`: the model takes none, and
+// decoding it was a tenth of the frame's reading time); `confidence` stays empty.
 LoadedFrame load_frame(const Scene& scene, const FrameRef& f, const Trajectory& traj, int width,
-                       int height, bool allow_missing_pose = false);
+                       int height, bool allow_missing_pose = false, bool read_confidence = true);
 
 struct GtBox {
   std::string label;  // normalised (" ", "-", "/" -> "_")

@@ -157,7 +157,7 @@ Gray8 read_gray8_png(const std::string& path) {
 }
 
 LoadedFrame load_frame(const Scene& scene, const FrameRef& f, const Trajectory& traj, int width,
-                       int height, bool allow_missing_pose) {
+                       int height, bool allow_missing_pose, bool read_confidence) {
   if (width < 1 || height < 1)
     throw FrameError(f.rgb_path + ": requested size " + std::to_string(width) + "x" +
                      std::to_string(height) + " is not positive");
@@ -199,8 +199,8 @@ LoadedFrame load_frame(const Scene& scene, const FrameRef& f, const Trajectory& 
     }
   }
 
-  const std::string conf_path = frame_path(scene, f, "confidence", ".png");
-  if (file_present(conf_path, "confidence image")) {
+  const std::string conf_path = read_confidence ? frame_path(scene, f, "confidence", ".png") : "";
+  if (read_confidence && file_present(conf_path, "confidence image")) {
     Gray8 g = read_gray8_png(conf_path);
     cv::Mat cm(g.height, g.width, CV_8UC1, g.data.data());
     out.confidence = contiguous_pixels<uint8_t>(resize_nearest<uint8_t>(cm, width, height));

@@ -382,6 +382,25 @@ TEST(LoadFrame, DepthAndConfidenceAreOptional) {
   EXPECT_EQ(f.rgb.size(), 256u * 192 * 3);
 }
 
+// `mmism run` reads no confidence (the model takes none): then the file is not even opened, so
+// a broken one does not fail the frame, and the rest of the frame is what a full read gives.
+TEST(LoadFrame, WithoutConfidenceTheFileIsNotRead) {
+  const fs::path dir = copy_scene("noconf");
+  const fs::path conf0 = frames_dir(dir) / "confidence" / "41000001_1000.000.png";
+  const Scene s = the_scene(dir);
+  const Trajectory traj = Trajectory::load(s.traj_path);
+  const LoadedFrame full = load_frame(s, s.frames[0], traj, 256, 192);
+  ASSERT_EQ(full.confidence.size(), 256u * 192);
+  write_text(conf0, "not a png");
+  expect_error<FrameError>([&] { load_frame(s, s.frames[0], traj, 256, 192); }, {conf0.string()});
+  const LoadedFrame f = load_frame(s, s.frames[0], traj, 256, 192, false, /*read_confidence=*/false);
+  EXPECT_TRUE(f.confidence.empty());
+  EXPECT_EQ(f.rgb, full.rgb);
+  EXPECT_EQ(f.depth, full.depth);
+  EXPECT_EQ(f.pose.cam_to_world, full.pose.cam_to_world);
+  EXPECT_EQ(f.fx, full.fx);
+}
+
 TEST(Trajectory, NaNOrWrongCountSpoilsOnlyThatLine) {
   const fs::path dir = copy_scene("nantraj");
   const fs::path tp = frames_dir(dir) / "lowres_wide.traj";

@@ -50,6 +50,9 @@ namespace {
 using json = nlohmann::json;
 using Clock = std::chrono::steady_clock;
 
+// The model takes no confidence map (Frame has none), so `run` does not decode it.
+constexpr bool kReadConfidence = false;
+
 struct FrameRecord {  // the meta/<id>.json of one done frame
   std::string image_id, ts;
   bool pose_missing = false;  // --allow-missing-pose ran it in camera coordinates
@@ -340,7 +343,7 @@ FrameJob Runner::read_frame(const SceneRun& s, size_t k) const {
     if (!s.traj_error.empty()) throw io::FrameError(s.traj_error);
     const auto t0 = Clock::now();
     j.frame = io::load_frame(sc, fr, s.traj, model_->input_width(), model_->input_height(),
-                             opts_.allow_missing_pose);
+                             opts_.allow_missing_pose, kReadConfidence);
     j.load_ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
   } catch (const std::exception& e) {
     j.error = e.what();
@@ -359,7 +362,7 @@ void Runner::run_model(SceneRun& s, FrameJob& j) {
   if (tasks_.has(Task::Ego) && after_resumed) {
     try {
       io::LoadedFrame prev = io::load_frame(sc, sc.frames[s.job.frames[k - 1]], s.traj, model_->input_width(),
-                                            model_->input_height(), opts_.allow_missing_pose);
+                                            model_->input_height(), opts_.allow_missing_pose, kReadConfidence);
       model_->run(io::as_model_frame(prev, empty_grid_), Task::Ego, *state_);
       s.net_prev = k - 1;
     } catch (const std::exception&) {
