@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <chrono>
-#include <cstring>
 
 #include "src/kernels/point_common.h"
 #include "src/kernels/three_nn.h"
@@ -14,7 +13,9 @@ namespace mmism {
 FeaturePropagation::FeaturePropagation(const WeightsFile& w, const std::string& prefix, const FPSpec& spec)
     : spec_(spec) {
   const int in = spec.known_c + spec.unknown_c;
-  in_pad_ = pointops::round_up(in, pointops::kLanes);
+  // Only the interpolated part is stored: the MLP's first layer reads the unknown points' own
+  // features where they are (PointLinear::run_concat), no copy next to it.
+  in_pad_ = pointops::round_up(spec.known_c, pointops::kLanes);
   const std::string m = prefix + ".mlp.layer";
   l1_ = load_point_linear(w, m + "0.conv", Bias::No, m + "0.bn.bn", in, spec.c1, true);
   l2_ = load_point_linear(w, m + "1.conv", Bias::No, m + "1.bn.bn", spec.c1, spec.c2, true);
@@ -56,12 +57,10 @@ void FeaturePropagation::run_rows(const float* unknown_xyz, const float* unknown
   float* X = wk.x.data() + int64_t(r0) * in_pad_;
   three_interpolate(known_feat, ldk, known_c, wk.idx.data() + 3 * r0, wk.weight.data() + 3 * r0, r1 - r0, X,
                     in_pad_, 1);
-  for (int j = r0; j < r1; ++j)
-    std::memcpy(wk.x.data() + int64_t(j) * in_pad_ + known_c, unknown_feat + j * ldu,
-                sizeof(float) * spec_.unknown_c);
   const double t1 = now_ms();
   const int64_t ldh = l1_.out_padded(), ldo = l2_.out_padded();
-  l1_.run(X, in_pad_, r1 - r0, wk.h.data() + r0 * ldh, ldh);
+  // [interpolated || own] as one row, the own features read in place.
+  l1_.run_concat(X, in_pad_, known_c, unknown_feat + r0 * ldu, ldu, r1 - r0, wk.h.data() + r0 * ldh, ldh);
   l2_.run(wk.h.data() + r0 * ldh, ldh, r1 - r0, wk.out.data() + r0 * ldo, ldo);
   if (ms) ms[0] += t1 - t0, ms[1] += now_ms() - t1;
 }

@@ -27,7 +27,7 @@ class FeaturePropagation {
   struct Work {
     std::vector<int32_t> idx;         // num_unknown x 3
     std::vector<float> dist, weight;  // num_unknown x 3
-    Tensor x;                         // num_unknown x in_pad: [interpolated || own]
+    Tensor x;                         // num_unknown x in_pad: the interpolated features
     Tensor h;                         // num_unknown x c1_pad
     Tensor out;                       // num_unknown x c2_pad
     Tensor nn_scratch;

@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <cstring>
 
 #include "src/kernels/bilinear_gather.h"
 #include "src/kernels/point_common.h"
@@ -66,14 +65,14 @@ void sample_semantics(const float* xyz, int n, ConstCHW prob, const PinholeK& K,
 SemanticFusion::SemanticFusion(const WeightsFile& w, const std::string& prefix, int seed_c, int sem_c,
                                int num_seeds)
     : seed_c_(seed_c), sem_c_(sem_c), n_(num_seeds) {
-  in_pad_ = pointops::round_up(seed_c + sem_c, pointops::kLanes);
+  sem_pad_ = pointops::round_up(sem_c, pointops::kLanes);
   conv_ = load_point_linear(w, prefix + ".conv", Bias::No, prefix + ".bn", seed_c + sem_c, seed_c, true);
 }
 
 void SemanticFusion::plan(Work& wk) const {
   const int n = n_;
-  wk.x.resize({n, in_pad_});
-  wk.x.fill(0.f);
+  wk.sem.resize({n, sem_pad_});
+  wk.sem.fill(0.f);
   wk.out.resize({n, conv_.out_padded()});
   wk.out.fill(0.f);
 }
@@ -83,12 +82,12 @@ void SemanticFusion::run_rows(const float* seed_xyz, const float* seed_feat, int
                               double* ms) const {
   if (r1 <= r0) return;
   const auto t0 = std::chrono::steady_clock::now();
-  float* X = wk.x.data() + int64_t(r0) * in_pad_;
-  for (int i = r0; i < r1; ++i)
-    std::memcpy(wk.x.data() + int64_t(i) * in_pad_, seed_feat + i * ld, sizeof(float) * seed_c_);
-  sample_semantics(seed_xyz + 3 * r0, r1 - r0, prob, K, frame, X + seed_c_, in_pad_);
+  float* sem = wk.sem.data() + int64_t(r0) * sem_pad_;
+  sample_semantics(seed_xyz + 3 * r0, r1 - r0, prob, K, frame, sem, sem_pad_);
   const auto t1 = std::chrono::steady_clock::now();
-  conv_.run(X, in_pad_, r1 - r0, wk.out.data() + int64_t(r0) * conv_.out_padded(), conv_.out_padded());
+  // [seed || sem] as one row, the seed features read in place.
+  conv_.run_concat(seed_feat + r0 * ld, ld, seed_c_, sem, sem_pad_, r1 - r0,
+                   wk.out.data() + int64_t(r0) * conv_.out_padded(), conv_.out_padded());
   if (ms) {
     ms[0] += std::chrono::duration<double, std::milli>(t1 - t0).count();
     ms[1] += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t1).count();

@@ -28,7 +28,7 @@ void sample_semantics(const float* xyz, int n, ConstCHW prob, const PinholeK& K,
 class SemanticFusion {
  public:
   struct Work {
-    Tensor x;    // num_seeds x in_pad: [seed || sem]
+    Tensor sem;  // num_seeds x sem_pad: the sampled classes (the conv reads [seed || sem])
     Tensor out;  // num_seeds x out_pad
   };
 
@@ -50,7 +50,7 @@ class SemanticFusion {
                 double* ms) const;
 
  private:
-  int seed_c_ = 0, sem_c_ = 0, in_pad_ = 0, n_ = 0;
+  int seed_c_ = 0, sem_c_ = 0, sem_pad_ = 0, n_ = 0;
   PointLinear conv_;
 };
 

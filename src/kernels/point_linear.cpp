@@ -104,11 +104,13 @@ inline void tile8_group(const float* A, int64_t lda, int K, const float* P, int 
 // of the call goes through it, instead of the whole weight matrix streaming from L2 per tile.
 constexpr int kKChunk = 128;
 
-// One row, one strip: the rows after the last whole 8-row tile.
-inline void row_strip(const float* a, int K, const float* W, const float* b, float* acc) {
+// One row, one strip: the rows after the last whole 8-row tile; the row's first k1 values at
+// a1, the next K - k1 at a2 (one sum over k in order either way).
+inline void row_strip(const float* a1, int k1, const float* a2, int K, const float* W, const float* b,
+                      float* acc) {
   for (int j = 0; j < S; ++j) acc[j] = b[j];
   for (int k = 0; k < K; ++k) {
-    const float x = a[k];
+    const float x = k < k1 ? a1[k] : a2[k - k1];
     const float* w = W + k * S;
     for (int j = 0; j < S; ++j) acc[j] += x * w[j];
   }
@@ -132,32 +134,51 @@ PointLinear::PointLinear(int in, int out, const std::vector<float>& weight,
 }
 
 void PointLinear::run(const float* X, int64_t ldx, int rows, float* Y, int64_t ldy) const {
+  run_parts(X, ldx, in_, nullptr, 0, rows, Y, ldy);
+}
+
+void PointLinear::run_concat(const float* X1, int64_t ld1, int k1, const float* X2, int64_t ld2, int rows,
+                             float* Y, int64_t ldy) const {
+  if (k1 < 0 || k1 > in_ || (k1 < in_ && !X2))
+    throw std::invalid_argument("PointLinear::run_concat: first part of " + std::to_string(k1) +
+                                " columns does not fit " + std::to_string(in_) + " inputs");
+  run_parts(X1, ld1, k1, X2, ld2, rows, Y, ldy);
+}
+
+void PointLinear::run_parts(const float* X1, int64_t ld1, int k1, const float* X2, int64_t ld2, int rows,
+                            float* Y, int64_t ldy) const {
   const int strips = out_pad_ / S;
   const float* P = packed_.data();
   const int tiled = rows / 8 * 8;
   const ColGroups cg(out_pad_ / V);
-  if (small_weights()) {  // all of W fits L1 next to an A tile: tile outer
+  if (small_weights() && k1 == in_) {  // all of W fits L1 next to an A tile: tile outer
     for (int r0 = 0; r0 < tiled; r0 += 8)
       for (int g = 0; g < cg.n; ++g)
-        tile8_group<0>(X + r0 * ldx, ldx, in_, P, in_, 0, cg, g, bias_.data(), relu_,
+        tile8_group<0>(X1 + r0 * ld1, ld1, in_, P, in_, 0, cg, g, bias_.data(), relu_,
                        Y + r0 * ldy, ldy);
   } else {
   // Column group outer, K chunk, then row tiles; later chunks continue from the partial sums
-  // in Y (the same sequence of FMAs as one pass, so the result does not depend on the chunking).
+  // in Y (the same sequence of FMAs as one pass, so the result does not depend on the chunking,
+  // nor on a chunk ending early where the row's second part begins).
   for (int g = 0; g < cg.n; ++g)
-    for (int k0 = 0; k0 < in_; k0 += kKChunk) {
-      const int kl = std::min(kKChunk, in_ - k0);
+    for (int k0 = 0; k0 < in_;) {
+      const bool first_part = k0 < k1;
+      const int kl = std::min(kKChunk, (first_part ? k1 : in_) - k0);
+      const float* A = first_part ? X1 + k0 : X2 + (k0 - k1);
+      const int64_t lda = first_part ? ld1 : ld2;
       const bool last = k0 + kl >= in_;
       for (int r0 = 0; r0 < tiled; r0 += 8)
-        tile8_group<0>(X + r0 * ldx + k0, ldx, kl, P, in_, k0, cg, g,
+        tile8_group<0>(A + r0 * lda, lda, kl, P, in_, k0, cg, g,
                        k0 == 0 ? bias_.data() : nullptr, last && relu_, Y + r0 * ldy, ldy);
+      k0 += kl;
     }
   }
   int r0 = tiled;
   float acc[S];
   for (; r0 < rows; ++r0)
     for (int s = 0; s < strips; ++s) {
-      row_strip(X + r0 * ldx, in_, P + int64_t(s) * in_ * S, bias_.data() + s * S, acc);
+      row_strip(X1 + r0 * ld1, k1, X2 ? X2 + r0 * ld2 : nullptr, in_, P + int64_t(s) * in_ * S,
+                bias_.data() + s * S, acc);
       float* y = Y + r0 * ldy + s * S;
       for (int j = 0; j < S; ++j) y[j] = relu_ ? std::max(acc[j], 0.f) : acc[j];
     }

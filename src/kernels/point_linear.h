@@ -30,6 +30,12 @@ class PointLinear {
 
   // Y (rows x out_padded, row stride ldy) = act(X W^T + b); padding columns come out 0.
   void run(const float* X, int64_t ldx, int rows, float* Y, int64_t ldy) const;
+  // The same on rows given in two parts: columns [0, k1) of each row from X1 (stride ld1), the
+  // other in - k1 from X2 (stride ld2), as if concatenated. The FMAs and their order are those
+  // of run() on the concatenated rows (the bits are the same), without building them: for a
+  // layer over [features || other features] (FP, the semantic fusion) that saves the copy.
+  void run_concat(const float* X1, int64_t ld1, int k1, const float* X2, int64_t ld2, int rows, float* Y,
+                  int64_t ldy) const;
   // Rows split over a thread team.
   void run_parallel(const float* X, int64_t ldx, int rows, float* Y, int64_t ldy, int threads) const;
   // pooled[g] = max over rows [g*group, (g+1)*group) of relu(X W^T + b). ReLU layers only;
@@ -43,6 +49,9 @@ class PointLinear {
  private:
   // W (in x out_pad floats) fits in L1 next to the row tiles: loop tiles outer.
   bool small_weights() const { return int64_t(in_) * out_pad_ * 4 <= 32 * 1024; }
+  // run() and run_concat(): the row's k < k1 from X1, the rest from X2 (k1 == in: X1 only).
+  void run_parts(const float* X1, int64_t ld1, int k1, const float* X2, int64_t ld2, int rows, float* Y,
+                 int64_t ldy) const;
   int in_ = 0, out_ = 0, out_pad_ = 0;
   bool relu_ = false;
   Tensor packed_;            // [out_pad/32][in][32]

@@ -5,6 +5,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
+#include <stdexcept>
 #include <limits>
 #include <random>
 #include <vector>
@@ -283,6 +285,46 @@ TEST(PointLinear, MatchesPlainProductAndPools) {
       }
     }
   }
+}
+
+// Rows given in two parts (run_concat) give the bits of run() on the concatenated rows: the
+// same FMAs in the same order, wherever the split falls (before, inside or after a K chunk,
+// at either end) and on the leftover rows after the last 8-row tile.
+TEST(PointLinear, ConcatenatedPartsEqualOneMatrixBitForBit) {
+  std::mt19937 g(9);
+  std::normal_distribution<float> nd(0.f, 1.f);
+  for (int in : {7, 64, 131, 300, 512}) {
+    for (int out : {16, 114, 259}) {
+      const int rows = 64 + 5;
+      std::vector<float> w(size_t(in) * out), b(out), x(size_t(rows) * in);
+      for (auto& v : w) v = nd(g);
+      for (auto& v : b) v = nd(g);
+      for (auto& v : x) v = nd(g);
+      for (bool relu : {false, true}) {
+        PointLinear L(in, out, w, b, relu);
+        const int ldy = L.out_padded();
+        std::vector<float> ref(size_t(rows) * ldy, NAN);
+        L.run(x.data(), in, rows, ref.data(), ldy);
+        for (int k1 : {0, 1, in / 2, 128, 256, in - 1, in}) {
+          if (k1 > in) continue;
+          const int ld1 = k1 + 3, ld2 = in - k1 + 5;  // strides unlike the concatenation's
+          std::vector<float> x1(size_t(rows) * ld1, NAN), x2(size_t(rows) * ld2, NAN);
+          for (int r = 0; r < rows; ++r)
+            for (int k = 0; k < in; ++k)
+              (k < k1 ? x1[size_t(r) * ld1 + k] : x2[size_t(r) * ld2 + k - k1]) = x[size_t(r) * in + k];
+          std::vector<float> y(size_t(rows) * ldy, NAN);
+          L.run_concat(x1.data(), ld1, k1, x2.data(), ld2, rows, y.data(), ldy);
+          int differ = 0;
+          for (size_t i = 0; i < y.size(); ++i) differ += std::memcmp(&y[i], &ref[i], sizeof(float)) != 0;
+          EXPECT_EQ(differ, 0) << in << "->" << out << " split at " << k1 << (relu ? " relu" : "");
+        }
+      }
+    }
+  }
+  const PointLinear L(4, 16, std::vector<float>(64, 1.f), {}, false);
+  float x[4] = {}, y[32];
+  EXPECT_THROW(L.run_concat(x, 4, 5, x, 4, 1, y, 32), std::invalid_argument);
+  EXPECT_THROW(L.run_concat(x, 4, 2, nullptr, 4, 1, y, 32), std::invalid_argument);
 }
 
 // Bit for bit: the same float products and sums in the same order, one column at a time.
