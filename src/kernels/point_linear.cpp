@@ -71,11 +71,14 @@ inline void tile8(const float* A, int64_t lda, int K, const float* const* W, con
   }
 }
 
-// Column groups of a layer: its out_pad / V packets split into as few groups of <= kMaxNV as
-// possible, as even as possible (AVX-512: 4 packets -> 2 + 2, 8 -> 3 + 3 + 2).
+// Column groups of a layer: the packets that hold its out columns (not the strip padding past
+// them: the voting module's 259 columns are 17 packets on AVX-512, not 18) split into as few
+// groups of <= kMaxNV as possible, as even as possible (4 packets -> 2 + 2, 8 -> 3 + 3 + 2).
 struct ColGroups {
   int n = 0, nvec = 0;
   explicit ColGroups(int packets) : n((packets + kMaxNV - 1) / kMaxNV), nvec(packets) {}
+  static ColGroups of_layer(int out) { return ColGroups((out + V - 1) / V); }
+  int computed() const { return nvec * V; }  // columns the tiles write
   int size(int g) const { return nvec / n + (g < nvec % n ? 1 : 0); }
   int first(int g) const { return g * (nvec / n) + std::min(g, nvec % n); }
 };
@@ -150,7 +153,7 @@ void PointLinear::run_parts(const float* X1, int64_t ld1, int k1, const float* X
   const int strips = out_pad_ / S;
   const float* P = packed_.data();
   const int tiled = rows / 8 * 8;
-  const ColGroups cg(out_pad_ / V);
+  const ColGroups cg = ColGroups::of_layer(out_);
   if (small_weights() && k1 == in_) {  // all of W fits L1 next to an A tile: tile outer
     for (int r0 = 0; r0 < tiled; r0 += 8)
       for (int g = 0; g < cg.n; ++g)
@@ -173,6 +176,8 @@ void PointLinear::run_parts(const float* X1, int64_t ld1, int k1, const float* X
       k0 += kl;
     }
   }
+  if (cg.computed() < out_pad_)  // the padding packets no tile computes
+    for (int r = 0; r < tiled; ++r) std::fill(Y + r * ldy + cg.computed(), Y + r * ldy + out_pad_, 0.f);
   int r0 = tiled;
   float acc[S];
   for (; r0 < rows; ++r0)
@@ -204,7 +209,7 @@ void PointLinear::run_maxpool(const float* X, int64_t ldx, int rows, int group, 
     throw std::invalid_argument("PointLinear::run_maxpool: needs a ReLU layer and whole groups of 8k rows");
   const float* P = packed_.data();
   for (int g = 0; g < rows / group; ++g) std::memset(pooled + g * ldp, 0, sizeof(float) * out_pad_);
-  const ColGroups cg(out_pad_ / V);
+  const ColGroups cg = ColGroups::of_layer(out_);  // the pooled padding columns stay zero
   for (int r0 = 0; r0 < rows; r0 += 8) {
     float* dst = pooled + (r0 / group) * ldp;
     for (int g = 0; g < cg.n; ++g)
@@ -216,7 +221,7 @@ void PointLinear::run_maxpool_tiles(const float* X, int64_t ldx, int tiles, cons
                                     float* pooled, int64_t ldp) const {
   if (!relu_) throw std::invalid_argument("PointLinear::run_maxpool_tiles: needs a ReLU layer");
   const float* P = packed_.data();
-  const ColGroups cg(out_pad_ / V);
+  const ColGroups cg = ColGroups::of_layer(out_);  // the pooled padding columns stay zero
   if (!small_weights() && in_ <= kKChunk) {  // group outer: its weights stay in L1 for all tiles
     for (int g = 0; g < cg.n; ++g)
       for (int t = 0; t < tiles; ++t)

@@ -281,6 +281,8 @@ TEST(PointLinear, MatchesPlainProductAndPools) {
               for (int r = gi * 16; r < gi * 16 + 16; ++r) m = std::max(m, y[size_t(r) * ldy + o]);
               EXPECT_EQ(pooled[size_t(gi) * L.out_padded() + o], m);
             }
+          for (int gi = 0; gi < 4; ++gi)
+            for (int o = out; o < L.out_padded(); ++o) EXPECT_EQ(pooled[size_t(gi) * L.out_padded() + o], 0.f);
         }
       }
     }
