@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "src/kernels/point_linear.h"
+#include "src/runtime/parallel.h"
 
 namespace mmism {
 namespace {
@@ -45,25 +46,39 @@ void BM_SaLayers23(benchmark::State& st) {
   st.counters["GFLOP/s"] = benchmark::Counter(flops * double(st.iterations()) * 1e-9, benchmark::Counter::kIsRate);
 }
 
-// Plain layers (run) on one thread's share of 1024 rows: fp2 512 -> 256 -> 256 and the voting
-// MLP 256 -> 256 -> 256 -> 259 (docs/model.md §8).
+// Plain layers (run) on one thread's share of 1024 rows: fp2 512 -> 256 -> 256, the fusion's
+// 416 -> 256 and the voting MLP 256 -> 256 -> 256 -> 259 (docs/model.md §8).
+// Args: rows per call (512: one thread's half of the seeds, as the frame runs them); cold: 1 to
+// evict the caches before every pass (in the frame, weights and inputs arrive from L3 or DRAM);
+// threads: each runs its own rows with the shared weights, as the frame's two threads.
 void BM_Mlp(benchmark::State& st, std::vector<int> w) {
-  const int rows = 512;
+  const int rows = int(st.range(0)), threads = int(st.range(2));
+  const bool cold = st.range(1) != 0;
   std::vector<PointLinear> layers;
-  std::vector<std::vector<float>> act{random_vec(size_t(rows) * w[0], 5)};
+  std::vector<std::vector<float>> act{random_vec(size_t(rows) * threads * w[0], 5)};
   double flops = 0;
   for (size_t i = 0; i + 1 < w.size(); ++i) {
     layers.emplace_back(w[i], w[i + 1], random_vec(size_t(w[i]) * w[i + 1], unsigned(i)),
                         random_vec(w[i + 1], unsigned(i + 7)), i + 2 < w.size());
-    act.emplace_back(size_t(rows) * layers.back().out_padded());
-    flops += layers.back().flops(rows);
+    act.emplace_back(size_t(rows) * threads * layers.back().out_padded());
+    flops += layers.back().flops(rows) * threads;
   }
+  std::vector<float> evict(size_t(cold ? 64 : 0) << 20 >> 2);  // 64 MB, beyond L3
   for (auto _ : st) {
-    int64_t ld = w[0];
-    for (size_t i = 0; i < layers.size(); ++i) {
-      layers[i].run(act[i].data(), ld, rows, act[i + 1].data(), layers[i].out_padded());
-      ld = layers[i].out_padded();
+    if (cold) {
+      st.PauseTiming();
+      for (size_t i = 0; i < evict.size(); i += 16) evict[i] += 1.f;
+      benchmark::ClobberMemory();
+      st.ResumeTiming();
     }
+    kern::parallel(threads, [&](int t, int) {
+      int64_t ld = w[0];
+      for (size_t i = 0; i < layers.size(); ++i) {
+        layers[i].run(act[i].data() + t * rows * ld, ld, rows,
+                      act[i + 1].data() + t * rows * layers[i].out_padded(), layers[i].out_padded());
+        ld = layers[i].out_padded();
+      }
+    });
     benchmark::DoNotOptimize(act.back().data());
     benchmark::ClobberMemory();
   }
@@ -71,9 +86,13 @@ void BM_Mlp(benchmark::State& st, std::vector<int> w) {
 }
 
 BENCHMARK_CAPTURE(BM_Mlp, fp2_512-256-256, std::vector<int>{512, 256, 256})
-    ->UseRealTime()->Unit(benchmark::kMicrosecond);
+    ->ArgsProduct({{512, 128}, {0, 1}, {1, 2}})->UseRealTime()->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_Mlp, fusion_416-256, std::vector<int>{416, 256})
+    ->ArgsProduct({{512, 128}, {0, 1}, {1, 2}})->UseRealTime()->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_Mlp, sa_128-128-256, std::vector<int>{128, 128, 256})
+    ->ArgsProduct({{512, 128}, {0, 1}, {1, 2}})->UseRealTime()->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_Mlp, vote_256-256-256-259, std::vector<int>{256, 256, 256, 259})
-    ->UseRealTime()->Unit(benchmark::kMicrosecond);
+    ->ArgsProduct({{512, 128}, {0, 1}, {1, 2}})->UseRealTime()->Unit(benchmark::kMicrosecond);
 
 BENCHMARK(BM_SaLayers23)->ArgNames({"in", "mid", "out", "group"})
     ->Args({64, 64, 128, 64})->Args({128, 128, 256, 32})->Args({128, 128, 256, 16})
