@@ -306,14 +306,25 @@ void SetAbstraction::group(const float* xyz, int xs, int n, const float* feat, i
         chunks_done.fetch_add(1, std::memory_order_release);
       }
       wait_for(grid_built, 1);
-      wait_for(chunks_done, nchunks);
-      for (;;) {
-        const int b = next.fetch_add(1, std::memory_order_relaxed);
-        if (b >= nblocks) break;
+      // A thread done with its table chunks first takes its first block and runs that block's
+      // ball query (which needs no table) while the last chunk is still being computed.
+      int b = next.fetch_add(1, std::memory_order_relaxed);
+      bool b_queried = queried;
+      if (b < nblocks && !queried && chunks_done.load(std::memory_order_acquire) < nchunks) {
         int j0, j1;
         block_range(b, &j0, &j1);
         wait_for(ready, j1);
-        process_block(xyz, xs, feat, ldf, b, queried, wk, tid, my);
+        const double t0 = now_ms();
+        query_centres(xyz, xs, j0, j1, wk, tid);
+        my[1] += now_ms() - t0;
+        b_queried = true;
+      }
+      wait_for(chunks_done, nchunks);
+      for (; b < nblocks; b = next.fetch_add(1, std::memory_order_relaxed), b_queried = queried) {
+        int j0, j1;
+        block_range(b, &j0, &j1);
+        wait_for(ready, j1);
+        process_block(xyz, xs, feat, ldf, b, b_queried, wk, tid, my);
       }
     });
   }
