@@ -199,11 +199,13 @@ LoadedFrame load_frame(const Scene& scene, const FrameRef& f, const Trajectory& 
     }
   }
 
-  const std::string conf_path = read_confidence ? frame_path(scene, f, "confidence", ".png") : "";
-  if (read_confidence && file_present(conf_path, "confidence image")) {
-    Gray8 g = read_gray8_png(conf_path);
-    cv::Mat cm(g.height, g.width, CV_8UC1, g.data.data());
-    out.confidence = contiguous_pixels<uint8_t>(resize_nearest<uint8_t>(cm, width, height));
+  if (read_confidence) {
+    const std::string conf_path = frame_path(scene, f, "confidence", ".png");
+    if (file_present(conf_path, "confidence image")) {
+      Gray8 g = read_gray8_png(conf_path);
+      cv::Mat cm(g.height, g.width, CV_8UC1, g.data.data());
+      out.confidence = contiguous_pixels<uint8_t>(resize_nearest<uint8_t>(cm, width, height));
+    }
   }
 
   out.pose = traj.lookup(f.time);
