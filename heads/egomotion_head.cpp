@@ -67,4 +67,20 @@ bool EgoMotionHead::run(ConstCHW f, Work& work, float* pose, float* scratch, int
   return done;
 }
 
+void EgoMotionHead::copy_previous(const Work& work, std::vector<float>& out) {
+  out.clear();
+  if (work.has_prev) out.assign(work.prev.data(), work.prev.data() + work.prev.numel());
+}
+
+bool EgoMotionHead::set_previous(Work& work, const std::vector<float>& in) {
+  if (in.empty()) {
+    work.has_prev = false;
+    return true;
+  }
+  if (int64_t(in.size()) != work.prev.numel()) return false;
+  std::memcpy(work.prev.data(), in.data(), sizeof(float) * in.size());
+  work.has_prev = true;
+  return true;
+}
+
 }  // namespace mmism

@@ -7,6 +7,7 @@
 #include <array>
 #include <cstddef>
 #include <string>
+#include <vector>
 
 #include "src/kernels/conv2d.h"
 #include "src/runtime/tensor.h"
@@ -36,6 +37,10 @@ class EgoMotionHead {
   // previous -> this frame into pose[6] and returns true. The squeezed map is kept either way.
   bool run(ConstCHW features, Work& work, float* pose, float* scratch, int threads) const;
   static void reset(Work& work) { work.has_prev = false; }
+  // The squeezed map the next run() takes as the previous frame's (copied out: empty when
+  // there is none), and the way back in (empty: as reset()); false on a wrong size.
+  static void copy_previous(const Work& work, std::vector<float>& out);
+  static bool set_previous(Work& work, const std::vector<float>& in);
 
  private:
   int in_c_ = 0, h_ = 0, w_ = 0;

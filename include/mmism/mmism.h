@@ -189,6 +189,17 @@ class MMISM_API State {
  public:
   ~State();
   void reset();  // forget the previous frame (ego-motion restarts)
+  // What a State carries from one frame to the next is only the last frame's ego-motion
+  // features. Copied out of the State that ran frame t and into another, they let that one run
+  // frame t+1 with ego-motion, so the frames of one video can run on two States at once (`mmism
+  // run` does; docs/interfaces.md). copy_sequence_to leaves `out` empty when there is nothing
+  // (no frame yet, reset, or weights without ego-motion). The features are final once the 2D
+  // part of a frame is done, so it may also be called from Options::progress when "network2d"
+  // is reported, on the thread running that frame (and only there, while the frame runs).
+  void copy_sequence_to(std::vector<float>& out) const;
+  // Takes what copy_sequence_to gave (empty: as reset()). Throws Error if it does not fit the
+  // model (another Model's features, or a wrong size).
+  void set_sequence(const std::vector<float>& features);
   // Threads for runs with this State (0 = the Model's Options.threads). Lets one Model serve
   // streams with different thread budgets (and `mmism bench` compare 1 and N threads).
   void set_threads(int threads);

@@ -214,6 +214,18 @@ void State::reset() {
   if (impl_->s2d) Network2D::reset_sequence(*impl_->s2d);
 }
 
+void State::copy_sequence_to(std::vector<float>& out) const {
+  out.clear();
+  if (impl_->s2d) Network2D::copy_sequence(*impl_->s2d, out);
+}
+
+void State::set_sequence(const std::vector<float>& features) {
+  if (!impl_->s2d || !Network2D::set_sequence(*impl_->s2d, features))
+    throw Error("State::set_sequence: " + std::to_string(features.size()) +
+                " floats do not fit this model's ego-motion features (" +
+                (impl_->model->net2d ? "use copy_sequence_to of a State of the same Model" : "no 2D network") + ")");
+}
+
 void State::set_threads(int threads) { impl_->threads = std::max(0, threads); }
 void State::set_adaptive_threads(bool on) { impl_->adapt = on ? 1 : 0; }
 

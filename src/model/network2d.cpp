@@ -410,6 +410,12 @@ void Network2D::reset_sequence(Network2DState& s) {
   EgoMotionHead::reset(s.ego_work);
   s.ego_valid = false;
 }
+void Network2D::copy_sequence(const Network2DState& s, std::vector<float>& out) {
+  EgoMotionHead::copy_previous(s.ego_work, out);  // empty without an ego head (never planned)
+}
+bool Network2D::set_sequence(Network2DState& s, const std::vector<float>& features) {
+  return EgoMotionHead::set_previous(s.ego_work, features);
+}
 
 const Tensor* Network2D::stage(const Network2DState& s, const std::string& name) {
   auto it = s.views.find(name);

@@ -67,6 +67,10 @@ class Network2D {
   // Ego-motion T_{t-1 -> t} (axis-angle 3, translation 3); false on the first frame.
   static bool ego(const Network2DState& s, std::array<double, 6>& out);
   static void reset_sequence(Network2DState& s);  // forget the previous frame's features
+  // The previous frame's features for the next run's ego-motion (State::copy_sequence_to).
+  static void copy_sequence(const Network2DState& s, std::vector<float>& out);
+  // false when `features` has the wrong size (or there is no ego head and it is not empty).
+  static bool set_sequence(Network2DState& s, const std::vector<float>& features);
   // Stage tensor by its `mmism dump` name (docs/interfaces.md), nullptr if not computed by the last
   // run: backbone_rgb.c1..c5, backbone_spd.s2..s5, neck.p2..p5, head_depth.disp0 / .depth,
   // head_seg.logits / .prob / .labels ([1,H,W], class indices as floats), head_pose.<head> (raw),

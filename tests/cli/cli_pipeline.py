@@ -1,4 +1,6 @@
 """`mmism run`'s frame pipeline (reader / model / writer threads) against `--serial` (stdlib only).
+At two threads the pipeline runs two frames in flight, one thread each (the default), so every
+case below runs that path; `--frames-in-flight 1` (one frame on both threads) is checked too.
 
   --mmism BIN --weights FILE (every task) --work DIR
 
@@ -16,7 +18,7 @@ import shutil
 
 from cli_common import check, finish, parse_cli_args, run, synth_one_scene
 
-TIMING_KEYS = {"timings", "stage_ms_mean", "seconds", "frames_per_second", "scene_dir"}
+TIMING_KEYS = {"timings", "stage_ms_mean", "seconds", "frames_per_second", "scene_dir", "frames_in_flight"}
 
 
 def load_json(path):
@@ -76,6 +78,15 @@ def main():
     metas = [load_json(os.path.join(piped, "meta", i + ".json")) for i in ids]
     check(metas[0]["ego"] is None and all(m["ego"] is not None for m in metas[1:]),
           "ego-motion on every frame but the first")
+
+    check(s["frames_in_flight"] == 2, f"two frames in flight at two threads: {s['frames_in_flight']}")
+    one = run_into("one_in_flight", scene, 0, extra=["--frames-in-flight", "1"])
+    same_outputs(one, serial, "one frame in flight")
+    check(load_json(os.path.join(one, "summary.json"))["frames_in_flight"] == 1, "--frames-in-flight 1")
+    p = run([M] + base + ["--out", os.path.join(a.work, "too_many"), "--frames-in-flight", "3", scene])
+    check(p.returncode == 2 and "--frames-in-flight 3 needs at least as many threads" in p.stderr
+          and not os.path.exists(os.path.join(a.work, "too_many")),
+          f"more frames in flight than threads: a usage error before any output ({p.returncode}: {p.stderr.strip()})")
 
     # --- summary.json's total: each stage's GFLOP once -------------------------------------------
     stages = {st["name"]: st["gflop"] for st in s["stage_ms_mean"]}

@@ -301,6 +301,56 @@ TEST(ModelRun, TwoThreadsShareOneModel) {
   EXPECT_TRUE(got_a[1].has_ego);
 }
 
+TEST(ModelRun, TheSequenceMovesBetweenStates) {
+  // Frames of one video on two States (mmism run's frames in flight): the ego-motion features
+  // copied from the State that ran frame t, in its progress callback at "network2d" (while that
+  // frame's 3D part is still to run), into the one that runs t+1 give the single-State results.
+  const mmism::Tasks all = mmism::Tasks::all();
+  TestFrame f[3] = {make_frame(0), make_frame(1), make_frame(2)};
+  std::vector<mmism::Result> ref;
+  {
+    auto m = load_all(1);
+    auto s = m->new_state();
+    for (const TestFrame& x : f) ref.push_back(m->run(x.frame, all, *s));
+  }
+  mmism::State* running = nullptr;
+  std::vector<float> handed;
+  int copies = 0;
+  mmism::Options o;
+  o.threads = 1;
+  o.progress = [&](const std::string& part, double) {
+    if (part == "network2d") {
+      running->copy_sequence_to(handed);
+      ++copies;
+    }
+    return true;
+  };
+  auto m = mmism::Model::load(kAll, o);
+  std::unique_ptr<mmism::State> states[2] = {m->new_state(), m->new_state()};
+  std::vector<float> before;
+  states[0]->copy_sequence_to(before);
+  EXPECT_TRUE(before.empty()) << "a fresh State has no previous frame";
+  for (int t = 0; t < 3; ++t) {
+    SCOPED_TRACE(t);
+    running = states[t % 2].get();
+    if (t > 0) running->set_sequence(handed);
+    mmism::Result r = m->run(f[t].frame, all, *running);
+    expect_same(ref[t], r);
+  }
+  EXPECT_EQ(copies, 3);
+  EXPECT_EQ(handed.size(), 256u * 6u * 8u);
+
+  // An empty sequence is a reset; one that does not fit is an Error that names the sizes.
+  states[0]->set_sequence({});
+  EXPECT_FALSE(m->run(f[1].frame, mmism::Tasks::parse("ego"), *states[0]).has_ego);
+  expect_error([&] { states[0]->set_sequence(std::vector<float>(7, 0.f)); }, "7 floats do not fit");
+  auto depth_only = mmism::Model::load(kDepthOnly);
+  auto d = depth_only->new_state();
+  d->copy_sequence_to(before);
+  EXPECT_TRUE(before.empty()) << "weights without ego-motion carry nothing";
+  expect_error([&] { d->set_sequence(handed); }, "do not fit");
+}
+
 TEST(ModelRun, OutputsDoNotDependOnTheTeam) {
   // What lets the team governor (Options::adapt_threads) switch teams between frames: one
   // thread and two give the same results, bit for bit.

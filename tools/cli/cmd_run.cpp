@@ -26,10 +26,13 @@
 #include <iomanip>
 #include <map>
 #include <set>
+#include <condition_variable>
+#include <memory>
 #include <mutex>
 #include <optional>
 #include <sstream>
 #include <thread>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -197,16 +200,29 @@ struct FrameJob {
   std::string error;
 };
 
+// The ego-motion chain as the model stage hands it from one frame to the next.
+struct Chain {
+  long net_prev = -1;         // the frame whose features the State holds for ego-motion
+  bool prev_resumed = false;  // the previous frame was skipped by --resume
+};
+
+// A State and what goes with it; with frames in flight, one per frame run at once.
+struct ModelLane {
+  std::unique_ptr<State> state;
+  std::vector<float> empty_grid;
+  // Called on the lane's thread when the model reports the end of a frame's 2D part.
+  std::function<void()> at_2d_end;
+};
+
 // What the stages of one scene share. The reader fills nothing here; the model stage alone
-// owns `net_prev` / `prev_resumed`, the writer stage alone `done` .. `last_done`.
+// owns `chain` (one frame at a time), the writer stage alone `done` .. `last_done`.
 struct SceneRun {
   SceneRun(const SceneJob& j, const std::string& dir) : job(j), paths{dir} {}
   const SceneJob& job;
   Paths paths;
   io::Trajectory traj;
   std::string traj_error;
-  long net_prev = -1;         // the frame whose features the State holds for ego-motion
-  bool prev_resumed = false;  // the previous frame was skipped by --resume
+  Chain chain;
   std::vector<FrameRecord> done;
   std::vector<std::pair<std::string, std::string>> failed;
   int resumed = 0;
@@ -216,10 +232,17 @@ struct SceneRun {
 class Runner {
  public:
   // `window`: opened by the model's progress callback when a frame's 2D part ends.
+  // `lanes`: frames run at once (frames_in_flight), the model's threads split between them.
   Runner(const RunOptions& o, std::shared_ptr<const Model> m, Tasks t, std::ostream& err, int total,
-         IoWindow& window)
+         IoWindow& window, int lanes)
       : opts_(o), model_(std::move(m)), tasks_(t), err_(err), progress_(err, o.progress, total),
-        window_(window), state_(model_->new_state()) {}
+        window_(window), lanes_(size_t(lanes)) {
+    const int threads = model_->threads();
+    for (int i = 0; i < lanes; ++i) {
+      lanes_[i].state = model_->new_state();
+      if (lanes > 1) lanes_[i].state->set_threads(threads / lanes + (i < threads % lanes ? 1 : 0));
+    }
+  }
 
   bool run_scene(const SceneJob& job);  // false if some frame failed
   const Counters& counters() const { return n_; }
@@ -229,10 +252,11 @@ class Runner {
   // The three stages of a frame, in this order for every frame of a scene; each may run on
   // its own thread (read_frame and write_outputs never touch the State).
   FrameJob read_frame(const SceneRun& s, size_t k) const;
-  void run_model(SceneRun& s, FrameJob& j);
+  void run_model(SceneRun& s, FrameJob& j, ModelLane& lane, Chain& chain);
   void write_outputs(SceneRun& s, FrameJob& j);
   void run_frames_serial(SceneRun& s);
   void run_frames_pipelined(SceneRun& s);
+  void run_frames_in_flight(SceneRun& s);
 
   void write_frame(const Paths& p, const io::LoadedFrame& f, const Result& r, const std::string& id);
   bool frame_complete(const Paths& p, const std::string& id, FrameRecord& rec) const;
@@ -246,8 +270,7 @@ class Runner {
   std::ostream& err_;
   Progress progress_;
   IoWindow& window_;
-  std::unique_ptr<State> state_;
-  std::vector<float> empty_grid_;  // the model stage's
+  std::vector<ModelLane> lanes_;  // lanes_[0] alone without frames in flight
   Counters n_;
 };
 
@@ -351,11 +374,26 @@ FrameJob Runner::read_frame(const SceneRun& s, size_t k) const {
   return j;
 }
 
-void Runner::run_model(SceneRun& s, FrameJob& j) {
+// The lane's at_2d_end while its thread runs a frame's main model call (the model's progress
+// callback, on that thread, calls it: see cmd_run).
+thread_local const std::function<void()>* t_at_2d_end = nullptr;
+
+void call_at_2d_end() {
+  if (const std::function<void()>* f = t_at_2d_end) {
+    t_at_2d_end = nullptr;  // once per frame
+    (*f)();
+  }
+}
+
+// Runs frame j on `lane` after the frame before it, whose chain is `chain` (left as the next
+// frame takes it). The lane's at_2d_end, if set, is called on this thread when the frame's 2D
+// part is done: its features are final then, and its chain would be {j.k, false} if it succeeds.
+void Runner::run_model(SceneRun& s, FrameJob& j, ModelLane& lane, Chain& chain) {
   const io::Scene& sc = s.job.scene;
+  State& state = *lane.state;
   const long k = long(j.k);
-  const bool after_resumed = s.prev_resumed;
-  s.prev_resumed = j.resumed;
+  const bool after_resumed = chain.prev_resumed;
+  chain.prev_resumed = j.resumed;
   if (j.resumed || !s.traj_error.empty()) return;
   // Ego-motion needs the previous frame's features: after a frame skipped by --resume, run
   // that frame through the ego-motion path first.
@@ -363,23 +401,27 @@ void Runner::run_model(SceneRun& s, FrameJob& j) {
     try {
       io::LoadedFrame prev = io::load_frame(sc, sc.frames[s.job.frames[k - 1]], s.traj, model_->input_width(),
                                             model_->input_height(), opts_.allow_missing_pose, kReadConfidence);
-      model_->run(io::as_model_frame(prev, empty_grid_), Task::Ego, *state_);
-      s.net_prev = k - 1;
+      model_->run(io::as_model_frame(prev, lane.empty_grid), Task::Ego, state);
+      chain.net_prev = k - 1;
     } catch (const std::exception&) {
-      state_->reset();
-      s.net_prev = -1;
+      state.reset();
+      chain.net_prev = -1;
     }
   }
   if (!j.error.empty()) return;  // not read
-  j.ego_prev = s.net_prev;
+  j.ego_prev = chain.net_prev;
   try {
-    j.result = model_->run(io::as_model_frame(j.frame, empty_grid_), tasks_, *state_);
+    struct Hook {  // only for this call, and cleared also when it throws
+      explicit Hook(const std::function<void()>& f) { t_at_2d_end = f ? &f : nullptr; }
+      ~Hook() { t_at_2d_end = nullptr; }
+    } hook(lane.at_2d_end);
+    j.result = model_->run(io::as_model_frame(j.frame, lane.empty_grid), tasks_, state);
     j.computed = true;
-    s.net_prev = k;
+    chain.net_prev = k;
     check_finite(j.result);
   } catch (const std::exception& e) {
-    state_->reset();  // the State may hold half a frame, or a frame that will not be written
-    s.net_prev = -1;
+    state.reset();  // the State may hold half a frame, or a frame that will not be written
+    chain.net_prev = -1;
     j.error = e.what();
   }
 }
@@ -438,7 +480,7 @@ void Runner::write_outputs(SceneRun& s, FrameJob& j) {
 void Runner::run_frames_serial(SceneRun& s) {
   for (size_t k = 0; k < s.job.frames.size(); ++k) {
     FrameJob j = read_frame(s, k);
-    run_model(s, j);
+    run_model(s, j, lanes_[0], s.chain);
     write_outputs(s, j);
   }
 }
@@ -491,11 +533,121 @@ void Runner::run_frames_pipelined(SceneRun& s) {
           IoWindow& w;
           ~Reopen() { w.open(); }  // also when the run throws
         } reopen{window_};
-        run_model(s, *j);
+        run_model(s, *j, lanes_[0], s.chain);
       }
       if (!to_writer.push(std::move(*j))) return;
     }
   });
+  reader.join();
+  writer.join();
+  if (failure) std::rethrow_exception(failure);
+}
+
+// Frames in flight: frame k runs on lane k mod L, each lane a State on its own thread with its
+// share of the model's threads, beside one reader and one writer thread. Frame k starts once
+// frame k-1's 2D part is done (or it did not run): its lane then hands over the ego-motion
+// chain and features (Chain, State::copy_sequence_to) through `turn`, and the next frame's
+// lane takes them before it starts. So consecutive frames overlap by their 3D parts, the
+// chain is the serial one, and the writer takes the frames in order. Why: at two threads
+// two one-thread frames side by side make more frames per second than one two-thread frame
+// (no barriers, and an I/O burst that pre-empts a model thread stalls no other thread), at
+// the price of about twice the latency (docs/performance.md "Batch runs").
+// A frame whose 3D part fails after the handover fails alone: the writer drops the next
+// frame's ego-motion from it, as the serial run, which resets the State, never computes it.
+void Runner::run_frames_in_flight(SceneRun& s) {
+  const size_t L = lanes_.size(), n = s.job.frames.size();
+  std::vector<std::unique_ptr<BoundedQueue<FrameJob>>> to_lane, to_writer;
+  for (size_t i = 0; i < L; ++i) {
+    to_lane.push_back(std::make_unique<BoundedQueue<FrameJob>>(1));
+    to_writer.push_back(std::make_unique<BoundedQueue<FrameJob>>(2));
+  }
+  struct Handover {
+    std::mutex mutex;
+    std::condition_variable changed;
+    size_t turn = 0;  // the frame that may start
+    bool stopped = false;
+    Chain chain;                  // as the frame `turn` takes it
+    std::vector<float> features;  // the State's sequence for it (empty: none, as at the start)
+  } h;
+  std::exception_ptr failure;
+  std::mutex failure_mutex;
+  auto stop_all = [&] {
+    {
+      std::lock_guard<std::mutex> lock(h.mutex);
+      h.stopped = true;
+    }
+    h.changed.notify_all();
+    for (auto& q : to_lane) q->close();
+    for (auto& q : to_writer) q->close();
+  };
+  auto guarded = [&](const std::function<void()>& stage, const std::function<void()>& at_end) {
+    try {
+      stage();
+    } catch (...) {
+      {
+        std::lock_guard<std::mutex> lock(failure_mutex);
+        if (!failure) failure = std::current_exception();
+      }
+      stop_all();
+    }
+    at_end();
+  };
+  std::thread reader([&] {
+    guarded(
+        [&] {
+          for (size_t k = 0; k < n; ++k)
+            if (!to_lane[k % L]->push(read_frame(s, k))) return;
+        },
+        [&] { for (auto& q : to_lane) q->close(); });
+  });
+  std::thread writer([&] {
+    guarded(
+        [&] {
+          for (size_t k = 0; k < n; ++k) {
+            std::optional<FrameJob> j = to_writer[k % L]->pop();
+            if (!j) return;
+            write_outputs(s, *j);
+          }
+        },
+        [] {});
+  });
+  auto lane_body = [&](size_t i) {
+    ModelLane& lane = lanes_[i];
+    guarded(
+        [&] {
+          while (std::optional<FrameJob> j = to_lane[i]->pop()) {
+            Chain chain;
+            {
+              std::unique_lock<std::mutex> lock(h.mutex);
+              h.changed.wait(lock, [&] { return h.stopped || h.turn == j->k; });
+              if (h.stopped) return;
+              chain = h.chain;
+              lane.state->set_sequence(h.features);
+            }
+            bool handed = false;
+            auto hand_over = [&](const Chain& next) {
+              {
+                std::lock_guard<std::mutex> lock(h.mutex);
+                h.chain = next;
+                lane.state->copy_sequence_to(h.features);
+                h.turn = j->k + 1;
+              }
+              h.changed.notify_all();
+              handed = true;
+            };
+            lane.at_2d_end = [&] { hand_over(Chain{long(j->k), false}); };
+            run_model(s, *j, lane, chain);
+            lane.at_2d_end = nullptr;
+            if (!handed) hand_over(chain);
+            if (!to_writer[i]->push(std::move(*j))) return;
+          }
+        },
+        [&] { to_writer[i]->close(); });
+  };
+  std::vector<std::thread> others;
+  for (size_t i = 1; i < L; ++i) others.emplace_back(lane_body, i);
+  lane_body(0);
+  for (auto& t : others) t.join();
   reader.join();
   writer.join();
   if (failure) std::rethrow_exception(failure);
@@ -524,8 +676,9 @@ bool Runner::run_scene(const SceneJob& job) {
       s.traj_error = e.what();
     }
   }
-  state_->reset();
+  lanes_[0].state->reset();  // with frames in flight the handover starts empty
   if (opts_.serial) run_frames_serial(s);
+  else if (lanes_.size() > 1) run_frames_in_flight(s);
   else run_frames_pipelined(s);
   const bool written = finish_scene(job, p, s.done, s.failed, s.resumed,
                                     std::chrono::duration<double>(Clock::now() - t0).count());
@@ -602,6 +755,7 @@ bool Runner::finish_scene(const SceneJob& job, const Paths& p, const std::vector
             {"random_init", model_->random_init()},
             {"tasks", tasks_.str()},
             {"every", opts_.every},
+            {"frames_in_flight", lanes_.size()},  // at once, each on its share of the threads
             {"shard", std::to_string(opts_.shard_index) + "/" + std::to_string(opts_.shard_count)},
             {"frames_selected", job.frames.size()},
             {"frames_done", done.size()},
@@ -629,8 +783,11 @@ int cmd_run(const RunOptions& opts, std::ostream& out, std::ostream& err) {
   Options mo;
   // The window opens when the 2D part ends, or earlier when the model says that its threads
   // wait for no barrier of each other until then (the part "network2d.lanes").
+  // With frames in flight the end of the 2D part also hands the ego-motion chain to the next
+  // frame (call_at_2d_end: only on a lane's thread, during its frame's main run).
   mo.progress = [&io_window](const std::string& part, double) {
     if (part == "network2d" || part == "network2d.lanes") io_window.open();
+    if (part == "network2d") call_at_2d_end();
     return true;
   };
   mo.threads = opts.threads;
@@ -640,6 +797,16 @@ int cmd_run(const RunOptions& opts, std::ostream& out, std::ostream& err) {
     model = Model::load(opts.weights, mo);
   } catch (const std::exception& e) {
     err << "mmism run: " << e.what() << "\n";
+    return kUsage;
+  }
+  // Frames in flight: auto is 2 at exactly two threads (measured there: docs/performance.md
+  // "Batch runs"), else 1; --serial runs one.
+  const int threads = model->threads();
+  int lanes = opts.frames_in_flight > 0 ? opts.frames_in_flight : (threads == 2 ? 2 : 1);
+  if (opts.serial) lanes = 1;
+  if (lanes > threads) {
+    err << "mmism run: --frames-in-flight " << lanes << " needs at least as many threads (--threads "
+        << threads << ")\n";
     return kUsage;
   }
   Tasks tasks = model->available_tasks();
@@ -716,7 +883,7 @@ int cmd_run(const RunOptions& opts, std::ostream& out, std::ostream& err) {
     err << "mmism run: shard " << opts.shard_index << "/" << opts.shard_count << ": " << jobs.size()
         << " of " << scenes.size() << " scenes\n";
 
-  Runner runner(opts, model, tasks, err, total, io_window);
+  Runner runner(opts, model, tasks, err, total, io_window, lanes);
   bool all_ok = true;
   for (const auto& job : jobs) {
     try {

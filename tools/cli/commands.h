@@ -37,6 +37,7 @@ struct RunOptions {
   bool resume = false, no_vis = false, save_points = false;
   bool progress = true;  // the progress line on stderr
   bool serial = false;   // read, run and write one frame after the other (no pipeline)
+  int frames_in_flight = 0;  // frames run at once, each on its share of the threads (0 = auto)
   bool fixed_threads = false;  // Options::adapt_threads = false
   float vis_min_score = 0.3f;           // panels draw boxes / people scoring at least this,
   int vis_max_boxes = 15, vis_max_people = 10;  // at most this many of the best

@@ -153,6 +153,9 @@ int main(int argc, char** argv) {
   c_run->add_flag("--no-progress", no_progress, "no progress line on stderr");
   c_run->add_flag("--serial", run.serial,
                   "read, run and write one frame after the other (default: reading the next and writing the last frame overlap the model)");
+  add_at_least(c_run, "--frames-in-flight", run.frames_in_flight,
+               "frames run at once, each on its share of --threads (0 = auto: 2 at two threads, "
+               "one thread each, for throughput; else 1)", 0);
   c_run->add_flag("--overwrite", run.overwrite, "replace the outputs of a run with other weights in --out");
   c_run->add_flag("--allow-missing-pose", run.allow_missing_pose,
                   "run frames without a pose in a scene with a trajectory in camera coordinates");
