@@ -21,6 +21,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <exception>
 #include <fstream>
 #include <functional>
 #include <iomanip>
@@ -485,28 +486,49 @@ void Runner::run_frames_serial(SceneRun& s) {
   }
 }
 
+// The stage threads of a pipeline (reader, model lanes, writer): run() runs one stage; the
+// first exception of any stage is kept for rethrow() after the join, and `stop` releases the
+// other stages instead of leaving them waiting. `at_end` runs either way (closing the queue
+// the stage feeds).
+class StageGuard {
+ public:
+  explicit StageGuard(std::function<void()> stop) : stop_(std::move(stop)) {}
+  void run(const std::function<void()>& stage, const std::function<void()>& at_end) {
+    try {
+      stage();
+    } catch (...) {
+      {
+        std::lock_guard<std::mutex> lock(mutex_);
+        if (!failure_) failure_ = std::current_exception();
+      }
+      stop_();
+    }
+    at_end();
+  }
+  void rethrow() {
+    if (failure_) std::rethrow_exception(failure_);
+  }
+
+ private:
+  std::function<void()> stop_;
+  std::mutex mutex_;
+  std::exception_ptr failure_;
+};
+
 // Reading frame k+1 and writing frame k-1 overlap the model's run of frame k: a reader and a
 // writer thread around this one, which alone uses the State. Frames pass every stage in
 // order, so done/failed and everything built from them come out as in the serial run. The
 // reader and writer start each frame's work only while the window is open (io_window.h).
 void Runner::run_frames_pipelined(SceneRun& s) {
   BoundedQueue<FrameJob> to_model(2), to_writer(2);
-  std::exception_ptr failure;
-  std::mutex failure_mutex;
   // A stage that ends closes the queue it feeds; one that throws (nothing per frame does)
   // closes both, which stops the others instead of leaving them waiting.
+  StageGuard guard([&] {
+    to_model.close();
+    to_writer.close();
+  });
   auto guarded = [&](BoundedQueue<FrameJob>& feeds, const std::function<void()>& stage) {
-    try {
-      stage();
-    } catch (...) {
-      {
-        std::lock_guard<std::mutex> lock(failure_mutex);
-        if (!failure) failure = std::current_exception();
-      }
-      to_model.close();
-      to_writer.close();
-    }
-    feeds.close();
+    guard.run(stage, [&] { feeds.close(); });
   };
   std::thread reader([&] {
     guarded(to_model, [&] {
@@ -540,7 +562,7 @@ void Runner::run_frames_pipelined(SceneRun& s) {
   });
   reader.join();
   writer.join();
-  if (failure) std::rethrow_exception(failure);
+  guard.rethrow();
 }
 
 // Frames in flight: frame k runs on lane k mod L, each lane a State on its own thread with its
@@ -569,9 +591,7 @@ void Runner::run_frames_in_flight(SceneRun& s) {
     Chain chain;                  // as the frame `turn` takes it
     std::vector<float> features;  // the State's sequence for it (empty: none, as at the start)
   } h;
-  std::exception_ptr failure;
-  std::mutex failure_mutex;
-  auto stop_all = [&] {
+  StageGuard guard([&] {  // also wakes a lane waiting for its turn
     {
       std::lock_guard<std::mutex> lock(h.mutex);
       h.stopped = true;
@@ -579,21 +599,9 @@ void Runner::run_frames_in_flight(SceneRun& s) {
     h.changed.notify_all();
     for (auto& q : to_lane) q->close();
     for (auto& q : to_writer) q->close();
-  };
-  auto guarded = [&](const std::function<void()>& stage, const std::function<void()>& at_end) {
-    try {
-      stage();
-    } catch (...) {
-      {
-        std::lock_guard<std::mutex> lock(failure_mutex);
-        if (!failure) failure = std::current_exception();
-      }
-      stop_all();
-    }
-    at_end();
-  };
+  });
   std::thread reader([&] {
-    guarded(
+    guard.run(
         [&] {
           for (size_t k = 0; k < n; ++k)
             if (!to_lane[k % L]->push(read_frame(s, k))) return;
@@ -601,7 +609,7 @@ void Runner::run_frames_in_flight(SceneRun& s) {
         [&] { for (auto& q : to_lane) q->close(); });
   });
   std::thread writer([&] {
-    guarded(
+    guard.run(
         [&] {
           for (size_t k = 0; k < n; ++k) {
             std::optional<FrameJob> j = to_writer[k % L]->pop();
@@ -613,7 +621,7 @@ void Runner::run_frames_in_flight(SceneRun& s) {
   });
   auto lane_body = [&](size_t i) {
     ModelLane& lane = lanes_[i];
-    guarded(
+    guard.run(
         [&] {
           while (std::optional<FrameJob> j = to_lane[i]->pop()) {
             Chain chain;
@@ -650,7 +658,7 @@ void Runner::run_frames_in_flight(SceneRun& s) {
   for (auto& t : others) t.join();
   reader.join();
   writer.join();
-  if (failure) std::rethrow_exception(failure);
+  guard.rethrow();
 }
 
 bool Runner::run_scene(const SceneJob& job) {
