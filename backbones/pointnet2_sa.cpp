@@ -61,6 +61,9 @@ SetAbstraction::SetAbstraction(const WeightsFile& w, const std::string& prefix, 
   if (spec.in_features > 0) l1f_ = PointLinear(spec.in_features, spec.c1, wf, {}, false);
   l2_ = load_point_linear(w, m + "1.conv", Bias::No, m + "1.bn.bn", spec.c1, spec.c2, true);
   l3_ = load_point_linear(w, m + "2.conv", Bias::No, m + "2.bn.bn", spec.c2, spec.c3, true);
+  // Their inputs come from a ReLU, and a centre's neighbours often share zero channels.
+  l2_.set_skip_zero_columns(true);
+  l3_.set_skip_zero_columns(true);
   // Whole centres per block; nsample is a multiple of 8 for the fused pooling.
   block_centres_ = std::max(1, kBlockRows / spec.nsample);
   if (spec.nsample % PointLinear::kRows != 0)

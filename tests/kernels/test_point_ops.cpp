@@ -329,6 +329,72 @@ TEST(PointLinear, ConcatenatedPartsEqualOneMatrixBitForBit) {
   EXPECT_THROW(L.run_concat(x, 4, 2, nullptr, 4, 1, y, 32), std::invalid_argument);
 }
 
+// Skipping a tile's all-zero input columns (set_skip_zero_columns) gives the dense layer's bits
+// on ReLU-like inputs: columns zero in whole 8-row tiles, scattered zeros and -0s, one tile all
+// zero, in every path (tile outer, K chunks with the split anywhere, pooled tiles by owner) and
+// at column counts that end inside a packet.
+TEST(PointLinear, SkippingZeroColumnsKeepsEveryBit) {
+  std::mt19937 g(10);
+  std::normal_distribution<float> nd(0.f, 1.f);
+  std::uniform_real_distribution<float> u(0.f, 1.f);
+  const int rows = 64 + 5, tiles = 8;
+  for (int in : {7, 64, 128, 131, 300, 512}) {
+    std::vector<float> x(size_t(rows) * in);
+    for (int r = 0; r < rows; ++r)
+      for (int k = 0; k < in; ++k) x[size_t(r) * in + k] = std::max(0.f, nd(g));
+    for (int t = 0; t < tiles; ++t)
+      for (int k = 0; k < in; ++k) {
+        const float p = u(g);
+        for (int r = t * 8; r < t * 8 + 8; ++r) {
+          float& v = x[size_t(r) * in + k];
+          if (t == 3 || p < 0.4f) v = 0.f;       // a zero column of the tile (all of tile 3)
+          else if (p < 0.45f) v = -0.f;          // or a column of -0s
+          else if (u(g) < 0.3f) v = -0.f;        // or a scattered -0
+        }
+      }
+    for (int out : {16, 114, 256, 259}) {
+      std::vector<float> w(size_t(in) * out), b(out);
+      for (auto& v : w) v = nd(g);
+      for (auto& v : b) v = nd(g);
+      for (bool relu : {false, true}) {
+        const PointLinear dense(in, out, w, b, relu);
+        PointLinear skip(in, out, w, b, relu);
+        skip.set_skip_zero_columns(true);
+        ASSERT_TRUE(skip.skips_zero_columns());
+        const int ldy = dense.out_padded();
+        auto same = [](const std::vector<float>& a, const std::vector<float>& c) {
+          int differ = 0;
+          for (size_t i = 0; i < a.size(); ++i) differ += std::memcmp(&a[i], &c[i], sizeof(float)) != 0;
+          return differ;
+        };
+        std::vector<float> y0(size_t(rows) * ldy, NAN), y1(size_t(rows) * ldy, NAN);
+        dense.run(x.data(), in, rows, y0.data(), ldy);
+        skip.run(x.data(), in, rows, y1.data(), ldy);
+        EXPECT_EQ(same(y0, y1), 0) << in << "->" << out << (relu ? " relu" : "");
+        for (int k1 : {0, in / 2, 128, in}) {
+          if (k1 > in) continue;
+          const int ld1 = k1 + 3, ld2 = in - k1 + 5;
+          std::vector<float> x1(size_t(rows) * ld1), x2(size_t(rows) * ld2);
+          for (int r = 0; r < rows; ++r)
+            for (int k = 0; k < in; ++k)
+              (k < k1 ? x1[size_t(r) * ld1 + k] : x2[size_t(r) * ld2 + k - k1]) = x[size_t(r) * in + k];
+          std::fill(y1.begin(), y1.end(), NAN);
+          skip.run_concat(x1.data(), ld1, k1, x2.data(), ld2, rows, y1.data(), ldy);
+          EXPECT_EQ(same(y0, y1), 0) << in << "->" << out << " split at " << k1 << (relu ? " relu" : "");
+        }
+        if (relu) {
+          std::vector<int32_t> owner(tiles);
+          for (int t = 0; t < tiles; ++t) owner[t] = t / 2;
+          std::vector<float> p0(size_t(tiles / 2) * ldy, 0.f), p1(p0);
+          dense.run_maxpool_tiles(x.data(), in, tiles, owner.data(), p0.data(), ldy);
+          skip.run_maxpool_tiles(x.data(), in, tiles, owner.data(), p1.data(), ldy);
+          EXPECT_EQ(same(p0, p1), 0) << in << "->" << out << " pooled";
+        }
+      }
+    }
+  }
+}
+
 // Bit for bit: the same float products and sums in the same order, one column at a time.
 TEST(XyzLinearRelu, EqualsOracleBitForBit) {
   std::mt19937 g(9);

@@ -1,6 +1,6 @@
 // The set-abstraction MLP layers 2 and 3 (PointLinear) on one cache block of 512 rows, one
-// thread, as SetAbstraction::process_block runs them: sa1's 64 -> 64 -> 128 (groups of 64 rows)
-// and sa2-sa4's 128 -> 128 -> 256 (groups of 32 / 16). GFLOP/s against the same-run peak of
+// thread, as SetAbstraction::process_block runs them: sa1's 64 -> 64 -> 128 (groups of 64
+// rows) and sa2-sa4's 128 -> 128 -> 256 (groups of 32 / 16), dense or skipping zero columns. GFLOP/s against the same-run peak of
 // bench_kernels' gemm_1024 tells how close each shape is to the FMA limit.
 // Also fp2's and the voting module's layers (run, one thread's half of 1024 rows).
 // Run: build/tools/bench/bench_point_linear [--benchmark_filter=...]
@@ -25,12 +25,22 @@ std::vector<float> random_vec(size_t n, unsigned seed) {
   return v;
 }
 
-// args: in, mid, out, group (rows per max-pool group)
+// args: in, mid, out, group (rows per max-pool group), skip (set_skip_zero_columns on both
+// layers, as SetAbstraction sets them), zero_pct (that share of each 8-row tile's input columns
+// zero in all 8 rows, as after layer 1's ReLU in a frame: ~30 %; the other values dense).
 void BM_SaLayers23(benchmark::State& st) {
   const int in = int(st.range(0)), mid = int(st.range(1)), out = int(st.range(2)), group = int(st.range(3));
-  const PointLinear l2(in, mid, random_vec(size_t(in) * mid, 1), random_vec(mid, 2), true);
-  const PointLinear l3(mid, out, random_vec(size_t(mid) * out, 3), random_vec(out, 4), true);
-  const std::vector<float> H1 = random_vec(size_t(kRows) * in, 5);
+  PointLinear l2(in, mid, random_vec(size_t(in) * mid, 1), random_vec(mid, 2), true);
+  PointLinear l3(mid, out, random_vec(size_t(mid) * out, 3), random_vec(out, 4), true);
+  l2.set_skip_zero_columns(st.range(4) != 0);
+  l3.set_skip_zero_columns(st.range(4) != 0);
+  std::vector<float> H1 = random_vec(size_t(kRows) * in, 5);
+  std::mt19937 rng(6);
+  std::uniform_int_distribution<int> pct(0, 99);
+  for (int t = 0; t < kRows / 8; ++t)
+    for (int k = 0; k < in; ++k)
+      if (pct(rng) < st.range(5))
+        for (int r = 0; r < 8; ++r) H1[size_t(t * 8 + r) * in + k] = 0.f;
   std::vector<float> H2(size_t(kRows) * l2.out_padded());
   std::vector<float> pooled(size_t(kRows / group) * l3.out_padded());
   std::vector<int32_t> owner(kRows / 8);
@@ -94,8 +104,9 @@ BENCHMARK_CAPTURE(BM_Mlp, sa_128-128-256, std::vector<int>{128, 128, 256})
 BENCHMARK_CAPTURE(BM_Mlp, vote_256-256-256-259, std::vector<int>{256, 256, 256, 259})
     ->ArgsProduct({{512, 128}, {0, 1}, {1, 2}})->UseRealTime()->Unit(benchmark::kMicrosecond);
 
-BENCHMARK(BM_SaLayers23)->ArgNames({"in", "mid", "out", "group"})
-    ->Args({64, 64, 128, 64})->Args({128, 128, 256, 32})->Args({128, 128, 256, 16})
+BENCHMARK(BM_SaLayers23)->ArgNames({"in", "mid", "out", "group", "skip", "zero_pct"})
+    ->ArgsProduct({{64}, {64}, {128}, {64}, {0, 1}, {0, 30}})
+    ->ArgsProduct({{128}, {128}, {256}, {32, 16}, {0, 1}, {0, 30}})
     ->UseRealTime()->Unit(benchmark::kMicrosecond);
 
 }  // namespace
