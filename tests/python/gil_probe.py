@@ -26,3 +26,17 @@ def ticks_during(call):
     th.join()
     lo, hi = t0 + 0.25 * (t1 - t0), t0 + 0.75 * (t1 - t0)
     return result, sum(lo <= s <= hi for s in stamps)
+
+
+def most_ticks_during(call, attempts=3, enough=10):
+    """ticks_during(call) up to `attempts` times, until the other thread advanced more than
+    `enough` times: on a loaded machine (two cores, the call on both) the scheduler can leave
+    that thread waiting through one whole call, but a call holding the GIL stops it in every
+    attempt. Returns (the last result, the most ticks seen)."""
+    best, result = -1, None
+    for _ in range(attempts):
+        result, ticks = ticks_during(call)
+        best = max(best, ticks)
+        if best > enough:
+            break
+    return result, best

@@ -4,7 +4,7 @@ import threading
 
 import numpy as np
 import mmism
-from gil_probe import ticks_during
+from gil_probe import most_ticks_during
 
 
 def same(a, b):
@@ -45,7 +45,7 @@ def test_threads_equal_sequential(model, scene):
 def test_gil_released_during_run(model, scene):
     f = mmism.read_frame(scene, mmism.list_frames(scene)[0])
     s = model.new_state()
-    r, ticks = ticks_during(lambda: model.run(f, tasks="depth,seg,det", state=s))
+    r, ticks = most_ticks_during(lambda: model.run(f, tasks="depth,seg,det", state=s))
     assert r.depth is not None
     assert ticks > 10, f"the other thread advanced {ticks} times in the middle of run"
 
@@ -78,7 +78,7 @@ def test_one_state_two_runs_at_once(model, scene):
 
 def test_probe_sees_a_call_holding_the_gil():
     # sorted() of floats runs in C without releasing the GIL: the probe must report no progress,
-    # or the two tests above could not fail.
+    # or the two tests above could not fail (they retry: every attempt must see none).
     data = list(np.random.default_rng(0).random(1_500_000))
-    _, ticks = ticks_during(lambda: sorted(data))
+    _, ticks = most_ticks_during(lambda: sorted(data))
     assert ticks == 0
