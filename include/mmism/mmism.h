@@ -127,10 +127,13 @@ struct Box3D {
   std::array<double, 3> lengths{};
 };
 
-// lane 0: the stage ran on the frame's whole team. Lanes 1 and 2 ran side by side, one thread
-// each (at two threads the 2D heads, lane 1, run beside the depth head and the start of the
-// 3D branch, lane 2): their ms overlap
-// in time, so the frame's "total" is less than the sum of the stages.
+// One timed part of a frame. name: the stage ("backbone_rgb", "backbone_pc.sa1", ...), or a
+// part of one ending in " cpu" (summed thread time, overlapped with the others); ms: its wall
+// time; gflop: its nominal work (0 for parts without FLOPs; work the kernels skip with the same
+// result still counts). lane 0: the stage ran on the frame's whole team. Lanes 1 and 2 ran side
+// by side, one thread each (at two threads the 2D heads, lane 1, beside the depth head and the
+// start of the 3D branch, lane 2): their ms overlap in time, so the frame's "total" is less
+// than the sum of the stages.
 struct StageTime { std::string name; double ms = 0; double gflop = 0; int lane = 0; };
 
 struct Result {

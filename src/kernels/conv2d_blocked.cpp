@@ -366,6 +366,31 @@ void tile_over_chunks(int V, const float* planes, int64_t ch_stride, const int64
   }
 }
 
+// What every thread of a tile walk (pixel, row or channel tiles) does first: builds its share of the
+// planes (and waits for the others'), makes the tap-offset table, and takes its items [i0, i1)
+// of `items`, in runs of split_unit.
+struct ThreadStart {
+  int64_t tap_off[kMaxTapOffsets];
+  int chunk;
+  int64_t i0, i1;
+  ThreadStart(const Conv2d::Spec& s, const Geometry& g, ConstCHW in, float* scratch, int t, int nt,
+              int64_t items, int64_t split_unit)
+      : chunk(tap_chunk(s)) {
+    build_planes_share(s, g, in, scratch, t, nt);
+    tap_offsets(s, g, chunk, tap_off);
+    const int64_t runs = items / split_unit;
+    i0 = runs * t / nt * split_unit, i1 = runs * (t + 1) / nt * split_unit;
+  }
+};
+
+// The bias of output-channel block ob of group grp (cout_g channels per group; 0 past its end).
+void block_bias(const float* bias, int grp, int cout_g, int ob, float* bias8) {
+  for (int o = 0; o < kOcb; ++o) {
+    const int oc_g = ob * kOcb + o;
+    bias8[o] = oc_g < cout_g ? bias[grp * cout_g + oc_g] : 0.f;
+  }
+}
+
 // Pixel tiles (8 output channels x V packets of flat pixels), see the top of the file. Each
 // thread makes its sink with make_sink() (a sink may hold per-thread state) and hands it every
 // finished tile as sink(grp, ob, tile, p0, p1): kOcb rows of g.tile floats (bias and
@@ -381,15 +406,10 @@ void pixel_tile_conv(const Conv2d::Spec& s, const Geometry& g, const float* pack
   const int64_t ch_stride = int64_t(g.s) * g.s * g.plane;
   const bool par = threads > 1 && items > 1;
   kern::parallel(par ? threads : 1, [&](int t, int nt) {
-    build_planes_share(s, g, in, scratch, t, nt);
-    int64_t tap_off[kMaxTapOffsets];
-    const int chunk = tap_chunk(s);
-    tap_offsets(s, g, chunk, tap_off);
+    const ThreadStart ts(s, g, in, scratch, t, nt, items, split_unit);
     alignas(64) float tile[kOcb * kMaxV * kP + 8];  // + 8: copy_floats' 8-float chunks stay inside
     auto sink = make_sink();
-    const int64_t runs = items / split_unit;
-    const int64_t i0 = runs * t / nt * split_unit, i1 = runs * (t + 1) / nt * split_unit;
-    for (int64_t it = i0; it < i1; ++it) {
+    for (int64_t it = ts.i0; it < ts.i1; ++it) {
       // Output-channel blocks innermost: the second block finds the tile's input in L1.
       const int ob = int(it % nob);
       const int tile_i = int((it / nob) % g.n_tiles);
@@ -399,12 +419,9 @@ void pixel_tile_conv(const Conv2d::Spec& s, const Geometry& g, const float* pack
       int64_t wstep;
       const float* w = pixel_tile_weights(s, packed, grp, ob, &wstep);
       float bias8[kOcb];
-      for (int o = 0; o < kOcb; ++o) {
-        const int oc_g = ob * kOcb + o;
-        bias8[o] = oc_g < cout_g ? bias[grp * cout_g + oc_g] : 0.f;
-      }
-      tile_over_chunks<false>(g.V, planes, ch_stride, tap_off, chunk, cin_g, taps, w, wstep, bias8, s.act, nullptr,
-                              tile);
+      block_bias(bias, grp, cout_g, ob, bias8);
+      tile_over_chunks<false>(g.V, planes, ch_stride, ts.tap_off, ts.chunk, cin_g, taps, w, wstep, bias8, s.act,
+                              nullptr, tile);
       sink(grp, ob, static_cast<float*>(tile), p0, std::min(p0 + g.tile, g.n_flat));
     }
   });
@@ -445,16 +462,11 @@ void row_tile_conv(const Conv2d::Spec& s, const Geometry& g, const float* packed
   const int64_t items = int64_t(nob) * n_tiles;
   const bool par = threads > 1 && items > 1;
   kern::parallel(par ? threads : 1, [&](int t, int nt) {
-    build_planes_share(s, g, in, scratch, t, nt);
-    int64_t tap_off[kMaxTapOffsets];
-    const int chunk = tap_chunk(s);
-    tap_offsets(s, g, chunk, tap_off);
+    const ThreadStart ts(s, g, in, scratch, t, nt, items, split_unit);
     alignas(64) float tile[kOcb * kMaxV * kP];
     int64_t off[kMaxV];  // packet v's flat offset in the planes (row y, column x: y * Wq + x)
     auto sink = make_sink();
-    const int64_t runs = items / split_unit;
-    const int64_t i0 = runs * t / nt * split_unit, i1 = runs * (t + 1) / nt * split_unit;
-    for (int64_t it = i0; it < i1; ++it) {
+    for (int64_t it = ts.i0; it < ts.i1; ++it) {
       const int ob = int(it % nob);  // blocks innermost, as the pixel tiles
       // The last tile ends at the last packet, overlapping the one before (same values).
       const int q0 = std::min(int(it / nob) * V, packets - V);
@@ -462,8 +474,9 @@ void row_tile_conv(const Conv2d::Spec& s, const Geometry& g, const float* packed
       int64_t wstep;
       const float* w = pixel_tile_weights(s, packed, 0, ob, &wstep);
       float bias8[kOcb];
-      for (int o = 0; o < kOcb; ++o) bias8[o] = ob * kOcb + o < s.out_c ? bias[ob * kOcb + o] : 0.f;
-      tile_over_chunks<true>(V, scratch, g.plane, tap_off, chunk, s.in_c, g.taps, w, wstep, bias8, s.act, off, tile);
+      block_bias(bias, 0, s.out_c, ob, bias8);
+      tile_over_chunks<true>(V, scratch, g.plane, ts.tap_off, ts.chunk, s.in_c, g.taps, w, wstep, bias8, s.act, off,
+                             tile);
       sink(ob, static_cast<const float*>(tile), q0, V);
     }
   });
@@ -664,13 +677,9 @@ void channel_tile_conv(const Conv2d::Spec& s, const float* packed, const float* 
   const int64_t items = int64_t(G) * nob * row_blocks * col_blocks;
   const bool par = threads > 1 && items > 1;
   kern::parallel(par ? threads : 1, [&](int t, int nt) {
-    build_planes_share(s, g, in, scratch, t, nt);
-    int64_t tap_off[kMaxTapOffsets];
-    const int chunk = tap_chunk(s);
-    tap_offsets(s, g, chunk, tap_off);  // g.s == 1: no phases, channel stride g.plane
+    const ThreadStart ts(s, g, in, scratch, t, nt, items, 1);  // g.s == 1: channel stride g.plane
     alignas(64) float tile[kMaxRows * kCols8 * kP];
-    const int64_t i0 = items * t / nt, i1 = items * (t + 1) / nt;
-    for (int64_t it = i0; it < i1; ++it) {
+    for (int64_t it = ts.i0; it < ts.i1; ++it) {
       const int ob = int(it % nob);
       const int cb = int((it / nob) % col_blocks);
       const int rb = int((it / (int64_t(nob) * col_blocks)) % row_blocks);
@@ -678,7 +687,7 @@ void channel_tile_conv(const Conv2d::Spec& s, const float* packed, const float* 
       const int oy0 = rb * kMaxRows, rows = std::min(kMaxRows, oh - oy0);
       // The last column block ends at ow, overlapping the previous one (same values).
       const int ox0 = std::max(0, std::min(cb * kCols8, ow - kCols8));
-      channel_tile_at(s, packed, bias, scratch, g.Wq, g.plane, tap_off, chunk, grp, ob, oy0, rows, ox0,
+      channel_tile_at(s, packed, bias, scratch, g.Wq, g.plane, ts.tap_off, ts.chunk, grp, ob, oy0, rows, ox0,
                       out.data, out.plane(), ow, tile);
     }
   });
