@@ -126,6 +126,14 @@ MMISM_API const char* mmism_model_det_class_name(const mmism_model* model, int i
 MMISM_API mmism_status mmism_state_new(const mmism_model* model, mmism_state** state);
 MMISM_API void mmism_state_free(mmism_state* state);
 MMISM_API void mmism_state_reset(mmism_state* state);
+/* Hands what `from` carries to the next frame (the last frame's ego-motion features) to `to`,
+ * another state of the same model: then `to` runs the next frame of the video with ego-motion,
+ * so two states can run consecutive frames at once (as `mmism run` does). When `from` carries
+ * nothing (no frame yet, reset, or weights without ego-motion) `to` is reset. Call it between
+ * runs, or from the progress callback of the run on `from` when the part is "network2d" (the
+ * features are final then), on that run's thread; `to` must not be running.
+ * MMISM_ERROR_INVALID_ARGUMENT: a null state, or states of two different models. */
+MMISM_API mmism_status mmism_state_copy_sequence(const mmism_state* from, mmism_state* to);
 
 /* A result is reused by every mmism_run into it: no allocation after the first frame. */
 MMISM_API mmism_status mmism_result_new(mmism_result** result);

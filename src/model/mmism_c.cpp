@@ -7,6 +7,7 @@
 #include <memory>
 #include <new>
 #include <string>
+#include <vector>
 
 #include <mmism/mmism.h>
 
@@ -216,6 +217,18 @@ mmism_status mmism_state_new(const mmism_model* model, mmism_state** state) {
 void mmism_state_free(mmism_state* state) { delete state; }
 void mmism_state_reset(mmism_state* state) {
   if (state) state->state->reset();
+}
+
+mmism_status mmism_state_copy_sequence(const mmism_state* from, mmism_state* to) {
+  if (!from) return null_argument("mmism_state_copy_sequence", "from");
+  if (!to) return null_argument("mmism_state_copy_sequence", "to");
+  if (from->owner != to->owner)
+    return fail(MMISM_ERROR_INVALID_ARGUMENT, "mmism_state_copy_sequence: the states come from two different models");
+  return guarded(MMISM_ERROR_INVALID_ARGUMENT, [&] {
+    thread_local std::vector<float> features;  // reused: a handover per frame allocates nothing
+    from->state->copy_sequence_to(features);
+    to->state->set_sequence(features);
+  });
 }
 
 mmism_status mmism_result_new(mmism_result** result) {

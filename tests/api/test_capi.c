@@ -45,6 +45,7 @@ static int on_progress(void* user_data, const char* part, double fraction) {
 
 enum { W = 256, H = 192 };
 static uint8_t rgb[W * H * 3];
+static uint8_t rgb_next[W * H * 3]; /* the next frame: rgb one row down */
 static float depth[W * H];
 
 static void make_frame(mmism_frame* f) {
@@ -191,6 +192,41 @@ int main(int argc, char** argv) {
   progress.stop_after = 0;
   CHECK(mmism_run(model, &frame, MMISM_TASK_DEPTH, state, result) == MMISM_OK);
   CHECK(strcmp(mmism_status_str(MMISM_ERROR_ABORTED), "aborted by the progress callback") == 0);
+
+  /* The sequence moves to another state: frame 1 on `state`, handed over, then frame 2 on the
+   * second state has the ego-motion that frame 2 on `state` itself has, bit for bit. */
+  {
+    mmism_state* second = NULL;
+    mmism_state* foreign = NULL;
+    mmism_model* other = NULL;
+    double ego_own[6], ego_moved[6];
+    CHECK(mmism_state_new(model, &second) == MMISM_OK);
+    mmism_state_reset(state);
+    CHECK(mmism_run(model, &frame, MMISM_TASK_ALL, state, result) == MMISM_OK);
+    CHECK(mmism_state_copy_sequence(state, second) == MMISM_OK);
+    memcpy(rgb_next, rgb + 3 * W, sizeof rgb_next - 3 * W);
+    memcpy(rgb_next + sizeof rgb_next - 3 * W, rgb + sizeof rgb - 3 * W, 3 * W);
+    frame.rgb = rgb_next;
+    CHECK(mmism_run(model, &frame, MMISM_TASK_ALL, state, result) == MMISM_OK);
+    CHECK(mmism_result_ego(result, ego_own) == 1);
+    CHECK(mmism_run(model, &frame, MMISM_TASK_ALL, second, result) == MMISM_OK);
+    CHECK(mmism_result_ego(result, ego_moved) == 1);
+    CHECK(memcmp(ego_own, ego_moved, sizeof ego_own) == 0);
+    frame.rgb = rgb;
+    /* Nothing to carry (a reset state): the target starts a new sequence. */
+    mmism_state_reset(state);
+    CHECK(mmism_state_copy_sequence(state, second) == MMISM_OK);
+    CHECK(mmism_run(model, &frame, MMISM_TASK_ALL, second, result) == MMISM_OK);
+    CHECK(mmism_result_ego(result, NULL) == 0);
+    CHECK_FAILS(mmism_state_copy_sequence(NULL, second), MMISM_ERROR_INVALID_ARGUMENT, "from is NULL");
+    CHECK_FAILS(mmism_state_copy_sequence(state, NULL), MMISM_ERROR_INVALID_ARGUMENT, "to is NULL");
+    CHECK(mmism_model_load(argv[1], NULL, &other) == MMISM_OK);
+    CHECK(mmism_state_new(other, &foreign) == MMISM_OK);
+    CHECK_FAILS(mmism_state_copy_sequence(second, foreign), MMISM_ERROR_INVALID_ARGUMENT, "two different models");
+    mmism_state_free(foreign);
+    mmism_model_free(other);
+    mmism_state_free(second);
+  }
 
   mmism_state_reset(state);
   mmism_result_free(result);

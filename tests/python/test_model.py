@@ -59,6 +59,24 @@ def test_run_outputs(model):
     assert "ego" in repr(r2)
 
 
+def test_the_sequence_moves_between_states(model):
+    a, b = model.new_state(), model.new_state()
+    assert a.copy_sequence().shape == (0,)  # no frame yet
+    model.run(**arrays(), pose=np.eye(4), tasks="ego", state=a)
+    seq = a.copy_sequence()
+    assert seq.dtype == np.float32 and seq.ndim == 1 and seq.size > 0
+    own = model.run(**arrays(1), pose=np.eye(4), tasks="ego", state=a)
+    b.set_sequence(seq)  # frame 2 on another State: the same ego-motion, bit for bit
+    moved = model.run(**arrays(1), pose=np.eye(4), tasks="ego", state=b)
+    np.testing.assert_array_equal(own.ego, moved.ego)
+    b.set_sequence(np.zeros(0, np.float32))  # empty: a new sequence
+    assert model.run(**arrays(1), pose=np.eye(4), tasks="ego", state=b).ego is None
+    with pytest.raises(mmism.Error, match="do not fit"):
+        b.set_sequence(seq[:-1])
+    with pytest.raises(mmism.Error, match="float32"):
+        b.set_sequence(seq.astype(np.float64))
+
+
 def test_tasks_argument_forms(model):
     a = arrays()
     r1 = model.run(**a, tasks="depth")

@@ -297,6 +297,25 @@ numpy array (a copy). Index tensors ("*_inds", "head_seg.labels") are float32 he
 writes them as int32. Raises mmism.Error if the last run did not compute it.)")
       .def("reset", [](PyState& s) { PyState::Claim c(s); s.state->reset(); },
            "Forgets the previous frame: the next run starts a new ego-motion sequence.")
+      .def("copy_sequence", [](PyState& s) {
+             PyState::Claim c(s);
+             std::vector<float> features;
+             s.state->copy_sequence_to(features);
+             const auto n = py::ssize_t(features.size());
+             return to_numpy(std::move(features), {n});
+           },
+           R"(What this State carries to the next frame (the last frame's ego-motion features), as a
+float32 array (a copy; empty when there is none: no frame yet, reset, or weights without
+ego-motion). Give it to another State of the same Model with set_sequence(), and that State
+runs the video's next frame with ego-motion.)")
+      .def("set_sequence", [](PyState& s, const py::handle& features) {
+             auto a = checked_array<float>(features, "State.set_sequence: features", {-1});
+             std::vector<float> v(a.data(), a.data() + a.size());
+             PyState::Claim c(s);
+             s.state->set_sequence(v);
+           }, py::arg("features"),
+           R"(Continues the sequence another State of this Model was in (copy_sequence()); an empty
+array starts a new one (as reset()). Raises mmism.Error if the features do not fit this Model.)")
       .def("set_threads", [](PyState& s, int threads) {
              if (threads < 0) throw Error("State.set_threads: threads must be >= 0, got " + std::to_string(threads));
              PyState::Claim c(s);
