@@ -25,12 +25,13 @@ class PointLinear {
   int out() const { return out_; }
   int out_padded() const { return out_pad_; }  // multiple of kStrip; Y must have this many columns
   bool relu() const { return relu_; }
-  // Skip, per 8-row tile, the input columns that are zero in all 8 rows (not on the rows after
-  // the last whole tile). The FMAs skipped would each add a +-0 product to an accumulator,
-  // which leaves it as it was, so the results are the same bits (except the sign of a sum that
-  // is exactly zero, and a non-finite weight times a skipped zero gives no NaN). Pays for inputs after a ReLU whose tiles often share zero
-  // columns (the set abstractions' layers 2-3: ~30 % of them); elsewhere it costs 0-4 %.
-  // Set once, before the layer is shared between threads.
+  // Skip, per 8-row tile, the input columns that are zero in all 8 rows (in run, run_concat
+  // and run_maxpool_tiles; not on the rows after the last whole tile). Each FMA skipped would
+  // add a +-0 product to an accumulator, which leaves it as it was, so the results are the same
+  // bits (except the sign of a sum that is exactly zero; and a non-finite weight times a skipped
+  // zero gives no NaN). Pays for inputs after a ReLU whose tiles often share zero columns (the
+  // set abstractions' layers 2-3: ~30 % of them); elsewhere it costs 0-4 %. Set once, before
+  // the layer is shared between threads.
   void set_skip_zero_columns(bool on);
   bool skips_zero_columns() const { return skip_zero_columns_; }
   const float* bias() const { return bias_.data(); }
