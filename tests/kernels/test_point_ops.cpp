@@ -289,6 +289,13 @@ TEST(PointLinear, MatchesPlainProductAndPools) {
   }
 }
 
+// How many floats of a and b differ in their bits (a.size() == b.size()).
+int floats_differing(const std::vector<float>& a, const std::vector<float>& b) {
+  int differ = 0;
+  for (size_t i = 0; i < a.size(); ++i) differ += std::memcmp(&a[i], &b[i], sizeof(float)) != 0;
+  return differ;
+}
+
 // Rows given in two parts (run_concat) give the bits of run() on the concatenated rows: the
 // same FMAs in the same order, wherever the split falls (before, inside or after a K chunk,
 // at either end) and on the leftover rows after the last 8-row tile.
@@ -316,9 +323,7 @@ TEST(PointLinear, ConcatenatedPartsEqualOneMatrixBitForBit) {
               (k < k1 ? x1[size_t(r) * ld1 + k] : x2[size_t(r) * ld2 + k - k1]) = x[size_t(r) * in + k];
           std::vector<float> y(size_t(rows) * ldy, NAN);
           L.run_concat(x1.data(), ld1, k1, x2.data(), ld2, rows, y.data(), ldy);
-          int differ = 0;
-          for (size_t i = 0; i < y.size(); ++i) differ += std::memcmp(&y[i], &ref[i], sizeof(float)) != 0;
-          EXPECT_EQ(differ, 0) << in << "->" << out << " split at " << k1 << (relu ? " relu" : "");
+          EXPECT_EQ(floats_differing(y, ref), 0) << in << "->" << out << " split at " << k1 << (relu ? " relu" : "");
         }
       }
     }
@@ -362,15 +367,10 @@ TEST(PointLinear, SkippingZeroColumnsKeepsEveryBit) {
         skip.set_skip_zero_columns(true);
         ASSERT_TRUE(skip.skips_zero_columns());
         const int ldy = dense.out_padded();
-        auto same = [](const std::vector<float>& a, const std::vector<float>& c) {
-          int differ = 0;
-          for (size_t i = 0; i < a.size(); ++i) differ += std::memcmp(&a[i], &c[i], sizeof(float)) != 0;
-          return differ;
-        };
         std::vector<float> y0(size_t(rows) * ldy, NAN), y1(size_t(rows) * ldy, NAN);
         dense.run(x.data(), in, rows, y0.data(), ldy);
         skip.run(x.data(), in, rows, y1.data(), ldy);
-        EXPECT_EQ(same(y0, y1), 0) << in << "->" << out << (relu ? " relu" : "");
+        EXPECT_EQ(floats_differing(y0, y1), 0) << in << "->" << out << (relu ? " relu" : "");
         for (int k1 : {0, in / 2, 128, in}) {
           if (k1 > in) continue;
           const int ld1 = k1 + 3, ld2 = in - k1 + 5;
@@ -380,7 +380,7 @@ TEST(PointLinear, SkippingZeroColumnsKeepsEveryBit) {
               (k < k1 ? x1[size_t(r) * ld1 + k] : x2[size_t(r) * ld2 + k - k1]) = x[size_t(r) * in + k];
           std::fill(y1.begin(), y1.end(), NAN);
           skip.run_concat(x1.data(), ld1, k1, x2.data(), ld2, rows, y1.data(), ldy);
-          EXPECT_EQ(same(y0, y1), 0) << in << "->" << out << " split at " << k1 << (relu ? " relu" : "");
+          EXPECT_EQ(floats_differing(y0, y1), 0) << in << "->" << out << " split at " << k1 << (relu ? " relu" : "");
         }
         if (relu) {
           std::vector<int32_t> owner(tiles);
@@ -388,7 +388,7 @@ TEST(PointLinear, SkippingZeroColumnsKeepsEveryBit) {
           std::vector<float> p0(size_t(tiles / 2) * ldy, 0.f), p1(p0);
           dense.run_maxpool_tiles(x.data(), in, tiles, owner.data(), p0.data(), ldy);
           skip.run_maxpool_tiles(x.data(), in, tiles, owner.data(), p1.data(), ldy);
-          EXPECT_EQ(same(p0, p1), 0) << in << "->" << out << " pooled";
+          EXPECT_EQ(floats_differing(p0, p1), 0) << in << "->" << out << " pooled";
         }
       }
     }
