@@ -129,6 +129,18 @@ inline int live_columns(const float* A, int64_t lda, int K, int k0, uint16_t* ks
   return n;
 }
 
+// tile8 at a group's packet count (size <= kMaxNV).
+template <int kMode, bool kList>
+inline void tile8_sized(int size, const float* A, int64_t lda, int K, const uint16_t* ks, int kbase,
+                        const float* const* W, const float* init, bool relu, float* C, int64_t ldc) {
+  if (kMaxNV >= 3 && size == 3)
+    tile8<kMode, 3, kList>(A, lda, K, ks, kbase, W, init, relu, C, ldc);
+  else if (kMaxNV >= 2 && size == 2)
+    tile8<kMode, 2, kList>(A, lda, K, ks, kbase, W, init, relu, C, ldc);
+  else
+    tile8<kMode, 1, kList>(A, lda, K, ks, kbase, W, init, relu, C, ldc);
+}
+
 // One 8-row tile over column group g of K rows k0.. of packed P (with ks: only its nk
 // columns, absolute k, A and W still starting at k0).
 template <int kMode>
@@ -143,21 +155,10 @@ inline void tile8_group(const float* A, int64_t lda, int K, const float* P, int 
   }
   const float* init = bias ? bias + first * V : nullptr;
   float* Cg = C + first * V;
-  if (ks && nk < K) {
-    if (kMaxNV >= 3 && size == 3)
-      tile8<kMode, 3, true>(A, lda, nk, ks, k0, W, init, relu, Cg, ldc);
-    else if (kMaxNV >= 2 && size == 2)
-      tile8<kMode, 2, true>(A, lda, nk, ks, k0, W, init, relu, Cg, ldc);
-    else
-      tile8<kMode, 1, true>(A, lda, nk, ks, k0, W, init, relu, Cg, ldc);
-    return;
-  }
-  if (kMaxNV >= 3 && size == 3)
-    tile8<kMode, 3, false>(A, lda, K, nullptr, 0, W, init, relu, Cg, ldc);
-  else if (kMaxNV >= 2 && size == 2)
-    tile8<kMode, 2, false>(A, lda, K, nullptr, 0, W, init, relu, Cg, ldc);
-  else
-    tile8<kMode, 1, false>(A, lda, K, nullptr, 0, W, init, relu, Cg, ldc);
+  if (ks && nk < K)
+    tile8_sized<kMode, true>(size, A, lda, nk, ks, k0, W, init, relu, Cg, ldc);
+  else  // no list, or no zero column in it: the dense loop
+    tile8_sized<kMode, false>(size, A, lda, K, nullptr, 0, W, init, relu, Cg, ldc);
 }
 
 // Depth of a K chunk: a 32-column weight strip of it (16 KiB) stays in L1 while every row tile
