@@ -51,10 +51,12 @@ RegNetX400MF::RegNetX400MF(const WeightsFile& w, const std::string& prefix, int 
   level_w_[0] = stem_.out_w(in_w);
 
   int c_in = kStemWidth, h = level_h_[0], wd = level_w_[0];
+  size_t ping_rows = 0, ping_groups = 0;  // the largest ping of the stages by rows / by groups
   stages_.resize(4);
   for (int s = 0; s < 4; ++s) {
     level = s + 1;
     const int c_out = kWidths[s];
+    size_t stage_ping = 0;
     for (int i = 0; i < kDepths[s]; ++i) {
       Block b;
       b.c_in = i == 0 ? c_in : c_out;
@@ -94,24 +96,41 @@ RegNetX400MF::RegNetX400MF(const WeightsFile& w, const std::string& prefix, int 
       const BottleneckConvs convs = convs_of(b.a, b.b, b.c, b.proj);
       b.one_kernel = bottleneck_supports(convs, h, wd);
       b.by_rows = b.one_kernel && b.out_h >= kMinBandRows;
-      if (b.by_rows) scratch_ = std::max(scratch_, kBandThreads * bottleneck_rows_thread_floats(convs, h, wd));
-      if (b.one_kernel && !b.by_rows) scratch_ = std::max(scratch_, bottleneck_groups_floats(convs, h, wd));
+      if (b.by_rows) band_slot_ = std::max(band_slot_, bottleneck_rows_thread_floats(convs, h, wd));
+      if (b.one_kernel && !b.by_rows) groups_floats_ = std::max(groups_floats_, bottleneck_groups_floats(convs, h, wd));
       track(b.a, h, wd);
       track(b.b, h, wd);
       track(b.c, b.out_h, b.out_w);
       a_floats_ = std::max(a_floats_, size_t(b.w_b) * h * wd);
-      ping_floats_ = std::max(ping_floats_, size_t(c_out) * b.out_h * b.out_w);
+      stage_ping = std::max(stage_ping, size_t(c_out) * b.out_h * b.out_w);
       h = b.out_h;
       wd = b.out_w;
       stages_[s].push_back(std::move(b));
     }
     chained_[s] = std::all_of(stages_[s].begin(), stages_[s].end(),
                               [](const Block& b) { return b.one_kernel && !b.by_rows; });
+    size_t& ping_part = chained_[s] ? ping_groups : ping_rows;
+    ping_part = std::max(ping_part, stage_ping);
     c_in = c_out;
     level_c_[s + 1] = c_out;
     level_h_[s + 1] = h;
     level_w_[s + 1] = wd;
   }
+  // The scratch: the single convs' part, then the band buffers, then the group buffers (one
+  // region for all stages: separate ones per stage were slower, a larger footprint), disjoint.
+  // A core that writes lines another core wrote last waits for them, so each thread's band
+  // buffer stays where it is in every block, and an unused slot lies between two threads'
+  // buffers: with the buffers side by side, thread 1's share of stage 1 took 320 µs against
+  // thread 0's 235 (BM_RegNetTrunk/2; 64 KiB apart 272, a slot apart 238-247 µs).
+  band_off_ = (scratch_ + 15) / 16 * 16;
+  groups_off_ = band_off_ + kBandThreads * band_stride();
+  scratch_ = groups_off_ + groups_floats_;
+  // The same for the block outputs: the stages by rows and those by groups (each thread on
+  // its channels) have their own part of `ping`. A run on one thread keeps the old, smaller
+  // footprint (bands_at(), groups_at(), block_out()): no other core to keep lines from.
+  ping_off_ = (ping_rows + 15) / 16 * 16;
+  ping_floats_ = ping_off_ + ping_groups;
+  for (int s = 0; s < 4; ++s) stage_ping_off_[s] = chained_[s] ? ping_off_ : 0;
 }
 
 void RegNetX400MF::plan(Work& work) const {
@@ -124,14 +143,14 @@ void RegNetX400MF::plan(Work& work) const {
   work.ping.fill(0.f);
 }
 
-void RegNetX400MF::run_block(const Block& blk, ConstCHW x, CHW out, Work& work, float* scratch,
+void RegNetX400MF::run_block(int s, const Block& blk, ConstCHW x, CHW out, Work& work, float* scratch,
                              int threads) const {
   if (blk.one_kernel) {
     const BottleneckConvs convs = convs_of(blk.a, blk.b, blk.c, blk.proj);
     if (blk.by_rows)
-      bottleneck_rows(convs, x, out, scratch, scratch_, threads);
+      bottleneck_rows(convs, x, out, scratch + bands_at(threads), kBandThreads * band_stride(), threads, band_stride());
     else
-      bottleneck_groups(convs, x, out, scratch, scratch_, threads);
+      bottleneck_groups(convs, x, out, scratch + groups_at(threads), groups_floats_, threads);
     return;
   }
   CHW a{work.a.data(), blk.w_b, blk.in_h, blk.in_w};
@@ -171,23 +190,23 @@ void RegNetX400MF::run(ConstCHW rgb, const std::array<CHW, kLevels>& out, Work& 
       for (int i = 0; i < n; ++i) {
         const Block& b = blocks[i];
         steps[i] = BottleneckStep{convs_of(b.a, b.b, b.c, b.proj), i ? ConstCHW(steps[i - 1].out) : out[s],
-                                  block_out(s, i, out, work)};
+                                  block_out(s, i, out, work, threads)};
       }
-      bottleneck_groups_chain(steps, n, scratch, scratch_, threads);
+      bottleneck_groups_chain(steps, n, scratch + groups_at(threads), groups_floats_, threads);
       continue;
     }
     ConstCHW x = out[s];
     for (int i = 0; i < n; ++i) {
-      const CHW dst = block_out(s, i, out, work);
-      run_block(blocks[i], x, dst, work, scratch, threads);
+      const CHW dst = block_out(s, i, out, work, threads);
+      run_block(s, blocks[i], x, dst, work, scratch, threads);
       x = dst;
     }
   }
 }
 
-CHW RegNetX400MF::block_out(int s, int i, const std::array<CHW, kLevels>& out, Work& work) const {
+CHW RegNetX400MF::block_out(int s, int i, const std::array<CHW, kLevels>& out, Work& work, int threads) const {
   const Block& b = stages_[s][i];
-  return (int(stages_[s].size()) - 1 - i) % 2 == 0 ? out[s + 1] : CHW{work.ping.data(), b.c_out, b.out_h, b.out_w};
+  return (int(stages_[s].size()) - 1 - i) % 2 == 0 ? out[s + 1] : CHW{work.ping.data() + (threads > 1 ? stage_ping_off_[s] : 0), b.c_out, b.out_h, b.out_w};
 }
 
 }  // namespace mmism

@@ -63,11 +63,12 @@ class RegNetX400MF {
     bool by_rows = false;     // bottleneck_rows() (large maps), else bottleneck_groups()
     Conv2d a, b, c;  // c = f.c, or [f.c | proj] on the stacked input when proj
   };
-  void run_block(const Block& blk, ConstCHW x, CHW out, Work& work, float* scratch,
+  void run_block(int s, const Block& blk, ConstCHW x, CHW out, Work& work, float* scratch,
                  int threads) const;
-  // Where block i of stage s writes: the stage output or `ping`, alternating so that the last
-  // block lands in the stage output and no block writes over its own input.
-  CHW block_out(int s, int i, const std::array<CHW, kLevels>& out, Work& work) const;
+  // Where block i of stage s writes: the stage output or the stage's part of `ping`,
+  // alternating so that the last block lands in the stage output and no block writes over its
+  // own input.
+  CHW block_out(int s, int i, const std::array<CHW, kLevels>& out, Work& work, int threads) const;
 
   int in_h_ = 0, in_w_ = 0;
   Conv2d stem_;
@@ -76,6 +77,16 @@ class RegNetX400MF {
   std::array<int, kLevels> level_c_{}, level_h_{}, level_w_{};
   std::array<double, kLevels> level_flops_{};  // stem, stage1 .. stage4
   size_t scratch_ = 0, a_floats_ = 0, stacked_floats_ = 0, ping_floats_ = 0;
+  // Scratch regions (floats from the start, see the constructor): the band buffers of
+  // kBandThreads threads from band_off_, band_stride() apart, and the group buffers.
+  size_t band_off_ = 0, band_slot_ = 0, groups_off_ = 0, groups_floats_ = 0;
+  size_t band_stride() const { return 2 * band_slot_; }  // a buffer and an unused slot
+  // Where a run on `threads` puts the band and the group buffers: apart with a team, both at
+  // the start for one thread.
+  size_t bands_at(int threads) const { return threads > 1 ? band_off_ : 0; }
+  size_t groups_at(int threads) const { return threads > 1 ? groups_off_ : 0; }
+  size_t ping_off_ = 0;                       // where the stages by groups' part of ping starts
+  std::array<size_t, 4> stage_ping_off_{};  // stage s's part of ping
   double flops_ = 0;
 };
 

@@ -98,15 +98,18 @@ size_t bottleneck_rows_thread_floats(const BottleneckConvs& blk, int in_h, int i
 }
 
 void bottleneck_rows(const BottleneckConvs& blk, ConstCHW x, CHW out, float* scratch,
-                     size_t scratch_floats, int threads) {
+                     size_t scratch_floats, int threads, size_t thread_stride) {
   bottleneck_check(blk, x, out, "bottleneck_rows");
   const Bands L(blk, x.h, x.w);
   if (L.W < kern::kPacket || L.ow < kern::kPacket)
     throw std::invalid_argument("bottleneck_rows: rows narrower than a packet");
-  const size_t per = L.floats();
-  if (!scratch || scratch_floats < per) throw std::invalid_argument("bottleneck_rows: scratch too small");
+  const size_t need = L.floats();
+  if (thread_stride != 0 && (thread_stride < need || thread_stride % 16 != 0))
+    throw std::invalid_argument("bottleneck_rows: thread_stride below the buffer or not a multiple of 16");
+  const size_t per = thread_stride != 0 ? thread_stride : need;
+  if (!scratch || scratch_floats < need) throw std::invalid_argument("bottleneck_rows: scratch too small");
   const int bands = (L.oh + kBandRows - 1) / kBandRows;
-  const int nt = int(std::min<int64_t>({int64_t(kern::team(threads)), bands, int64_t(scratch_floats / per)}));
+  const int nt = int(std::min<int64_t>({int64_t(kern::team(threads)), bands, int64_t((scratch_floats - need) / per + 1)}));
   kern::parallel(nt, [&](int t, int n) {
     run_bands(blk, L, x, out, scratch + per * size_t(t), int(int64_t(bands) * t / n),
               int(int64_t(bands) * (t + 1) / n));

@@ -116,6 +116,14 @@ TEST(KernelsBottleneck, MatchesLayerByLayer) {
         bottleneck_rows(blk.convs(), xv, CHW{out.data(), oc, oh, ow}, scratch.data(), scratch.size(), threads);
         EXPECT_EQ(std::memcmp(out.data(), want.data(), sizeof(float) * n), 0);
       }
+      if (ow >= 16 && k.wd >= 16) {  // the buffers a stride of two buffers apart, room for three
+        SCOPED_TRACE("rows, threads " + std::to_string(threads) + ", strided buffers");
+        std::vector<float> scratch(4 * per + per, std::numeric_limits<float>::quiet_NaN());
+        std::vector<float> out(n, std::numeric_limits<float>::quiet_NaN());
+        bottleneck_rows(blk.convs(), xv, CHW{out.data(), oc, oh, ow}, scratch.data(), scratch.size(), threads,
+                        2 * per);
+        EXPECT_EQ(std::memcmp(out.data(), want.data(), sizeof(float) * n), 0);
+      }
       SCOPED_TRACE("groups, threads " + std::to_string(threads));
       std::vector<float> scratch(bottleneck_groups_floats(blk.convs(), k.h, k.wd),
                                  std::numeric_limits<float>::quiet_NaN());
@@ -216,6 +224,13 @@ TEST(KernelsBottleneck, RejectsWhatItDoesNotCompute) {
                std::invalid_argument);
   std::vector<float> big(bottleneck_rows_thread_floats(blk.convs(), 24, 32));
   EXPECT_THROW(bottleneck_rows(blk.convs(), xv, CHW{out.data(), 32, 11, 16}, big.data(), big.size(), 1),
+               std::invalid_argument);
+  // A thread stride below one buffer, or off the 64-byte alignment of the planes.
+  EXPECT_THROW(bottleneck_rows(blk.convs(), xv, CHW{out.data(), 32, 12, 16}, big.data(), big.size(), 2,
+                               big.size() - 16),
+               std::invalid_argument);
+  EXPECT_THROW(bottleneck_rows(blk.convs(), xv, CHW{out.data(), 32, 12, 16}, big.data(), big.size(), 2,
+                               big.size() + 1),
                std::invalid_argument);
   EXPECT_THROW(bottleneck_groups(blk.convs(), xv, CHW{out.data(), 32, 12, 16}, scratch.data(), 1, 2),
                std::invalid_argument);
