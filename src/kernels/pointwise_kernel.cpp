@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cstring>
+#include <type_traits>
 
 #include "src/kernels/act_packet.h"
 #include "src/kernels/tile_fma.h"
@@ -35,13 +36,19 @@ inline void tile(const float* w, int K, const float* x, int64_t ldx, const float
     for (int v = 0; v < V; ++v) acc[o][v] = pset1<Packet>(bias[o]);
   const float* pf = next ? next : w;
   const int64_t pf_step = next ? kLineFloats : 0;
+  // K >= 1 (run_block sends K = 0 elsewhere), and one loop with no tail step after it: with a
+  // path that skips the loop or a tail after it, GCC merged the paths through a stack copy of
+  // the accumulators (24 stores and loads a tile, on top of the epilogue's).
   int k = 0;
-  for (; k + 2 <= K; k += 2, w += 2 * kOcb, pf += pf_step) {
-    __builtin_prefetch(pf, 0, 3);
+  do {
+    if ((k & 1) == 0) {
+      __builtin_prefetch(pf, 0, 3);
+      pf += pf_step;
+    }
     kern::tile_fma_step(x + k * ldx, w, acc);
-    kern::tile_fma_step(x + (k + 1) * ldx, w + kOcb, acc);
-  }
-  if (k < K) kern::tile_fma_step(x + k * ldx, w, acc);
+    ++k;
+    w += kOcb;
+  } while (k < K);
 }
 
 // A residual to add before the activation (res == nullptr: none): out = act(W x + bias + res).
@@ -50,17 +57,25 @@ struct Residual {
   int64_t ldr = 0;
 };
 
-template <int V>
-void full_tiles(const float* packed, const float* bias8, int n_oc, int K, const float* x,
-                int64_t ldx, float* out, int64_t ldo, Act act, Residual r, const float* next) {
+// The activation and whether a residual is added are template arguments: with them at run time,
+// GCC kept the 24 accumulators in a stack array and ran the epilogue as a loop with the switch
+// inside (about 120 loads and stores a tile, as long as 10 of its K steps: a 1x1 conv with
+// K = 32 ran at 155 GFLOP/s).
+template <int V, Act A, bool kResidual>
+void full_tiles_act(const float* packed, const float* bias8, int n_oc, int K, const float* x,
+                    int64_t ldx, float* out, int64_t ldo, Residual r, const float* next) {
   using namespace Eigen::internal;
   Packet acc[kOcb][V];
   tile<V>(packed, K, x, ldx, bias8, acc, next);
-  if (r.res)
-    for (int o = 0; o < n_oc; ++o)
-      for (int v = 0; v < V; ++v) acc[o][v] = padd(acc[o][v], ploadu<Packet>(r.res + o * r.ldr + v * kP));
+  // Every row adds a residual row, rows past n_oc (never stored) channel 0's: no branch, so the
+  // accumulators keep constant indices (registers).
+  if (kResidual)
+    for (int o = 0; o < kOcb; ++o) {
+      const float* rr = r.res + (o < n_oc ? o : 0) * r.ldr;
+      for (int v = 0; v < V; ++v) acc[o][v] = padd(acc[o][v], ploadu<Packet>(rr + v * kP));
+    }
   for (int o = 0; o < kOcb; ++o)
-    for (int v = 0; v < V; ++v) acc[o][v] = kern::act_packet(act, acc[o][v]);
+    for (int v = 0; v < V; ++v) acc[o][v] = kern::act_packet(A, acc[o][v]);
   if (n_oc == kOcb) {
     for (int o = 0; o < kOcb; ++o)
       for (int v = 0; v < V; ++v) pstoreu(out + o * ldo + v * kP, acc[o][v]);
@@ -70,6 +85,27 @@ void full_tiles(const float* packed, const float* bias8, int n_oc, int K, const 
       for (int v = 0; v < V; ++v) pstoreu(&buf[o][v * kP], acc[o][v]);
     for (int o = 0; o < n_oc; ++o) std::memcpy(out + o * ldo, buf[o], sizeof(float) * V * kP);
   }
+}
+
+template <int V>
+void full_tiles(const float* packed, const float* bias8, int n_oc, int K, const float* x,
+                int64_t ldx, float* out, int64_t ldo, Act act, Residual r, const float* next) {
+  auto with = [&](auto a, auto res) {
+    full_tiles_act<V, decltype(a)::value, decltype(res)::value>(packed, bias8, n_oc, K, x, ldx, out, ldo, r, next);
+  };
+  auto act_of = [&](auto res) {
+    switch (act) {
+      case Act::None: return with(std::integral_constant<Act, Act::None>{}, res);
+      case Act::ReLU: return with(std::integral_constant<Act, Act::ReLU>{}, res);
+      case Act::ELU: return with(std::integral_constant<Act, Act::ELU>{}, res);
+      case Act::SiLU: return with(std::integral_constant<Act, Act::SiLU>{}, res);
+      case Act::Sigmoid: return with(std::integral_constant<Act, Act::Sigmoid>{}, res);
+    }
+  };
+  if (r.res)
+    act_of(std::true_type{});
+  else
+    act_of(std::false_type{});
 }
 
 // Fewer columns than one packet: scalar (only tiny maps get here). Output channels [oc0, oc1).
@@ -101,6 +137,13 @@ void prefetch_out_tile(float* out, int64_t ldo, int o0, int o1) {
 void run_block(const float* packed, const float* bias, int out_c, int in_c, const float* x,
                int64_t ldx, float* out, int64_t ldo, int64_t c0, int64_t c1, int ob0, int ob1,
                Act act, Residual r = {}) {
+  if (in_c < 1) {  // no reduction: act(bias + residual); the tiles need K >= 1
+    Residual rc = r;
+    if (rc.res) rc.res += c0;
+    scalar_columns(packed, bias, ob0 * kOcb, std::min(out_c, ob1 * kOcb), 0, x + c0, ldx, out + c0, ldo,
+                   int(c1 - c0), act, rc);
+    return;
+  }
   float bias8[kOcb];
   auto block = [&](int ob, int64_t c, auto tiles, const float* next = nullptr) {
     const int n_oc = std::min(kOcb, out_c - ob * kOcb);
