@@ -106,7 +106,9 @@ RegNetX400MF::RegNetX400MF(const WeightsFile& w, const std::string& prefix, int 
       const BottleneckConvs convs = convs_of(b.a, b.b, b.c, b.proj);
       b.one_kernel = bottleneck_supports(convs, h, wd);
       b.by_rows = b.one_kernel && b.out_h >= kMinBandRows;
-      b.team_rows = b.one_kernel && !b.by_rows && b.out_h >= kMinTeamBandRows;
+      // Not a stage's strided first block: its bands read twice the rows, and their buffers
+      // (stage 3: 640 KB a thread) would set the size of every thread's slot.
+      b.team_rows = b.one_kernel && !b.by_rows && b.out_h >= kMinTeamBandRows && b.stride == 1;
       if (b.by_rows) band_slot_ = std::max(band_slot_, bottleneck_rows_thread_floats(convs, h, wd));
       if (b.team_rows)  // two threads have the largest bands
         band_slot_ = std::max(band_slot_, bottleneck_rows_thread_floats(convs, h, wd, team_band_rows(b.out_h, 2)));
