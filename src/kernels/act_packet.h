@@ -6,6 +6,7 @@
 #include <Eigen/Core>
 #include <cstdint>
 #include <cstring>
+#include <type_traits>
 
 #include "src/kernels/activation.h"
 
@@ -31,6 +32,20 @@ inline Packet act_packet(Act act, const Packet& x) {
       break;
   }
   return x;
+}
+
+// f(std::integral_constant<Act, act>{}): a tile kernel takes its activation as a template
+// argument, so its epilogue is straight-line code on registers. With a runtime one, GCC kept the
+// accumulators in a stack array and looped over it with the switch inside.
+template <class F>
+inline void with_act(Act act, F&& f) {
+  switch (act) {
+    case Act::None: return f(std::integral_constant<Act, Act::None>{});
+    case Act::ReLU: return f(std::integral_constant<Act, Act::ReLU>{});
+    case Act::ELU: return f(std::integral_constant<Act, Act::ELU>{});
+    case Act::SiLU: return f(std::integral_constant<Act, Act::SiLU>{});
+    case Act::Sigmoid: return f(std::integral_constant<Act, Act::Sigmoid>{});
+  }
 }
 
 // x[i] = act(x[i] + b) for i < n, tail through a padded packet.

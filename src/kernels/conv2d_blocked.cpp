@@ -578,17 +578,22 @@ namespace {
 constexpr int kCols8 = 8;
 constexpr int kMaxRows = 3;
 
-template <int R, int S>
-__attribute__((noinline)) void channel_tile(const float* base, int64_t Wp, int64_t ch_stride, const int64_t* tap_off, int chunk,
-                  int cin_g, int taps, const float* w, const float* bias_p, Act act, float* tile) {
+// The activation is a template argument (kern::with_act) and both loops run at least once
+// (cin_g, chunk and taps are >= 1), so the accumulators stay in registers.
+template <int R, int S, Act A>
+__attribute__((noinline)) void channel_tile_act(const float* base, int64_t Wp, int64_t ch_stride,
+                                                const int64_t* tap_off, int chunk, int cin_g, int taps,
+                                                const float* w, const float* bias_p, float* tile) {
   using namespace Eigen::internal;
   Packet acc[R][kCols8];
   const Packet b = ploadu<Packet>(bias_p);
   for (int r = 0; r < R; ++r)
     for (int c = 0; c < kCols8; ++c) acc[r][c] = b;
-  for (int c0 = 0; c0 < cin_g; c0 += chunk, base += chunk * ch_stride) {
+  int c0 = 0;
+  do {
     const int steps = std::min(chunk, cin_g - c0) * taps;
-    for (int st = 0; st < steps; ++st) {
+    int st = 0;
+    do {
       const float* src = base + tap_off[st];
       const Packet wv = ploadu<Packet>(w);
       w += kP;
@@ -596,10 +601,20 @@ __attribute__((noinline)) void channel_tile(const float* base, int64_t Wp, int64
         const float* row = src + r * S * Wp;
         for (int c = 0; c < kCols8; ++c) acc[r][c] = pmadd(pset1<Packet>(row[c * S]), wv, acc[r][c]);
       }
-    }
-  }
+    } while (++st < steps);
+    c0 += chunk;
+    base += chunk * ch_stride;
+  } while (c0 < cin_g);
   for (int r = 0; r < R; ++r)
-    for (int c = 0; c < kCols8; ++c) pstoreu(tile + (r * kCols8 + c) * kP, kern::act_packet(act, acc[r][c]));
+    for (int c = 0; c < kCols8; ++c) pstoreu(tile + (r * kCols8 + c) * kP, kern::act_packet(A, acc[r][c]));
+}
+
+template <int R, int S>
+void channel_tile(const float* base, int64_t Wp, int64_t ch_stride, const int64_t* tap_off, int chunk,
+                  int cin_g, int taps, const float* w, const float* bias_p, Act act, float* tile) {
+  kern::with_act(act, [&](auto a) {
+    channel_tile_act<R, S, decltype(a)::value>(base, Wp, ch_stride, tap_off, chunk, cin_g, taps, w, bias_p, tile);
+  });
 }
 
 // The tile's pixel-major packets (rows x kCols8 pixels, kP channels each) into kP output planes

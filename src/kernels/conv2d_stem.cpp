@@ -60,23 +60,32 @@ void fill_phases(const float* ip, int H, int W, int p, int ow, float* ev, float*
 // 8 output channels x V packets at columns xs[0..V) of one output row: src[st] is the first
 // output column's input for step st = (ci, ky, kx); w the block's weights (8 per step, wstep
 // apart).
-template <int V>
-__attribute__((noinline)) void stem_tile(const float* const* src, int steps, const float* w, int64_t wstep,
-                                         const float* bias8, Act act, const int* xs, float* const* dst) {
+// The activation is a template argument (kern::with_act) and the step loop runs at least once
+// (steps = 9 x input channels), so the accumulators stay in registers.
+template <int V, Act A>
+__attribute__((noinline)) void stem_tile_act(const float* const* src, int steps, const float* w, int64_t wstep,
+                                             const float* bias8, const int* xs, float* const* dst) {
   using namespace Eigen::internal;
   Packet acc[kOcb][V];
   for (int o = 0; o < kOcb; ++o)
     for (int v = 0; v < V; ++v) acc[o][v] = pset1<Packet>(bias8[o]);
-  for (int st = 0; st < steps; ++st, w += wstep) {
+  int st = 0;
+  do {
     Packet x[V];
     for (int v = 0; v < V; ++v) x[v] = ploadu<Packet>(src[st] + xs[v]);
     for (int o = 0; o < kOcb; ++o) {
       const Packet wv = pset1<Packet>(w[o]);
       for (int v = 0; v < V; ++v) acc[o][v] = pmadd(wv, x[v], acc[o][v]);
     }
-  }
+    w += wstep;
+  } while (++st < steps);
   for (int o = 0; o < kOcb; ++o)
-    for (int v = 0; v < V; ++v) pstoreu(dst[o] + xs[v], kern::act_packet(act, acc[o][v]));
+    for (int v = 0; v < V; ++v) pstoreu(dst[o] + xs[v], kern::act_packet(A, acc[o][v]));
+}
+template <int V>
+void stem_tile(const float* const* src, int steps, const float* w, int64_t wstep, const float* bias8, Act act,
+               const int* xs, float* const* dst) {
+  kern::with_act(act, [&](auto a) { stem_tile_act<V, decltype(a)::value>(src, steps, w, wstep, bias8, xs, dst); });
 }
 
 }  // namespace

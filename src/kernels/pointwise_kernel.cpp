@@ -57,10 +57,10 @@ struct Residual {
   int64_t ldr = 0;
 };
 
-// The activation and whether a residual is added are template arguments: with them at run time,
-// GCC kept the 24 accumulators in a stack array and ran the epilogue as a loop with the switch
-// inside (about 120 loads and stores a tile, as long as 10 of its K steps: a 1x1 conv with
-// K = 32 ran at 155 GFLOP/s).
+// The activation and whether a residual is added are template arguments (kern::with_act): with
+// them at run time, GCC kept the 24 accumulators in a stack array and ran the epilogue as a loop
+// with the switch inside (about 120 loads and stores a tile, as long as 10 of its K steps: a 1x1
+// conv with K = 32 ran at 155 GFLOP/s).
 template <int V, Act A, bool kResidual>
 void full_tiles_act(const float* packed, const float* bias8, int n_oc, int K, const float* x,
                     int64_t ldx, float* out, int64_t ldo, Residual r, const float* next) {
@@ -90,17 +90,10 @@ void full_tiles_act(const float* packed, const float* bias8, int n_oc, int K, co
 template <int V>
 void full_tiles(const float* packed, const float* bias8, int n_oc, int K, const float* x,
                 int64_t ldx, float* out, int64_t ldo, Act act, Residual r, const float* next) {
-  auto with = [&](auto a, auto res) {
-    full_tiles_act<V, decltype(a)::value, decltype(res)::value>(packed, bias8, n_oc, K, x, ldx, out, ldo, r, next);
-  };
   auto act_of = [&](auto res) {
-    switch (act) {
-      case Act::None: return with(std::integral_constant<Act, Act::None>{}, res);
-      case Act::ReLU: return with(std::integral_constant<Act, Act::ReLU>{}, res);
-      case Act::ELU: return with(std::integral_constant<Act, Act::ELU>{}, res);
-      case Act::SiLU: return with(std::integral_constant<Act, Act::SiLU>{}, res);
-      case Act::Sigmoid: return with(std::integral_constant<Act, Act::Sigmoid>{}, res);
-    }
+    kern::with_act(act, [&](auto a) {
+      full_tiles_act<V, decltype(a)::value, decltype(res)::value>(packed, bias8, n_oc, K, x, ldx, out, ldo, r, next);
+    });
   };
   if (r.res)
     act_of(std::true_type{});

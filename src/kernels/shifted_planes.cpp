@@ -19,16 +19,27 @@ constexpr int kMaxSteps = 1024;  // (ci, tap) steps of a group on the stack
 
 // One tile: acc = bias, then += w[st] x[off[st] ..] for every step; stored as act(acc) into the
 // 8 output planes. noinline: the accumulators stay in registers (as tile_kernel's).
-template <int V>
-__attribute__((noinline)) void tile(const float* x, const int64_t* off, int steps, const float* w, int64_t wstep,
-                                    const float* bias8, Act act, float* out, int64_t out_plane) {
+// The activation is a template argument (kern::with_act) and the step loop runs at least once
+// (steps = 9 x input channels), so the accumulators stay in registers.
+template <int V, Act A>
+__attribute__((noinline)) void tile_act(const float* x, const int64_t* off, int steps, const float* w,
+                                        int64_t wstep, const float* bias8, float* out, int64_t out_plane) {
   using namespace Eigen::internal;
   Packet acc[kOcb][V];
   for (int o = 0; o < kOcb; ++o)
     for (int v = 0; v < V; ++v) acc[o][v] = pset1<Packet>(bias8[o]);
-  for (int st = 0; st < steps; ++st, w += wstep) kern::tile_fma_step(x + off[st], w, acc);
+  int st = 0;
+  do {
+    kern::tile_fma_step(x + off[st], w, acc);
+    w += wstep;
+  } while (++st < steps);
   for (int o = 0; o < kOcb; ++o)
-    for (int v = 0; v < V; ++v) pstoreu(out + o * out_plane + v * kP, kern::act_packet(act, acc[o][v]));
+    for (int v = 0; v < V; ++v) pstoreu(out + o * out_plane + v * kP, kern::act_packet(A, acc[o][v]));
+}
+template <int V>
+void tile(const float* x, const int64_t* off, int steps, const float* w, int64_t wstep, const float* bias8,
+          Act act, float* out, int64_t out_plane) {
+  kern::with_act(act, [&](auto a) { tile_act<V, decltype(a)::value>(x, off, steps, w, wstep, bias8, out, out_plane); });
 }
 
 void zero(float* p, int n) { std::fill_n(p, n, 0.f); }
