@@ -21,16 +21,6 @@ constexpr int kGroupWidth = 16;
 // on the smaller maps (stages 3-4) everything is in L2 already, and the bands' split over
 // threads would recompute too many of f.a's rows.
 constexpr int kMinBandRows = 24;
-// With a team, blocks with at least this many output rows (stage 3's 12) go by bands too, one
-// band per thread (team_band_rows()): the threads then share only f.a's row at the seam, not
-// half of every block's input and of f.b's output. BM_RegNetStages/2, stage 3: 0.79 -> 0.71 ms;
-// at one thread the groups stay faster (1.10 against 1.15 ms).
-constexpr int kMinTeamBandRows = 12;
-// Rows per band for such a block on `threads`: whole row blocks of f.b's channel tiles.
-int team_band_rows(int out_h, int threads) {
-  const int per = kBottleneckBandRows * threads;
-  return kBottleneckBandRows * ((out_h + per - 1) / per);
-}
 // The scratch holds the band buffers of this many threads (bottleneck_rows uses no more).
 constexpr int kBandThreads = 8;
 constexpr int kMaxDepth = 12;  // of kDepths: the blocks of a chained stage fit on the stack
@@ -106,12 +96,7 @@ RegNetX400MF::RegNetX400MF(const WeightsFile& w, const std::string& prefix, int 
       const BottleneckConvs convs = convs_of(b.a, b.b, b.c, b.proj);
       b.one_kernel = bottleneck_supports(convs, h, wd);
       b.by_rows = b.one_kernel && b.out_h >= kMinBandRows;
-      // Not a stage's strided first block: its bands read twice the rows, and their buffers
-      // (stage 3: 640 KB a thread) would set the size of every thread's slot.
-      b.team_rows = b.one_kernel && !b.by_rows && b.out_h >= kMinTeamBandRows && b.stride == 1;
       if (b.by_rows) band_slot_ = std::max(band_slot_, bottleneck_rows_thread_floats(convs, h, wd));
-      if (b.team_rows)  // two threads have the largest bands
-        band_slot_ = std::max(band_slot_, bottleneck_rows_thread_floats(convs, h, wd, team_band_rows(b.out_h, 2)));
       if (b.one_kernel && !b.by_rows) groups_floats_ = std::max(groups_floats_, bottleneck_groups_floats(convs, h, wd));
       track(b.a, h, wd);
       track(b.b, h, wd);
@@ -124,8 +109,7 @@ RegNetX400MF::RegNetX400MF(const WeightsFile& w, const std::string& prefix, int 
     }
     chained_[s] = std::all_of(stages_[s].begin(), stages_[s].end(),
                               [](const Block& b) { return b.one_kernel && !b.by_rows; });
-    team_rows_[s] = std::any_of(stages_[s].begin(), stages_[s].end(), [](const Block& b) { return b.team_rows; });
-    size_t& ping_part = chained_[s] && !team_rows_[s] ? ping_groups : ping_rows;
+    size_t& ping_part = chained_[s] ? ping_groups : ping_rows;
     ping_part = std::max(ping_part, stage_ping);
     c_in = c_out;
     level_c_[s + 1] = c_out;
@@ -146,7 +130,7 @@ RegNetX400MF::RegNetX400MF(const WeightsFile& w, const std::string& prefix, int 
   // footprint (bands_at(), groups_at(), block_out()): no other core to keep lines from.
   ping_off_ = (ping_rows + 15) / 16 * 16;
   ping_floats_ = ping_off_ + ping_groups;
-  for (int s = 0; s < 4; ++s) stage_ping_off_[s] = chained_[s] && !team_rows_[s] ? ping_off_ : 0;
+  for (int s = 0; s < 4; ++s) stage_ping_off_[s] = chained_[s] ? ping_off_ : 0;
 }
 
 void RegNetX400MF::plan(Work& work) const {
@@ -159,13 +143,12 @@ void RegNetX400MF::plan(Work& work) const {
   work.ping.fill(0.f);
 }
 
-void RegNetX400MF::run_block(const Block& blk, ConstCHW x, CHW out, Work& work, float* scratch,
+void RegNetX400MF::run_block(int s, const Block& blk, ConstCHW x, CHW out, Work& work, float* scratch,
                              int threads) const {
   if (blk.one_kernel) {
     const BottleneckConvs convs = convs_of(blk.a, blk.b, blk.c, blk.proj);
-    if (blk.by_rows || (threads > 1 && blk.team_rows))
-      bottleneck_rows(convs, x, out, scratch + bands_at(threads), kBandThreads * band_stride(), threads,
-                      band_stride(), blk.by_rows ? kBottleneckBandRows : team_band_rows(blk.out_h, threads));
+    if (blk.by_rows)
+      bottleneck_rows(convs, x, out, scratch + bands_at(threads), kBandThreads * band_stride(), threads, band_stride());
     else
       bottleneck_groups(convs, x, out, scratch + groups_at(threads), groups_floats_, threads);
     return;
@@ -202,7 +185,7 @@ void RegNetX400MF::run(ConstCHW rgb, const std::array<CHW, kLevels>& out, Work& 
     auto t = timer.scope("stage" + std::to_string(s + 1), level_flops_[s + 1] * 1e-9);
     const auto& blocks = stages_[s];
     const int n = int(blocks.size());
-    if (chained_[s] && !(threads > 1 && team_rows_[s])) {
+    if (chained_[s]) {
       BottleneckStep steps[kMaxDepth];
       for (int i = 0; i < n; ++i) {
         const Block& b = blocks[i];
@@ -215,7 +198,7 @@ void RegNetX400MF::run(ConstCHW rgb, const std::array<CHW, kLevels>& out, Work& 
     ConstCHW x = out[s];
     for (int i = 0; i < n; ++i) {
       const CHW dst = block_out(s, i, out, work, threads);
-      run_block(blocks[i], x, dst, work, scratch, threads);
+      run_block(s, blocks[i], x, dst, work, scratch, threads);
       x = dst;
     }
   }

@@ -61,10 +61,9 @@ class RegNetX400MF {
     bool proj = false;
     bool one_kernel = false;  // computed by one of src/kernels/bottleneck.h's kernels:
     bool by_rows = false;     // bottleneck_rows() (large maps), else bottleneck_groups()
-    bool team_rows = false;   // by groups, but by bands when a team runs it (stage 3)
     Conv2d a, b, c;  // c = f.c, or [f.c | proj] on the stacked input when proj
   };
-  void run_block(const Block& blk, ConstCHW x, CHW out, Work& work, float* scratch,
+  void run_block(int s, const Block& blk, ConstCHW x, CHW out, Work& work, float* scratch,
                  int threads) const;
   // Where block i of stage s writes: the stage output or the stage's part of `ping`,
   // alternating so that the last block lands in the stage output and no block writes over its
@@ -75,7 +74,6 @@ class RegNetX400MF {
   Conv2d stem_;
   std::vector<std::vector<Block>> stages_;
   std::array<bool, 4> chained_{};  // every block of the stage by groups: one team for the stage
-  std::array<bool, 4> team_rows_{};  // a block of the stage goes by bands with a team
   std::array<int, kLevels> level_c_{}, level_h_{}, level_w_{};
   std::array<double, kLevels> level_flops_{};  // stem, stage1 .. stage4
   size_t scratch_ = 0, a_floats_ = 0, stacked_floats_ = 0, ping_floats_ = 0;

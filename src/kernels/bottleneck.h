@@ -46,21 +46,16 @@ struct BottleneckDims {
   static int64_t plane(int64_t n) { return (n + 15) / 16 * 16; }
 };
 
-// Output rows per band by default: one row block of f.b's channel tiles.
-constexpr int kBottleneckBandRows = 3;
 // Scratch floats one thread needs; bottleneck_rows() runs as many threads as fit in its scratch.
-size_t bottleneck_rows_thread_floats(const BottleneckConvs& blk, int in_h, int in_w,
-                                     int band_rows = kBottleneckBandRows);
+size_t bottleneck_rows_thread_floats(const BottleneckConvs& blk, int in_h, int in_w);
 // out = the block applied to x (x: in x in_h x in_w, out: its output shape, not overlapping x).
 // scratch_floats >= bottleneck_rows_thread_floats(); std::invalid_argument when unsupported or
 // in_w or out_w is below one packet (16 floats at most). Thread t's buffer starts at
 // scratch + t * thread_stride (0: the buffer's own size; else a multiple of 16 at least that):
 // a caller that runs several blocks gives them one stride, so that each thread writes the same
-// cache lines in every block instead of lines another core wrote last. band_rows: output rows
-// per band (>= 1; the thread floats depend on it).
+// cache lines in every block instead of lines another core wrote last.
 void bottleneck_rows(const BottleneckConvs& blk, ConstCHW x, CHW out, float* scratch,
-                     size_t scratch_floats, int threads, size_t thread_stride = 0,
-                     int band_rows = kBottleneckBandRows);
+                     size_t scratch_floats, int threads, size_t thread_stride = 0);
 
 // Scratch floats (for any number of threads) and the block, as bottleneck_rows().
 size_t bottleneck_groups_floats(const BottleneckConvs& blk, int in_h, int in_w);

@@ -13,24 +13,23 @@
 namespace mmism {
 namespace {
 
+constexpr int kBandRows = 3;  // output rows per band: one row block of the channel tiles
+
 // One thread's buffers: f.a's output as zero-padded rows (f.b's planes), the f.a rows it computes
 // before they are copied in, and the band's input to f.c.
 struct Bands : BottleneckDims {
-  int rows = 3;     // output rows per band
   int S = 1;        // f.b's stride
   int rows_in = 0;  // padded input rows a whole band reads
   int keep = 0;     // of them, the first rows of the next band
   int64_t band_plane = 0, a_plane = 0, c_plane = 0;
 
-  Bands(const BottleneckConvs& blk, int in_h, int in_w, int band_rows)
-      : BottleneckDims(blk, in_h, in_w), rows(band_rows) {
-    if (band_rows < 1) throw std::invalid_argument("bottleneck_rows: band_rows below 1");
+  Bands(const BottleneckConvs& blk, int in_h, int in_w) : BottleneckDims(blk, in_h, in_w) {
     S = blk.b->spec().stride;
-    rows_in = (rows - 1) * S + 3;
+    rows_in = (kBandRows - 1) * S + 3;
     keep = 3 - S;
     band_plane = plane(int64_t(rows_in) * wp);
     a_plane = plane(int64_t(rows_in) * W);
-    c_plane = plane(int64_t(rows) * ow);
+    c_plane = plane(int64_t(kBandRows) * ow);
   }
   size_t floats() const { return size_t(wb) * (band_plane + a_plane) + size_t(kc) * c_plane; }
 };
@@ -45,7 +44,7 @@ void run_bands(const BottleneckConvs& blk, const Bands& L, ConstCHW x, CHW out, 
   // The pad columns stay zero: the rows below only ever write columns [1, W + 1).
   std::memset(planes, 0, sizeof(float) * size_t(L.wb * L.band_plane));
   for (int band = b0; band < b1; ++band) {
-    const int oy0 = band * L.rows, rows = std::min(L.rows, L.oh - oy0);
+    const int oy0 = band * kBandRows, rows = std::min(kBandRows, L.oh - oy0);
     const int p0 = oy0 * L.S, n_in = (rows - 1) * L.S + 3;  // padded rows [p0, p0 + n_in)
     int j0 = 0;
     if (band > b0) {
@@ -94,14 +93,14 @@ void run_bands(const BottleneckConvs& blk, const Bands& L, ConstCHW x, CHW out, 
 
 }  // namespace
 
-size_t bottleneck_rows_thread_floats(const BottleneckConvs& blk, int in_h, int in_w, int band_rows) {
-  return Bands(blk, in_h, in_w, band_rows).floats();
+size_t bottleneck_rows_thread_floats(const BottleneckConvs& blk, int in_h, int in_w) {
+  return Bands(blk, in_h, in_w).floats();
 }
 
 void bottleneck_rows(const BottleneckConvs& blk, ConstCHW x, CHW out, float* scratch,
-                     size_t scratch_floats, int threads, size_t thread_stride, int band_rows) {
+                     size_t scratch_floats, int threads, size_t thread_stride) {
   bottleneck_check(blk, x, out, "bottleneck_rows");
-  const Bands L(blk, x.h, x.w, band_rows);
+  const Bands L(blk, x.h, x.w);
   if (L.W < kern::kPacket || L.ow < kern::kPacket)
     throw std::invalid_argument("bottleneck_rows: rows narrower than a packet");
   const size_t need = L.floats();
@@ -109,7 +108,7 @@ void bottleneck_rows(const BottleneckConvs& blk, ConstCHW x, CHW out, float* scr
     throw std::invalid_argument("bottleneck_rows: thread_stride below the buffer or not a multiple of 16");
   const size_t per = thread_stride != 0 ? thread_stride : need;
   if (!scratch || scratch_floats < need) throw std::invalid_argument("bottleneck_rows: scratch too small");
-  const int bands = (L.oh + L.rows - 1) / L.rows;
+  const int bands = (L.oh + kBandRows - 1) / kBandRows;
   const int nt = int(std::min<int64_t>({int64_t(kern::team(threads)), bands, int64_t((scratch_floats - need) / per + 1)}));
   kern::parallel(nt, [&](int t, int n) {
     run_bands(blk, L, x, out, scratch + per * size_t(t), int(int64_t(bands) * t / n),

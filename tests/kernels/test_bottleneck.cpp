@@ -116,15 +116,12 @@ TEST(KernelsBottleneck, MatchesLayerByLayer) {
         bottleneck_rows(blk.convs(), xv, CHW{out.data(), oc, oh, ow}, scratch.data(), scratch.size(), threads);
         EXPECT_EQ(std::memcmp(out.data(), want.data(), sizeof(float) * n), 0);
       }
-      for (int band_rows : {3, 6, 1}) {  // the buffers two buffers apart, room for three
-        if (ow < 16 || k.wd < 16) break;
-        SCOPED_TRACE("rows, threads " + std::to_string(threads) + ", strided buffers, bands of " +
-                     std::to_string(band_rows));
-        const size_t per_b = bottleneck_rows_thread_floats(blk.convs(), k.h, k.wd, band_rows);
-        std::vector<float> scratch(5 * per_b, std::numeric_limits<float>::quiet_NaN());
+      if (ow >= 16 && k.wd >= 16) {  // the buffers a stride of two buffers apart, room for three
+        SCOPED_TRACE("rows, threads " + std::to_string(threads) + ", strided buffers");
+        std::vector<float> scratch(4 * per + per, std::numeric_limits<float>::quiet_NaN());
         std::vector<float> out(n, std::numeric_limits<float>::quiet_NaN());
         bottleneck_rows(blk.convs(), xv, CHW{out.data(), oc, oh, ow}, scratch.data(), scratch.size(), threads,
-                        2 * per_b, band_rows);
+                        2 * per);
         EXPECT_EQ(std::memcmp(out.data(), want.data(), sizeof(float) * n), 0);
       }
       SCOPED_TRACE("groups, threads " + std::to_string(threads));
@@ -228,8 +225,6 @@ TEST(KernelsBottleneck, RejectsWhatItDoesNotCompute) {
   std::vector<float> big(bottleneck_rows_thread_floats(blk.convs(), 24, 32));
   EXPECT_THROW(bottleneck_rows(blk.convs(), xv, CHW{out.data(), 32, 11, 16}, big.data(), big.size(), 1),
                std::invalid_argument);
-  EXPECT_THROW(bottleneck_rows(blk.convs(), xv, CHW{out.data(), 32, 12, 16}, big.data(), big.size(), 1, 0, 0),
-               std::invalid_argument);  // no rows per band
   // A thread stride below one buffer, or off the 64-byte alignment of the planes.
   EXPECT_THROW(bottleneck_rows(blk.convs(), xv, CHW{out.data(), 32, 12, 16}, big.data(), big.size(), 2,
                                big.size() - 16),
