@@ -97,7 +97,8 @@ RegNetX400MF::RegNetX400MF(const WeightsFile& w, const std::string& prefix, int 
       b.one_kernel = bottleneck_supports(convs, h, wd);
       b.by_rows = b.one_kernel && b.out_h >= kMinBandRows;
       if (b.by_rows) band_slot_ = std::max(band_slot_, bottleneck_rows_thread_floats(convs, h, wd));
-      if (b.one_kernel && !b.by_rows) groups_floats_ = std::max(groups_floats_, bottleneck_groups_floats(convs, h, wd));
+      if (b.one_kernel && !b.by_rows)
+        groups_floats_ = std::max(groups_floats_, bottleneck_groups_floats(convs, h, wd));
       track(b.a, h, wd);
       track(b.b, h, wd);
       track(b.c, b.out_h, b.out_w);
@@ -143,12 +144,13 @@ void RegNetX400MF::plan(Work& work) const {
   work.ping.fill(0.f);
 }
 
-void RegNetX400MF::run_block(int s, const Block& blk, ConstCHW x, CHW out, Work& work, float* scratch,
+void RegNetX400MF::run_block(const Block& blk, ConstCHW x, CHW out, Work& work, float* scratch,
                              int threads) const {
   if (blk.one_kernel) {
     const BottleneckConvs convs = convs_of(blk.a, blk.b, blk.c, blk.proj);
     if (blk.by_rows)
-      bottleneck_rows(convs, x, out, scratch + bands_at(threads), kBandThreads * band_stride(), threads, band_stride());
+      bottleneck_rows(convs, x, out, scratch + bands_at(threads), kBandThreads * band_stride(), threads,
+                      band_stride());
     else
       bottleneck_groups(convs, x, out, scratch + groups_at(threads), groups_floats_, threads);
     return;
@@ -198,15 +200,17 @@ void RegNetX400MF::run(ConstCHW rgb, const std::array<CHW, kLevels>& out, Work& 
     ConstCHW x = out[s];
     for (int i = 0; i < n; ++i) {
       const CHW dst = block_out(s, i, out, work, threads);
-      run_block(s, blocks[i], x, dst, work, scratch, threads);
+      run_block(blocks[i], x, dst, work, scratch, threads);
       x = dst;
     }
   }
 }
 
-CHW RegNetX400MF::block_out(int s, int i, const std::array<CHW, kLevels>& out, Work& work, int threads) const {
+CHW RegNetX400MF::block_out(int s, int i, const std::array<CHW, kLevels>& out, Work& work,
+                            int threads) const {
   const Block& b = stages_[s][i];
-  return (int(stages_[s].size()) - 1 - i) % 2 == 0 ? out[s + 1] : CHW{work.ping.data() + (threads > 1 ? stage_ping_off_[s] : 0), b.c_out, b.out_h, b.out_w};
+  if ((int(stages_[s].size()) - 1 - i) % 2 == 0) return out[s + 1];
+  return CHW{work.ping.data() + (threads > 1 ? stage_ping_off_[s] : 0), b.c_out, b.out_h, b.out_w};
 }
 
 }  // namespace mmism

@@ -63,7 +63,7 @@ class RegNetX400MF {
     bool by_rows = false;     // bottleneck_rows() (large maps), else bottleneck_groups()
     Conv2d a, b, c;  // c = f.c, or [f.c | proj] on the stacked input when proj
   };
-  void run_block(int s, const Block& blk, ConstCHW x, CHW out, Work& work, float* scratch,
+  void run_block(const Block& blk, ConstCHW x, CHW out, Work& work, float* scratch,
                  int threads) const;
   // Where block i of stage s writes: the stage output or the stage's part of `ping`,
   // alternating so that the last block lands in the stage output and no block writes over its

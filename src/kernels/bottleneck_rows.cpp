@@ -109,7 +109,8 @@ void bottleneck_rows(const BottleneckConvs& blk, ConstCHW x, CHW out, float* scr
   const size_t per = thread_stride != 0 ? thread_stride : need;
   if (!scratch || scratch_floats < need) throw std::invalid_argument("bottleneck_rows: scratch too small");
   const int bands = (L.oh + kBandRows - 1) / kBandRows;
-  const int nt = int(std::min<int64_t>({int64_t(kern::team(threads)), bands, int64_t((scratch_floats - need) / per + 1)}));
+  const int64_t fit = int64_t((scratch_floats - need) / per + 1);  // threads whose buffers fit
+  const int nt = int(std::min<int64_t>({int64_t(kern::team(threads)), bands, fit}));
   kern::parallel(nt, [&](int t, int n) {
     run_bands(blk, L, x, out, scratch + per * size_t(t), int(int64_t(bands) * t / n),
               int(int64_t(bands) * (t + 1) / n));

@@ -24,8 +24,8 @@ constexpr int kCols = kV * kP;  // columns per register tile
 // (RegNet's last stage: one column tile) every weight is read once, from memory, and the
 // hardware prefetcher stops at each 4 KiB page; later column tiles find the weights in cache,
 // so only the first tile of a call asks (the others request the line they read anyway). One
-// loop without a branch: split into slices with the requests between them, the compiler
-// stored and reloaded all 24 accumulators around every slice.
+// loop over all of K: split into slices with the requests between them, the compiler stored
+// and reloaded all 24 accumulators around every slice.
 constexpr int kLineFloats = 16;  // floats per 64-byte line: two steps of weights
 static_assert(kLineFloats == 2 * kOcb, "one line of weights per two steps");
 template <int V>
