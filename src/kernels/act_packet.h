@@ -1,8 +1,11 @@
 // Internal (kernel .cpp files only): activations on one SIMD packet, so conv epilogues apply
 // bias + activation in registers and no scalar libm call is ever made on a hot path.
 #pragma once
-// GCC 12 flags uninitialised lanes inside Eigen's AVX-512 packet intrinsics (false positive).
+// GCC 12 flags uninitialised lanes inside Eigen's AVX-512 packet intrinsics (false positives:
+// the undefined pass-through lanes of pmin / pmax / the transposes, more of them since the tiles
+// take their activation as a constant).
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#pragma GCC diagnostic ignored "-Wuninitialized"
 #include <Eigen/Core>
 #include <cstdint>
 #include <cstring>
