@@ -131,7 +131,6 @@ RegNetX400MF::RegNetX400MF(const WeightsFile& w, const std::string& prefix, int 
   // footprint (bands_at(), groups_at(), block_out()): no other core to keep lines from.
   ping_off_ = (ping_rows + 15) / 16 * 16;
   ping_floats_ = ping_off_ + ping_groups;
-  for (int s = 0; s < 4; ++s) stage_ping_off_[s] = chained_[s] ? ping_off_ : 0;
 }
 
 void RegNetX400MF::plan(Work& work) const {
@@ -210,7 +209,8 @@ CHW RegNetX400MF::block_out(int s, int i, const std::array<CHW, kLevels>& out, W
                             int threads) const {
   const Block& b = stages_[s][i];
   if ((int(stages_[s].size()) - 1 - i) % 2 == 0) return out[s + 1];
-  return CHW{work.ping.data() + (threads > 1 ? stage_ping_off_[s] : 0), b.c_out, b.out_h, b.out_w};
+  const size_t part = threads > 1 && chained_[s] ? ping_off_ : 0;  // the stages by groups' part
+  return CHW{work.ping.data() + part, b.c_out, b.out_h, b.out_w};
 }
 
 }  // namespace mmism

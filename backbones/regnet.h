@@ -85,8 +85,7 @@ class RegNetX400MF {
   // the start for one thread.
   size_t bands_at(int threads) const { return threads > 1 ? band_off_ : 0; }
   size_t groups_at(int threads) const { return threads > 1 ? groups_off_ : 0; }
-  size_t ping_off_ = 0;                       // where the stages by groups' part of ping starts
-  std::array<size_t, 4> stage_ping_off_{};  // stage s's part of ping
+  size_t ping_off_ = 0;  // where the stages by groups' part of ping starts (with a team)
   double flops_ = 0;
 };
 
