@@ -59,9 +59,8 @@ void fill_phases(const float* ip, int H, int W, int p, int ow, float* ev, float*
 
 // 8 output channels x V packets at columns xs[0..V) of one output row: src[st] is the first
 // output column's input for step st = (ci, ky, kx); w the block's weights (8 per step, wstep
-// apart).
-// The activation is a template argument (kern::with_act) and the step loop runs at least once
-// (steps = 9 x input channels), so the accumulators stay in registers.
+// apart). The activation is a template argument (kern::with_act) and the step loop runs at
+// least once (steps = 9 x input channels), so the accumulators stay in registers.
 template <int V, Act A>
 __attribute__((noinline)) void stem_tile_act(const float* const* src, int steps, const float* w, int64_t wstep,
                                              const float* bias8, const int* xs, float* const* dst) {

@@ -18,9 +18,8 @@ constexpr int kV = 3;          // pixel packets per tile
 constexpr int kMaxSteps = 1024;  // (ci, tap) steps of a group on the stack
 
 // One tile: acc = bias, then += w[st] x[off[st] ..] for every step; stored as act(acc) into the
-// 8 output planes. noinline: the accumulators stay in registers (as tile_kernel's).
-// The activation is a template argument (kern::with_act) and the step loop runs at least once
-// (steps = 9 x input channels), so the accumulators stay in registers.
+// 8 output planes. The accumulators stay in registers: noinline, the activation a template
+// argument (kern::with_act), and a step loop that runs at least once (steps = 9 x input channels).
 template <int V, Act A>
 __attribute__((noinline)) void tile_act(const float* x, const int64_t* off, int steps, const float* w,
                                         int64_t wstep, const float* bias8, float* out, int64_t out_plane) {
